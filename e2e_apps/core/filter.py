@@ -1,0 +1,196 @@
+"""The filter: iterated unstructured convolutions of a point set with learned kernels.
+
+For points ``x_i`` on the torus ``T^D`` with mean spacing ``h`` (per point for adaptive density, per
+axis for gridded patterns), iteration ``l`` computes, over the neighbours ``j`` with ``|u_ij| < 1``::
+
+    d_ij = wrap(x_j - x_i)                         toroidal offset
+    u_ij = d_ij / r_ij,   r_ij = reach_l * h       kernel coordinates
+    k_l(u) = ω(|u|) Σ_k w_lk φ_k(u)                m basis functions, window ω(ρ) = (1 - ρ²)²
+    x_i ← wrap(x_i + Σ_j k_l(u_ij) d_ij / (1 + Σ_j |k_l(u_ij)|))
+
+Basis families: ``"rbf"`` (reference): Gaussians ``exp(-|u - μ_k|² / 2s²)`` with means ``μ_k`` on a
+Hammersley set in ``[-1, 1]^D`` and a shared width ``s``; ``"radial"``: hat functions over ``|u|``
+(a piecewise-linear table over distance, isotropic by construction).
+
+Denominator guard: the seed writes ``|1 + Σ_j k|``, which vanishes when the kernel sums to -1 and
+then diverges. We use ``1 + Σ_j |k|`` (≥ 1): every step is shorter than the radius ``r``, and
+``w = 0`` is still the identity.
+
+Evaluation: for ``D <= 3`` the RBF kernel is tabulated on a regular grid over ``[-1, 1]^D`` (the
+table is ``Φ @ w_l``, so it stays differentiable in the weights) and read with multilinear
+interpolation; this makes the cost per neighbour pair independent of ``m``. The relative error
+against the direct sum is below 1e-3 (see the tests). ``D > 3`` evaluates the sum directly.
+
+Gridded patterns: dimensions in ``fixed`` enter ``u`` but are never moved (e.g. pixel centres of a
+dither mask). Adaptive density: pass ``density`` (a function of positions) and the local spacing
+becomes ``h_i = (N ρ(x_i))^(-1/D)`` with the symmetric radius ``r_ij = reach (h_i + h_j) / 2``.
+"""
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from ..errors import InputError
+from .neighbours import pairs_adaptive, pairs_within
+from .points import hammersley, torus_offset, wrap
+
+KERNELS = ("rbf", "radial")
+TABLE_SIZE = {1: 257, 2: 129, 3: 49}  # grid points per axis of the tabulated RBF kernel
+
+
+def _window(rho2):
+    return torch.clamp(1.0 - rho2, min=0.0) ** 2
+
+
+class Filter(nn.Module):
+    """A trainable point-pattern filter.
+
+    Parameters
+    ----------
+    dim : int
+        Dimension ``D`` of the points.
+    iterations : int
+        Number of convolution iterations ``L``, each with its own weights.
+    rbfs : int
+        Basis functions per iteration ``m``.
+    reach : float or sequence of ``L`` floats
+        Receptive-field radius in mean spacings (``c`` in the design notes), per iteration.
+    width : float
+        Shared RBF width ``s`` in kernel coordinates (``rbf`` family only).
+    kernel : {"rbf", "radial"}
+    fixed : sequence of int
+        Gridded dimensions: they enter the kernel but are never updated.
+    """
+
+    def __init__(self, dim, iterations=12, rbfs=20, reach=3.0, width=0.35, kernel="rbf", fixed=()):
+        super().__init__()
+        if kernel not in KERNELS:
+            raise InputError(f"kernel must be one of {KERNELS}, got {kernel!r} (e.g. kernel='rbf')")
+        reach = np.broadcast_to(np.asarray(reach, dtype=np.float64), (iterations,)).copy()
+        if not np.all(reach > 0):
+            raise InputError(f"reach must be > 0 mean spacings, got {reach.tolist()} (e.g. reach=3.0)")
+        fixed = tuple(sorted({int(f) for f in fixed}))
+        if any(f < 0 or f >= dim for f in fixed) or len(fixed) >= dim:
+            raise InputError(f"fixed dims must be distinct axes in 0..{dim - 1} leaving one free, got {fixed}")
+        self.dim, self.kernel, self.width, self.fixed = int(dim), kernel, float(width), fixed
+        self.reach = reach
+        self.weights = nn.Parameter(torch.zeros(iterations, rbfs, dtype=torch.float64))
+        means = 2.0 * hammersley(rbfs, dim) - 1.0 if kernel == "rbf" else np.zeros((rbfs, dim))
+        self.register_buffer("means", torch.as_tensor(means, dtype=torch.float64))
+        free = torch.ones(dim, dtype=torch.float64)
+        free[list(fixed)] = 0.0
+        self.register_buffer("free", free)
+        if kernel == "rbf" and dim in TABLE_SIZE:
+            size = TABLE_SIZE[dim]
+            axis = torch.linspace(-1.0, 1.0, size, dtype=torch.float64)
+            grid = torch.cartesian_prod(*[axis] * dim).reshape(-1, dim)  # axis 0 slowest
+            self.register_buffer("table_basis", self._basis(grid) * _window((grid * grid).sum(-1))[:, None])
+
+    @property
+    def iterations(self):
+        return self.weights.shape[0]
+
+    def config(self):
+        """Hyper-parameters as plain values (what a filter file stores besides the weights)."""
+        return dict(dim=self.dim, iterations=self.iterations, rbfs=self.weights.shape[1],
+                    reach=self.reach.tolist(), width=self.width, kernel=self.kernel, fixed=list(self.fixed))
+
+    def _basis(self, u):
+        """Basis functions ``φ_k(u)`` for ``u`` ``(E, D)``; returns ``(E, m)`` (no window)."""
+        m = self.weights.shape[1]
+        if self.kernel == "radial":
+            rho = torch.sqrt((u * u).sum(-1, keepdim=True) + 1e-18)
+            return torch.clamp(1.0 - torch.abs(rho * (m - 1) - torch.arange(m, dtype=u.dtype, device=u.device)), min=0.0)
+        mu = self.means.to(u.dtype)  # |u - μ|² expanded: a matmul, no (E, m, D) temporary
+        sq = (u * u).sum(-1, keepdim=True) - 2.0 * (u @ mu.T) + (mu * mu).sum(-1)
+        return torch.exp(sq * (-0.5 / self.width**2))
+
+    def kernel_direct(self, u, level):
+        """Reference evaluation of ``k_l(u)``: ``u`` ``(E, D)`` → ``(E,)``."""
+        w = self.weights[level].to(u.dtype)
+        return _window((u * u).sum(-1)) * (self._basis(u) @ w)
+
+    def kernel_values(self, u, level):
+        """``k_l(u)`` for kernel coordinates ``u`` ``(E, D)`` → ``(E,)`` (tabulated where available)."""
+        if not hasattr(self, "table_basis"):
+            return self.kernel_direct(u, level)
+        dim, size = self.dim, TABLE_SIZE[self.dim]
+        table = (self.table_basis.to(u.dtype) @ self.weights[level].to(u.dtype)).reshape((size,) * dim)
+        table = table.permute(*reversed(range(dim)))  # grid_sample reads the last axis as u_0
+        if dim == 1:
+            table, u = table[None], torch.cat([u, torch.zeros_like(u)], -1)
+        grid = u.reshape((1,) * dim + (-1, max(dim, 2)))
+        out = F.grid_sample(table[None, None], grid, mode="bilinear", padding_mode="zeros", align_corners=True)
+        return out.reshape(-1)
+
+    def _edges(self, x, level, spacing, density):
+        """Neighbour edges of the flattened batch and the inverse radius per edge (or per axis)."""
+        bsz, n, dim = x.shape
+        pts = x.detach().cpu().numpy()
+        reach = float(self.reach[level])
+        if density is None:
+            ii, jj = zip(*(pairs_within(p, reach, 1.0 / spacing) for p in pts))
+            inv_r = torch.as_tensor(1.0 / (reach * spacing), dtype=x.dtype, device=x.device)
+        else:
+            h = (n * torch.clamp(density(x), min=1e-6)) ** (-1.0 / dim)  # (B, N)
+            hn = h.detach().cpu().numpy()
+            ii, jj = zip(*(pairs_adaptive(p, reach * hp) for p, hp in zip(pts, hn)))
+        offs = [b * n for b in range(bsz)]
+        I = torch.as_tensor(np.concatenate([i + o for i, o in zip(ii, offs)]), device=x.device)
+        J = torch.as_tensor(np.concatenate([j + o for j, o in zip(jj, offs)]), device=x.device)
+        if density is not None:
+            hf = h.reshape(-1)
+            inv_r = (1.0 / (0.5 * reach * (hf[I] + hf[J])))[:, None]
+        return I, J, inv_r
+
+    def forward(self, x, spacing=None, density=None):
+        """Apply all iterations.
+
+        Parameters
+        ----------
+        x : Tensor ``(B, N, D)`` in ``[0, 1)``.
+        spacing : None, float or sequence of ``D`` floats
+            Mean spacing per axis; default ``N^(-1/D)`` on every axis.
+        density : callable or None
+            ``density(x) -> (B, N)`` tensor of importance values (mean 1 over the torus); enables
+            adaptive spacing ``h_i = (N ρ(x_i))^(-1/D)``.
+
+        Returns
+        -------
+        Tensor ``(B, N, D)`` in ``[0, 1)``, differentiable in the weights (and in ``x``).
+        """
+        if x.dim() != 3 or x.shape[-1] != self.dim:
+            raise InputError(f"points must have shape (B, N, {self.dim}), got {tuple(x.shape)}")
+        bsz, n, dim = x.shape
+        if n < 2:
+            return x
+        spacing = np.broadcast_to(np.asarray(n ** (-1.0 / dim) if spacing is None else spacing, dtype=np.float64), (dim,))
+        free = self.free.to(x.dtype)
+        for level in range(self.iterations):
+            I, J, inv_r = self._edges(x, level, spacing, density)
+            flat = x.reshape(-1, dim)
+            d = torus_offset(flat[I], flat[J])  # (E, D)
+            k = self.kernel_values(d * inv_r, level)
+            num = torch.zeros_like(flat).index_add_(0, I, k[:, None] * d)
+            den = torch.ones_like(flat[:, 0]).index_add_(0, I, k.abs())
+            x = wrap(flat + num / den[:, None] * free).reshape(bsz, n, dim)
+        return x
+
+    def apply(self, points, spacing=None, density=None, device="cpu", dtype=torch.float32):
+        """Numpy in, numpy out: filter ``points`` ``(N, D)`` (or ``(B, N, D)``) without gradients.
+
+        Returns float64 points in ``[0, 1)`` of the same shape."""
+        arr = np.asarray(points, dtype=np.float64)
+        single = arr.ndim == 2
+        if single:
+            arr = arr[None]
+        if arr.ndim != 3 or arr.shape[-1] != self.dim:
+            raise InputError(f"points must have shape (N, {self.dim}), got {np.shape(points)}")
+        if not np.all(np.isfinite(arr)):
+            raise InputError("points contain NaN or Inf; pass finite coordinates in [0, 1)")
+        with torch.no_grad():
+            module = self.to(device=device, dtype=dtype)
+            out = module(torch.as_tensor(wrap(arr), device=device, dtype=dtype), spacing=spacing, density=density)
+            self.to(dtype=torch.float64)
+        out = wrap(out.cpu().double().numpy())
+        return out[0] if single else out

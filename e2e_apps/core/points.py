@@ -1,0 +1,108 @@
+"""Points on the torus and the initial point sets a filter starts from."""
+import warnings
+
+import numpy as np
+import torch
+from scipy.stats import qmc
+
+from ..errors import InputError, check_count
+
+INITS = ("random", "jitter", "lhs", "sobol", "halton")
+
+
+def wrap(x):
+    """Map coordinates into ``[0, 1)`` (torus). Works on tensors and arrays."""
+    if isinstance(x, torch.Tensor):
+        return x - torch.floor(x)
+    y = x - np.floor(x)
+    return np.where(y >= 1.0, 0.0, y)
+
+
+def torus_offset(xi, xj):
+    """Shortest toroidal offset ``xj - xi``, each component in ``[-1/2, 1/2]``."""
+    d = xj - xi
+    return d - torch.round(d)
+
+
+def _stratified(n, d, rng):
+    """Jittered sampling for any ``n``: split axis 0 into ``m ≈ n^(1/d)`` slabs with near-equal
+    counts and stratify the remaining axes inside each slab. ``n = m^d`` gives classic jitter."""
+    if d == 1:
+        return ((np.arange(n) + rng.random(n)) / n)[:, None]
+    m = max(1, int(round(n ** (1.0 / d))))
+    counts = np.full(m, n // m)
+    counts[rng.permutation(m)[: n % m]] += 1
+    parts = []
+    for slab, c in enumerate(counts):
+        if c == 0:
+            continue
+        inner = _stratified(int(c), d - 1, rng)
+        first = (slab + rng.random(int(c))) / m
+        parts.append(np.column_stack([first, inner]))
+    return np.concatenate(parts)
+
+
+def initial_points(n, dim, method="random", seed=0, batch=None):
+    """Draw starting point sets.
+
+    Parameters
+    ----------
+    n, dim : int
+        Point count and dimension.
+    method : {"random", "jitter", "lhs", "sobol", "halton"}
+        ``jitter`` works for any ``n`` (stratified slabs, see :func:`_stratified`); ``sobol`` and
+        ``halton`` are scrambled (Owen / random permutations) with the given seed.
+    batch : int or None
+        If given, return ``(batch, n, dim)``, each realisation from its own stream.
+
+    Returns
+    -------
+    ndarray, float64, ``(n, dim)`` or ``(batch, n, dim)`` in ``[0, 1)``; rows in random order.
+
+    Examples
+    --------
+    >>> initial_points(256, 2, "jitter", seed=1).shape
+    (256, 2)
+    """
+    n = check_count("n", n)
+    dim = check_count("dim", dim, example=2)
+    if method not in INITS:
+        raise InputError(f"init must be one of {', '.join(INITS)}, got {method!r} (e.g. init='jitter')")
+    if batch is not None:
+        batch = check_count("batch", batch, example=4)
+        seeds = np.random.SeedSequence(seed).spawn(batch)
+        return np.stack([_one(n, dim, method, np.random.default_rng(s)) for s in seeds])
+    return _one(n, dim, method, np.random.default_rng(seed))
+
+
+def _one(n, dim, method, rng):
+    if method == "random":
+        x = rng.random((n, dim))
+    elif method == "jitter":  # rows shuffled and axes permuted: no preferred order or slab axis
+        x = _stratified(n, dim, rng)[rng.permutation(n)][:, rng.permutation(dim)]
+    elif method == "lhs":
+        x = qmc.LatinHypercube(d=dim, rng=rng).random(n)
+    elif method == "sobol":
+        with warnings.catch_warnings():  # balance needs n = 2^k; any n is still a valid sample
+            warnings.simplefilter("ignore", UserWarning)
+            x = qmc.Sobol(d=dim, scramble=True, rng=rng).random(n)
+    else:
+        x = qmc.Halton(d=dim, scramble=True, rng=rng).random(n)
+    return wrap(x)
+
+
+def hammersley(m, dim):
+    """Hammersley set of ``m`` points in ``[0, 1)^dim``: ``i/m`` then radical inverses in bases
+    2, 3, 5, … Returns ``(m, dim)`` float64."""
+    primes = [2, 3, 5, 7, 11, 13, 17, 19]
+    out = np.empty((m, dim))
+    out[:, 0] = (np.arange(m) + 0.5) / m
+    for d in range(1, dim):
+        base, i = primes[d - 1], np.arange(m)
+        inv, f = np.zeros(m), 1.0 / base
+        while np.any(i > 0):
+            inv += f * (i % base)
+            i //= base
+            f /= base
+        out[:, d] = inv
+    return out

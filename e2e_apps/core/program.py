@@ -1,0 +1,278 @@
+"""Operators on point sets and the sample-program language.
+
+A sample program is a Python *expression* such as ``bn(s) + proj(bn(s))`` or
+``0.5*pcf(s, target="bnot") + anisotropy(s)``. It is parsed with :mod:`ast` against a whitelist —
+never evaluated — into a loss ``x (B, N, D) -> scalar``.
+
+Grammar
+-------
+* ``s`` is the pattern being trained.
+* Losses take one point-set argument and keywords: ``bn`` / ``spectrum`` (``target=``, ``fmax=``,
+  ``norm="l1"|"l2"``), ``pcf`` / ``histogram`` (``target=``, ``rmax=``), ``anisotropy``,
+  ``discrepancy`` (``sigma_min=``, ``sigma_max=``).
+* Operators map point sets to point sets:
+  ``proj(s, 1)`` all 1D projections, ``proj(s)`` or ``proj(s, 2)`` all 2D projections,
+  ``proj(s, xz)`` one projection by axis letters (x y z w v = axes 0..4);
+  ``prog(s)`` the prefixes ``N/4, N/2, N`` (or ``prog(s, 0.1, 0.5, 1)``);
+  ``grid(s, xy)`` declares the named axes gridded (fixed during filtering);
+  ``radial(s)`` the first two axes mapped onto the disk of radius 1/2 (Shirley–Chiu).
+* An operator may also wrap a loss: ``proj(bn(s))`` means ``bn(proj(s))``.
+* ``+ - * /`` with numbers combine losses: ``bn(s) + 0.1*anisotropy(s)``.
+
+A loss applied to several point sets (a projection or prefix family) is their mean.
+"""
+import ast
+import itertools
+import math
+
+import torch
+
+from ..errors import ProgramError
+from . import losses
+
+AXES = "xyzwv"
+LOSS_KEYWORDS = {
+    "bn": {"target", "fmax", "norm"},
+    "spectrum": {"target", "fmax", "norm"},
+    "pcf": {"target", "rmax"},
+    "histogram": {"target", "rmax"},
+    "anisotropy": {"fmax"},
+    "discrepancy": {"sigma_min", "sigma_max"},
+}
+OPERATORS = ("proj", "prog", "grid", "radial")
+KNOWN = sorted(set(LOSS_KEYWORDS) | set(OPERATORS) | {"s"})
+
+
+# ----------------------------------------------------------------------------- operators
+
+def projections(x, k=2, axes=None):
+    """``x`` ``(B, N, D)`` → list of Cartesian projections: all ``k``-dimensional ones, or the one
+    given by ``axes``."""
+    dim = x.shape[-1]
+    combos = [tuple(axes)] if axes is not None else list(itertools.combinations(range(dim), k))
+    return [x[..., list(c)] for c in combos]
+
+
+def prefixes(x, fractions=(0.25, 0.5, 1.0)):
+    """Progressive subsets: the first ``ceil(f N)`` points for each fraction ``f``."""
+    n = x.shape[1]
+    return [x[:, : max(2, int(math.ceil(f * n)))] for f in fractions]
+
+
+def concentric_disk(x):
+    """Shirley–Chiu concentric map of axes 0, 1 of ``x`` ``(B, N, D)`` onto the disk of radius 1/2
+    centred at (1/2, 1/2); area-preserving, other axes unchanged."""
+    a, b = 2.0 * x[..., 0] - 1.0, 2.0 * x[..., 1] - 1.0
+    first = a.abs() > b.abs()
+    r = torch.where(first, a, b)
+    safe = torch.where(first, a, b).abs().clamp(min=1e-12)
+    phi = torch.where(first, (math.pi / 4) * b / safe * torch.sign(a), math.pi / 2 - (math.pi / 4) * a / safe * torch.sign(b))
+    phi = torch.where(first, phi, torch.where(b < 0, phi + math.pi, phi))
+    phi = torch.where(first & (a < 0), phi + math.pi, phi)
+    r = r.abs()
+    disk = torch.stack([0.5 + 0.5 * r * torch.cos(phi), 0.5 + 0.5 * r * torch.sin(phi)], -1)
+    return torch.cat([disk, x[..., 2:]], -1)
+
+
+# ----------------------------------------------------------------------------- parser
+
+class Program:
+    """A parsed sample program.
+
+    Parameters
+    ----------
+    text : str
+        The program, e.g. ``"bn(s) + proj(bn(s))"``.
+    target : str or Target
+        Default spectral target for ``bn``/``spectrum`` (and PCF target for ``pcf``) when a call
+        gives none.
+
+    Attributes
+    ----------
+    fixed : tuple of int
+        Axes declared gridded with ``grid(...)``.
+    max_axis : int
+        Highest axis index the program names (the pattern needs more dimensions than this).
+
+    Calling the program on ``x`` ``(B, N, D)`` returns a scalar loss tensor.
+    """
+
+    def __init__(self, text, target="bnot"):
+        if not isinstance(text, str) or not text.strip():
+            raise ProgramError(f"program must be a non-empty string, got {text!r} (e.g. 'bn(s) + proj(bn(s))')")
+        self.text, self.default_target = text.strip(), target
+        self.fixed, self.max_axis, self._cache = set(), -1, {}
+        try:
+            tree = ast.parse(self.text, mode="eval")
+        except SyntaxError as exc:
+            raise ProgramError(f"program {self.text!r}: syntax error at col {exc.offset}: {exc.msg}") from None
+        kind, self._fn = self._build(tree.body)
+        if kind != "loss":
+            raise ProgramError(f"program {self.text!r} must be a loss such as bn(s), got a {kind} expression")
+        self.fixed = tuple(sorted(self.fixed))
+
+    def __call__(self, x):
+        if x.shape[-1] <= self.max_axis:
+            raise ProgramError(f"program {self.text!r} names axis {AXES[self.max_axis]} but the pattern is {x.shape[-1]}D")
+        return self._fn(x)
+
+    def __repr__(self):
+        return f"Program({self.text!r})"
+
+    # each builder returns (kind, value): kind in loss | set | number | string | axes
+    def _error(self, node, message):
+        raise ProgramError(f"program {self.text!r}, col {node.col_offset + 1}: {message}")
+
+    def _build(self, node):
+        if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)) and not isinstance(node.value, bool):
+            return "number", float(node.value)
+        if isinstance(node, ast.Constant) and isinstance(node.value, str):
+            return "string", node.value
+        if isinstance(node, ast.Name):
+            if node.id == "s":
+                return "set", lambda x: [x]
+            if node.id and all(c in AXES for c in node.id) and len(set(node.id)) == len(node.id):
+                return "axes", tuple(AXES.index(c) for c in node.id)
+            self._error(node, f"unknown name {node.id!r}; known names: {', '.join(KNOWN)} and axis letters {AXES}")
+        if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
+            kind, val = self._build(node.operand)
+            sign = -1.0 if isinstance(node.op, ast.USub) else 1.0
+            if kind == "number":
+                return "number", sign * val
+            if kind == "loss":
+                return "loss", lambda x: sign * val(x)
+            self._error(node, f"cannot negate a {kind}")
+        if isinstance(node, ast.BinOp) and isinstance(node.op, (ast.Add, ast.Sub, ast.Mult, ast.Div)):
+            return self._binop(node)
+        if isinstance(node, ast.Call):
+            return self._call(node)
+        self._error(node, f"{type(node).__name__} is not allowed; use calls like bn(s), numbers and + - * /")
+
+    def _binop(self, node):
+        (lk, lv), (rk, rv) = self._build(node.left), self._build(node.right)
+        op = type(node.op)
+        if lk == rk == "number":
+            if op is ast.Div and rv == 0:
+                self._error(node, "division by zero")
+            return "number", {ast.Add: lv + rv, ast.Sub: lv - rv, ast.Mult: lv * rv, ast.Div: lv / rv if rv else 0}[op]
+        if op in (ast.Add, ast.Sub) and lk == rk == "loss":
+            sign = 1.0 if op is ast.Add else -1.0
+            return "loss", lambda x: lv(x) + sign * rv(x)
+        if op is ast.Mult and {lk, rk} == {"loss", "number"}:
+            fn, w = (lv, rv) if lk == "loss" else (rv, lv)
+            return "loss", lambda x: w * fn(x)
+        if op is ast.Div and lk == "loss" and rk == "number" and rv != 0:
+            return "loss", lambda x: lv(x) / rv
+        self._error(node, f"cannot combine {lk} and {rk} with {type(node.op).__name__}; losses add, numbers scale them")
+
+    def _call(self, node):
+        if not isinstance(node.func, ast.Name):
+            self._error(node, "only plain calls such as bn(s) are allowed (no attributes or subscripts)")
+        name = node.func.id
+        if name in LOSS_KEYWORDS:
+            return self._loss(node, name)
+        if name in OPERATORS:
+            return self._operator(node, name)
+        self._error(node, f"unknown function {name!r}; known: {', '.join(sorted(set(LOSS_KEYWORDS) | set(OPERATORS)))}")
+
+    def _keywords(self, node, allowed):
+        out = {}
+        for kw in node.keywords:
+            if kw.arg is None or kw.arg not in allowed:
+                self._error(node, f"{node.func.id}() takes keywords {sorted(allowed) or 'none'}, got {kw.arg!r}")
+            kind, val = self._build(kw.value)
+            if kind not in ("number", "string"):
+                self._error(kw.value, f"keyword {kw.arg}= takes a number or a string, got a {kind}")
+            out[kw.arg] = val
+        return out
+
+    def _loss(self, node, name):
+        if len(node.args) != 1:
+            self._error(node, f"{name}() takes exactly one point set, e.g. {name}(s); got {len(node.args)} arguments")
+        kind, sets = self._build(node.args[0])
+        if kind != "set":
+            self._error(node.args[0], f"{name}() takes a point set such as s or proj(s), got a {kind}")
+        kw = self._keywords(node, LOSS_KEYWORDS[name])
+        one = self._make_loss(node, name, kw)
+        return "loss", lambda x: torch.stack([one(p) for p in sets(x)]).mean()
+
+    def _make_loss(self, node, name, kw):
+        if name in ("bn", "spectrum"):
+            norm = kw.get("norm", "l1")
+            if norm not in ("l1", "l2"):
+                self._error(node, f"norm must be 'l1' or 'l2', got {norm!r}")
+            fmax = kw.get("fmax")
+            return lambda p: losses.spectrum_loss(p, self._target(kw.get("target"), p), int(fmax) if fmax else None, norm)
+        if name in ("pcf", "histogram"):
+            rmax = float(kw.get("rmax", 2.5))
+            return lambda p: losses.pcf_loss(p, self._pcf_target(kw.get("target"), p, rmax), rmax)
+        if name == "anisotropy":
+            fmax = kw.get("fmax")
+            return lambda p: losses.anisotropy(p, int(fmax) if fmax else None)
+        lo, hi = float(kw.get("sigma_min", 0.02)), float(kw.get("sigma_max", 0.2))
+        if not 0 < lo < hi:
+            self._error(node, f"discrepancy needs 0 < sigma_min < sigma_max, got {lo}, {hi}")
+        return lambda p: losses.discrepancy(p, (lo, hi))
+
+    def _target(self, spec, p):
+        spec = self.default_target if spec is None else spec
+        key = ("spectrum", str(spec), p.shape[-1])
+        if key not in self._cache:
+            self._cache[key] = losses.resolve_target(spec, p.shape[-1], p.shape[1])
+        return self._cache[key]
+
+    def _pcf_target(self, spec, p, rmax):
+        spec = self.default_target if spec is None else spec
+        key = ("pcf", str(spec), p.shape[-1], rmax)
+        if key not in self._cache:
+            self._cache[key] = losses.resolve_pcf_target(spec, p.shape[-1], rmax)
+        return self._cache[key]
+
+    def _operator(self, node, name):
+        if not node.args:
+            self._error(node, f"{name}() needs a point set or a loss as its first argument, e.g. {name}(s)")
+        if node.keywords:
+            self._error(node, f"{name}() takes no keywords")
+        first = node.args[0]
+        if isinstance(first, ast.Call) and isinstance(first.func, ast.Name) and first.func.id in LOSS_KEYWORDS:
+            if len(first.args) != 1:  # op(loss(S, kw), extra) is rewritten as loss(op(S, extra), kw)
+                self._error(first, f"{first.func.id}() takes exactly one point set, e.g. {first.func.id}(s)")
+            moved = ast.copy_location(ast.Call(func=node.func, args=[first.args[0], *node.args[1:]], keywords=[]), node)
+            return self._build(ast.copy_location(ast.Call(func=first.func, args=[moved], keywords=first.keywords), first))
+        kind, sets = self._build(first)
+        if kind != "set":
+            self._error(first, f"{name}() takes a point set such as s, got a {kind}")
+        extra = [self._build(a) for a in node.args[1:]]
+        if name == "proj":
+            return "set", self._proj(node, sets, extra)
+        if name == "prog":
+            if any(k != "number" or not 0 < v <= 1 for k, v in extra):
+                self._error(node, "prog() takes fractions in (0, 1], e.g. prog(s, 0.25, 0.5, 1)")
+            fractions = tuple(v for _, v in extra) or (0.25, 0.5, 1.0)
+            return "set", lambda x: [q for p in sets(x) for q in prefixes(p, fractions)]
+        if name == "grid":
+            if len(extra) != 1 or extra[0][0] != "axes":
+                self._error(node, "grid() takes the gridded axes as letters, e.g. grid(s, x) or grid(s, xy)")
+            self.fixed |= set(extra[0][1])
+            self.max_axis = max(self.max_axis, *extra[0][1])
+            return "set", sets
+        if extra:
+            self._error(node, "radial() takes only a point set, e.g. radial(s)")
+        return "set", lambda x: [concentric_disk(p) for p in sets(x)]
+
+    def _proj(self, node, sets, extra):
+        if not extra:
+            return lambda x: [q for p in sets(x) for q in projections(p, 2)]
+        if len(extra) == 1 and extra[0][0] == "number" and extra[0][1] in (1, 2, 3):
+            k = int(extra[0][1])
+            return lambda x: [q for p in sets(x) for q in projections(p, k)]
+        if len(extra) == 1 and extra[0][0] == "axes":
+            axes = extra[0][1]
+            self.max_axis = max(self.max_axis, *axes)
+            return lambda x: [q for p in sets(x) for q in projections(p, axes=axes)]
+        self._error(node, "proj() takes a dimension 1, 2 or 3 or axis letters: proj(s, 1), proj(s), proj(s, xz)")
+
+
+def parse(text, target="bnot"):
+    """Parse a sample program into a :class:`Program` (a callable loss)."""
+    return Program(text, target)

@@ -1,0 +1,149 @@
+"""Training a filter against a sample program (Adam, exponential decay, unrolled iterations)."""
+import json
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm.auto import tqdm
+
+from ..errors import InputError, check_count
+from .filter import Filter
+from .points import INITS, initial_points
+from .program import Program
+
+
+@dataclass
+class TrainConfig:
+    """Everything that determines a training run (stored in checkpoints and manifests)."""
+
+    program: str = "bn(s)"
+    target: str = "bnot"
+    dim: int = 2
+    n: int = 1024
+    iterations: int = 12
+    rbfs: int = 20
+    reach: list = field(default_factory=lambda: [3.0])
+    width: float = 0.35
+    kernel: str = "rbf"
+    init: str = "jitter"
+    steps: int = 400
+    batch: int = 4
+    lr: float = 3e-3
+    lr_final: float = 3e-4
+    seed: int = 0
+    dtype: str = "float32"
+
+    def check(self):
+        check_count("dim", self.dim, example=2)
+        check_count("n", self.n, minimum=2)
+        check_count("steps", self.steps)
+        check_count("batch", self.batch, example=4)
+        check_count("iterations", self.iterations, example=12)
+        if self.init not in INITS:
+            raise InputError(f"init must be one of {', '.join(INITS)}, got {self.init!r}")
+        if not (self.lr > 0 and self.lr_final > 0):
+            raise InputError(f"learning rates must be > 0, got lr={self.lr}, lr_final={self.lr_final}")
+
+
+def make_filter(cfg, fixed=()):
+    return Filter(cfg.dim, cfg.iterations, cfg.rbfs, cfg.reach if len(cfg.reach) > 1 else cfg.reach[0],
+                  cfg.width, cfg.kernel, fixed)
+
+
+def _batch(cfg, step, dtype, device):
+    x = initial_points(cfg.n, cfg.dim, cfg.init, seed=[cfg.seed, step], batch=cfg.batch)
+    return torch.as_tensor(x, dtype=dtype, device=device)
+
+
+def train(program, *, checkpoint=None, device="cpu", progress=True, log=None, **options):
+    """Train a filter so that filtered initial point sets minimise ``program``.
+
+    Parameters
+    ----------
+    program : str
+        A sample program, e.g. ``"bn(s)"`` (see :mod:`e2e_apps.core.program`).
+    checkpoint : path or None
+        Written every 25 steps (weights, optimiser, step, config); an existing checkpoint with the
+        same config is resumed.
+    device : str
+        ``"cpu"`` or ``"cuda"``.
+    log : path or None
+        JSON-lines loss log, one record per step.
+    **options
+        Fields of :class:`TrainConfig` (``dim``, ``n``, ``target``, ``steps``, ``iterations``,
+        ``reach``, ``kernel``, ``init``, ``batch``, ``lr``, ``lr_final``, ``seed``, …).
+
+    Returns
+    -------
+    (Filter, dict)
+        The trained filter (on the CPU, float64) and a report: config, seconds, final loss.
+
+    Each step draws a fresh batch of ``batch`` initial sets (seeded by ``(seed, step)``), filters
+    them with all iterations unrolled and takes one Adam step; the learning rate decays
+    exponentially from ``lr`` to ``lr_final``.
+    """
+    unknown = set(options) - set(TrainConfig.__dataclass_fields__)
+    if unknown:
+        raise InputError(f"unknown training options {sorted(unknown)}; known: {sorted(TrainConfig.__dataclass_fields__)}")
+    if "reach" in options:
+        options["reach"] = [float(r) for r in np.atleast_1d(options["reach"])]
+    cfg = TrainConfig(program=program, **options)
+    cfg.check()
+    loss_fn = Program(cfg.program, cfg.target)
+    if cfg.dim <= loss_fn.max_axis:
+        raise InputError(f"program {cfg.program!r} names axis {loss_fn.max_axis} but dim={cfg.dim}")
+    dtype = getattr(torch, cfg.dtype)
+    torch.manual_seed(cfg.seed)
+    filt = make_filter(cfg, loss_fn.fixed).to(device=device, dtype=dtype)
+    opt = torch.optim.Adam(filt.parameters(), lr=cfg.lr)
+    gamma = (cfg.lr_final / cfg.lr) ** (1.0 / max(1, cfg.steps))
+    sched = torch.optim.lr_scheduler.ExponentialLR(opt, gamma)
+    start, elapsed = 0, 0.0
+    ckpt = Path(checkpoint) if checkpoint else None
+    if ckpt and ckpt.exists():
+        state = torch.load(ckpt, weights_only=True)
+        if state["config"] != json.dumps(asdict(cfg), sort_keys=True):
+            raise InputError(f"checkpoint {str(ckpt)!r} was made with another configuration; delete it or change the path")
+        filt.load_state_dict(state["filter"])
+        opt.load_state_dict(state["optimizer"])
+        sched.load_state_dict(state["scheduler"])
+        start, elapsed = int(state["step"]), float(state["seconds"])
+    t0 = time.perf_counter() - elapsed
+    logf = open(log, "a") if log else None
+    bar = tqdm(range(start, cfg.steps), initial=start, total=cfg.steps, disable=not progress, desc="train", unit="step")
+    loss = torch.tensor(float("nan"))
+    for step in bar:
+        x = _batch(cfg, step, dtype, device)
+        loss = loss_fn(filt(x))
+        if not torch.isfinite(loss):
+            raise InputError(f"training diverged at step {step} (loss {loss.item()}); lower lr (now {cfg.lr})")
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        sched.step()
+        bar.set_postfix(loss=f"{loss.item():.4f}")
+        if logf:
+            logf.write(json.dumps({"step": step, "loss": loss.item(), "lr": sched.get_last_lr()[0]}) + "\n")
+        if ckpt and ((step + 1) % 25 == 0 or step + 1 == cfg.steps):
+            _save_checkpoint(ckpt, filt, opt, sched, step + 1, time.perf_counter() - t0, cfg)
+    if logf:
+        logf.close()
+    seconds = time.perf_counter() - t0
+    filt = filt.to(device="cpu", dtype=torch.float64)
+    return filt, {"config": asdict(cfg), "seconds": round(seconds, 1), "final_loss": float(loss.item())}
+
+
+def _save_checkpoint(path, filt, opt, sched, step, seconds, cfg):
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save({"filter": filt.state_dict(), "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
+                "step": step, "seconds": seconds, "config": json.dumps(asdict(cfg), sort_keys=True)}, tmp)
+    tmp.replace(path)
+
+
+def evaluate(filt, program, n=1024, realisations=10, init="jitter", seed=10_000, target="bnot"):
+    """Loss of ``program`` on held-out realisations (seeds never used in training)."""
+    x = torch.as_tensor(initial_points(n, filt.dim, init, seed=seed, batch=realisations))
+    with torch.no_grad():
+        return float(Program(program, target)(filt(x)))

@@ -1,0 +1,37 @@
+"""One error family for the whole package.
+
+Every error raised on purpose is an :class:`E2EError`. Each concrete class also subclasses the
+matching builtin (``ValueError`` or ``OSError``) so ``except ValueError`` keeps working. Messages name
+the argument, the bad value and a valid example; the CLIs print them as one line and exit with 2.
+"""
+
+
+class E2EError(Exception):
+    """Base class of every error this package raises on purpose."""
+
+
+class InputError(E2EError, ValueError):
+    """A bad argument: wrong shape, NaN, out of range, unknown name."""
+
+
+class ProgramError(InputError):
+    """A sample program that does not parse or names something unknown."""
+
+
+class FilterFileError(E2EError, OSError):
+    """A filter file that is missing, corrupt, tampered with or of the wrong shape."""
+
+
+class ImageError(E2EError, OSError):
+    """An image that cannot be read or written."""
+
+
+def check_count(name, value, minimum=1, example=1024):
+    """Return ``value`` as int, or raise InputError unless it is an integer >= ``minimum``."""
+    try:
+        ok = int(value) == value and int(value) >= minimum
+    except (TypeError, ValueError, OverflowError):
+        ok = False
+    if not ok:
+        raise InputError(f"{name} must be an integer >= {minimum}, got {value!r} (e.g. {name}={example})")
+    return int(value)
