@@ -10,7 +10,9 @@ axis for gridded patterns), iteration ``l`` computes, over the neighbours ``j`` 
 
 Basis families: ``"rbf"`` (reference): Gaussians ``exp(-|u - μ_k|² / 2s²)`` with means ``μ_k`` on a
 Hammersley set in ``[-1, 1]^D`` and a shared width ``s``; ``"radial"``: hat functions over ``|u|``
-(a piecewise-linear table over distance, isotropic by construction).
+(a piecewise-linear table over distance, isotropic by construction), which — like the 2019 code —
+moves along unit directions: ``d_ij`` is replaced by ``r_ij d_ij / |d_ij|``, so even coincident
+points repel.
 
 Denominator guard: the seed writes ``|1 + Σ_j k|``, which vanishes when the kernel sums to -1 and
 then diverges. We use ``1 + Σ_j |k|`` (≥ 1): every step is shorter than the radius ``r``, and
@@ -18,8 +20,8 @@ then diverges. We use ``1 + Σ_j |k|`` (≥ 1): every step is shorter than the r
 
 Evaluation: for ``D <= 3`` the RBF kernel is tabulated on a regular grid over ``[-1, 1]^D`` (the
 table is ``Φ @ w_l``, so it stays differentiable in the weights) and read with multilinear
-interpolation; this makes the cost per neighbour pair independent of ``m``. The relative error
-against the direct sum is below 1e-3 (see the tests). ``D > 3`` evaluates the sum directly.
+interpolation; this makes the cost per neighbour pair independent of ``m``. The error against
+the direct sum is below 2e-3 of the kernel's peak in 1D/2D and 1e-2 in 3D (see the tests). ``D > 3`` evaluates the sum directly.
 
 Gridded patterns: dimensions in ``fixed`` enter ``u`` but are never moved (e.g. pixel centres of a
 dither mask). Adaptive density: pass ``density`` (a function of positions) and the local spacing
@@ -60,9 +62,11 @@ class Filter(nn.Module):
     kernel : {"rbf", "radial"}
     fixed : sequence of int
         Gridded dimensions: they enter the kernel but are never updated.
+    init : str
+        The initialisation the filter was trained on (what :func:`sample` feeds it).
     """
 
-    def __init__(self, dim, iterations=12, rbfs=20, reach=3.0, width=0.35, kernel="rbf", fixed=()):
+    def __init__(self, dim, iterations=12, rbfs=20, reach=3.0, width=0.35, kernel="rbf", fixed=(), init="jitter"):
         super().__init__()
         if kernel not in KERNELS:
             raise InputError(f"kernel must be one of {KERNELS}, got {kernel!r} (e.g. kernel='rbf')")
@@ -72,7 +76,7 @@ class Filter(nn.Module):
         fixed = tuple(sorted({int(f) for f in fixed}))
         if any(f < 0 or f >= dim for f in fixed) or len(fixed) >= dim:
             raise InputError(f"fixed dims must be distinct axes in 0..{dim - 1} leaving one free, got {fixed}")
-        self.dim, self.kernel, self.width, self.fixed = int(dim), kernel, float(width), fixed
+        self.dim, self.kernel, self.width, self.fixed, self.init = int(dim), kernel, float(width), fixed, str(init)
         self.reach = reach
         self.weights = nn.Parameter(torch.zeros(iterations, rbfs, dtype=torch.float64))
         means = 2.0 * hammersley(rbfs, dim) - 1.0 if kernel == "rbf" else np.zeros((rbfs, dim))
@@ -93,7 +97,8 @@ class Filter(nn.Module):
     def config(self):
         """Hyper-parameters as plain values (what a filter file stores besides the weights)."""
         return dict(dim=self.dim, iterations=self.iterations, rbfs=self.weights.shape[1],
-                    reach=self.reach.tolist(), width=self.width, kernel=self.kernel, fixed=list(self.fixed))
+                    reach=self.reach.tolist(), width=self.width, kernel=self.kernel, fixed=list(self.fixed),
+                    init=self.init)
 
     def _basis(self, u):
         """Basis functions ``φ_k(u)`` for ``u`` ``(E, D)``; returns ``(E, m)`` (no window)."""
@@ -119,7 +124,7 @@ class Filter(nn.Module):
         table = table.permute(*reversed(range(dim)))  # grid_sample reads the last axis as u_0
         if dim == 1:
             table, u = table[None], torch.cat([u, torch.zeros_like(u)], -1)
-        grid = u.reshape((1,) * dim + (-1, max(dim, 2)))
+        grid = u.reshape((1,) * max(dim, 2) + (-1, max(dim, 2)))
         out = F.grid_sample(table[None, None], grid, mode="bilinear", padding_mode="zeros", align_corners=True)
         return out.reshape(-1)
 
@@ -170,7 +175,10 @@ class Filter(nn.Module):
             I, J, inv_r = self._edges(x, level, spacing, density)
             flat = x.reshape(-1, dim)
             d = torus_offset(flat[I], flat[J])  # (E, D)
-            k = self.kernel_values(d * inv_r, level)
+            u = d * inv_r
+            k = self.kernel_values(u, level)
+            if self.kernel == "radial":  # move along unit directions, scaled by the radius
+                d = d / torch.sqrt((u * u).sum(-1, keepdim=True) + 1e-12)
             num = torch.zeros_like(flat).index_add_(0, I, k[:, None] * d)
             den = torch.ones_like(flat[:, 0]).index_add_(0, I, k.abs())
             x = wrap(flat + num / den[:, None] * free).reshape(bsz, n, dim)
@@ -193,4 +201,5 @@ class Filter(nn.Module):
             out = module(torch.as_tensor(wrap(arr), device=device, dtype=dtype), spacing=spacing, density=density)
             self.to(dtype=torch.float64)
         out = wrap(out.cpu().double().numpy())
+        out[..., list(self.fixed)] = wrap(arr)[..., list(self.fixed)]  # exact, not via float32
         return out[0] if single else out

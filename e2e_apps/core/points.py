@@ -7,7 +7,7 @@ from scipy.stats import qmc
 
 from ..errors import InputError, check_count
 
-INITS = ("random", "jitter", "lhs", "sobol", "halton")
+INITS = ("random", "jitter", "stratified", "lhs", "sobol", "halton")
 
 
 def wrap(x):
@@ -42,6 +42,34 @@ def _stratified(n, d, rng):
     return np.concatenate(parts)
 
 
+def _bisected(n, d, rng):
+    """Stratification by random recursive bisection: split each region across its longest side
+    into two parts holding ``k`` and ``n - k`` points (``k/n`` uniform in 0.3–0.7), with areas in
+    the same proportion, until every cell holds one point; then one uniform point per cell.
+    Every region of the hierarchy holds exactly its share of points (low-frequency power as low as
+    jittered sampling), but the cells form no lattice, so no axis or grid frequency is preferred."""
+    lo, hi, count = np.zeros((1, d)), np.ones((1, d)), np.array([n])
+    done_lo, done_hi = [], []
+    while len(count):
+        leaf = count == 1
+        done_lo.append(lo[leaf])
+        done_hi.append(hi[leaf])
+        lo, hi, count = lo[~leaf], hi[~leaf], count[~leaf]
+        if not len(count):
+            break
+        side = hi - lo
+        axis = np.argmax(side + 1e-9 * rng.random(side.shape), axis=1)
+        k = np.clip(np.rint(count * rng.uniform(0.3, 0.7, len(count))), 1, count - 1).astype(np.int64)
+        rows = np.arange(len(count))
+        cut = lo[rows, axis] + side[rows, axis] * k / count
+        lo2, hi1 = lo.copy(), hi.copy()
+        hi1[rows, axis] = cut
+        lo2[rows, axis] = cut
+        lo, hi, count = np.concatenate([lo, lo2]), np.concatenate([hi1, hi]), np.concatenate([k, count - k])
+    lo, hi = np.concatenate(done_lo), np.concatenate(done_hi)
+    return lo + (hi - lo) * rng.random(lo.shape)
+
+
 def initial_points(n, dim, method="random", seed=0, batch=None):
     """Draw starting point sets.
 
@@ -49,8 +77,9 @@ def initial_points(n, dim, method="random", seed=0, batch=None):
     ----------
     n, dim : int
         Point count and dimension.
-    method : {"random", "jitter", "lhs", "sobol", "halton"}
-        ``jitter`` works for any ``n`` (stratified slabs, see :func:`_stratified`); ``sobol`` and
+    method : {"random", "jitter", "stratified", "lhs", "sobol", "halton"}
+        ``jitter`` works for any ``n`` (stratified slabs, see :func:`_stratified`); ``stratified``
+        is jitter without a lattice (random recursive bisection, :func:`_bisected`); ``sobol`` and
         ``halton`` are scrambled (Owen / random permutations) with the given seed.
     batch : int or None
         If given, return ``(batch, n, dim)``, each realisation from its own stream.
@@ -80,6 +109,8 @@ def _one(n, dim, method, rng):
         x = rng.random((n, dim))
     elif method == "jitter":  # rows shuffled and axes permuted: no preferred order or slab axis
         x = _stratified(n, dim, rng)[rng.permutation(n)][:, rng.permutation(dim)]
+    elif method == "stratified":
+        x = _bisected(n, dim, rng)[rng.permutation(n)]
     elif method == "lhs":
         x = qmc.LatinHypercube(d=dim, rng=rng).random(n)
     elif method == "sobol":

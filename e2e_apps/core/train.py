@@ -49,7 +49,7 @@ class TrainConfig:
 
 def make_filter(cfg, fixed=()):
     return Filter(cfg.dim, cfg.iterations, cfg.rbfs, cfg.reach if len(cfg.reach) > 1 else cfg.reach[0],
-                  cfg.width, cfg.kernel, fixed)
+                  cfg.width, cfg.kernel, fixed, cfg.init)
 
 
 def _batch(cfg, step, dtype, device):

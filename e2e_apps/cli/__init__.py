@@ -1,0 +1,1 @@
+"""Thin command-line entry points: parse, call the public function, write output."""

@@ -1,0 +1,141 @@
+"""Filter files (plain ``.npz`` arrays, never pickles) and the registry of shipped filters.
+
+A file holds ``weights`` ``(L, m)`` float64 and ``config``, a JSON string of the hyper-parameters
+(:meth:`Filter.config`). ``filters/manifest.json`` lists every shipped filter with its sha256,
+program, training record and evaluation metrics; loading a shipped filter checks the hash.
+"""
+import hashlib
+import json
+import os
+import tempfile
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ..errors import FilterFileError, InputError
+from .filter import Filter
+
+FORMAT = 1
+
+
+def filters_dir():
+    """Where shipped filters live: ``filters/`` of a source checkout, else the installed copy."""
+    here = Path(__file__).resolve().parents[1]
+    for folder in (here.parent / "filters", here / "filters"):
+        if (folder / "manifest.json").is_file():
+            return folder
+    return here.parent / "filters"
+
+
+def sha256(path):
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def atomic_write(path, write):
+    """Call ``write(tmp_path)`` then rename onto ``path``: readers never see a partial file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def save_filter(filt, path):
+    """Write ``filt`` to ``path`` (``.npz``) atomically; returns its sha256."""
+    config = json.dumps({"format": FORMAT, **filt.config()}, sort_keys=True)
+    weights = filt.weights.detach().cpu().double().numpy()
+
+    def write(tmp):
+        with open(tmp, "wb") as fh:
+            np.savez(fh, weights=weights, config=np.array(config))
+
+    atomic_write(path, write)
+    return sha256(path)
+
+
+def read_filter(path, expected_sha256=None):
+    """Load a filter file, checking its hash when ``expected_sha256`` is given.
+
+    Raises :class:`FilterFileError` for missing, corrupt, pickled, tampered or ill-shaped files."""
+    path = Path(path)
+    if not path.is_file():
+        raise FilterFileError(f"filter file {str(path)!r} does not exist")
+    if expected_sha256 and sha256(path) != expected_sha256:
+        raise FilterFileError(f"filter file {str(path)!r} fails its sha256 check (tampered or corrupt); reinstall it")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: data[k] for k in data.files}
+    except (ValueError, OSError, zipfile.BadZipFile, EOFError) as exc:
+        raise FilterFileError(f"filter file {str(path)!r} is not a plain-array .npz ({type(exc).__name__}: {exc})") from None
+    if set(arrays) != {"weights", "config"}:
+        raise FilterFileError(f"filter file {str(path)!r} must hold arrays 'weights' and 'config', has {sorted(arrays)}")
+    try:
+        config = json.loads(str(arrays["config"]))
+        if config.pop("format") != FORMAT:
+            raise ValueError("unsupported format version")
+        weights = np.asarray(arrays["weights"], dtype=np.float64)
+        rbfs = config.pop("rbfs")
+        filt = Filter(**config, rbfs=rbfs)
+    except (ValueError, TypeError, KeyError, InputError) as exc:
+        raise FilterFileError(f"filter file {str(path)!r} has a bad config ({exc})") from None
+    if weights.shape != tuple(filt.weights.shape) or not np.all(np.isfinite(weights)):
+        raise FilterFileError(f"filter file {str(path)!r}: weights must be finite with shape "
+                              f"{tuple(filt.weights.shape)}, got {weights.shape}")
+    with torch.no_grad():
+        filt.weights.copy_(torch.as_tensor(weights))
+    return filt
+
+
+def manifest(folder=None):
+    """The shipped-filter manifest as a dict ``{"filters": [entry, ...]}`` (empty if none)."""
+    path = Path(folder or filters_dir()) / "manifest.json"
+    if not path.is_file():
+        return {"filters": []}
+    return json.loads(path.read_text())
+
+
+def known_filters():
+    """Ids of the shipped filters."""
+    return [e["id"] for e in manifest()["filters"]]
+
+
+def load_filter(name="blue-d2"):
+    """A shipped filter by id (``"blue-d2"``, ``"step-d2"`` or a full ``…v1`` id), or a ``.npz`` path.
+
+    An unknown id raises :class:`InputError` listing the known ids."""
+    if isinstance(name, Filter):
+        return name
+    name = str(name)
+    for entry in manifest()["filters"]:
+        if name in (entry["id"], entry["id"].rsplit(".v", 1)[0]):
+            return read_filter(filters_dir() / entry["file"], entry["sha256"])
+    if name.endswith(".npz") or Path(name).is_file():
+        return read_filter(name)
+    known = ", ".join(i.rsplit(".v", 1)[0] for i in known_filters()) or "none shipped"
+    raise InputError(f"unknown filter {name!r}; known filters: {known} (or pass a .npz file)")
+
+
+def register_filter(filt, filter_id, entry, folder=None):
+    """Write ``filt`` as ``{folder}/{filter_id}.npz`` and add or replace its manifest entry (for the
+    training scripts in ``scripts/``). ``entry`` holds program, training record, metrics, …"""
+    folder = Path(folder or filters_dir())
+    file = f"{filter_id}.npz"
+    digest = save_filter(filt, folder / file)
+    data = manifest(folder)
+    data["filters"] = [e for e in data["filters"] if e["id"] != filter_id]
+    data["filters"].append({"id": filter_id, "file": file, "sha256": digest, **filt.config(), **entry})
+    data["filters"].sort(key=lambda e: e["id"])
+    text = json.dumps(data, indent=2) + "\n"
+    atomic_write(folder / "manifest.json", lambda tmp: Path(tmp).write_text(text))
+    return folder / file

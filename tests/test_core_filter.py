@@ -1,0 +1,122 @@
+"""The filter: identity at zero weights, domain, determinism, tabulated vs direct kernel, gridded
+dimensions, adaptive radius, neighbour search against brute force."""
+import numpy as np
+import pytest
+import torch
+from hypothesis import given, settings, strategies as st
+
+from e2e_apps.core.filter import Filter
+from e2e_apps.core.neighbours import pairs_adaptive, pairs_within
+from e2e_apps.core.points import INITS, initial_points
+from e2e_apps.errors import InputError
+
+
+def random_filter(dim=2, kernel="rbf", seed=0, scale=0.3, **kw):
+    f = Filter(dim, iterations=3, kernel=kernel, **kw)
+    with torch.no_grad():
+        f.weights.copy_(scale * torch.randn(f.weights.shape, generator=torch.Generator().manual_seed(seed), dtype=torch.float64))
+    return f
+
+
+def test_zero_weights_are_the_identity():
+    x = initial_points(300, 2, "random", seed=1)
+    assert np.allclose(Filter(2).apply(x, dtype=torch.float64), x, atol=1e-12)
+
+
+@pytest.mark.parametrize("kernel", ["rbf", "radial"])
+def test_output_in_domain_and_deterministic(kernel):
+    f = random_filter(kernel=kernel, scale=2.0)
+    x = initial_points(500, 2, "jitter", seed=3)
+    y1, y2 = f.apply(x), f.apply(x)
+    assert y1.shape == x.shape and np.all((y1 >= 0) & (y1 < 1))
+    assert np.array_equal(y1, y2)
+
+
+@pytest.mark.parametrize("dim", [1, 2, 3])
+def test_tabulated_kernel_matches_direct_sum(dim):
+    f = random_filter(dim)
+    u = torch.rand(2000, dim, dtype=torch.float64, generator=torch.Generator().manual_seed(0)) * 2.2 - 1.1
+    direct, table = f.kernel_direct(u, 1), f.kernel_values(u, 1)
+    assert torch.max(torch.abs(direct - table)) <= (2e-3 if dim < 3 else 1e-2) * torch.max(torch.abs(direct))
+
+
+def test_steps_are_bounded_by_the_radius():
+    """The guarded denominator keeps every displacement below reach * h, whatever the weights."""
+    f = Filter(2, iterations=1, reach=2.0)
+    with torch.no_grad():
+        f.weights.fill_(-50.0)
+    x = initial_points(400, 2, "random", seed=2)
+    d = f.apply(x, dtype=torch.float64) - x
+    d -= np.round(d)
+    assert np.max(np.linalg.norm(d, axis=1)) < 2.0 / np.sqrt(400)
+
+
+def test_fixed_dimensions_do_not_move():
+    f = random_filter(3, fixed=(0, 1), scale=1.0)
+    x = initial_points(512, 3, "random", seed=4)
+    y = f.apply(x, spacing=(1 / 16, 1 / 16, 1 / 8))
+    assert np.array_equal(y[:, :2], x[:, :2]) and not np.allclose(y[:, 2], x[:, 2])
+
+
+def test_adaptive_density_runs_and_stays_in_domain():
+    f = random_filter(2)
+    x = initial_points(600, 2, "random", seed=5)
+    y = f.apply(x, density=lambda p: 0.5 + p[..., 0] * 1.0)
+    assert np.all((y >= 0) & (y < 1)) and not np.allclose(x, y)
+
+
+def brute_pairs(x, r, scale=None):
+    s = np.ones(x.shape[1]) if scale is None else np.asarray(scale)
+    d = x[None] - x[:, None]
+    d = (d - np.round(d)) * s
+    close = np.linalg.norm(d, axis=-1) < r
+    np.fill_diagonal(close, False)
+    return set(zip(*np.nonzero(close)))
+
+
+@settings(max_examples=20, deadline=None)
+@given(n=st.integers(2, 80), dim=st.integers(1, 3), r=st.floats(0.05, 0.45), seed=st.integers(0, 1000))
+def test_pairs_match_brute_force(n, dim, r, seed):
+    x = np.random.default_rng(seed).random((n, dim))
+    I, J = pairs_within(x, r)
+    assert set(zip(I.tolist(), J.tolist())) == brute_pairs(x, r)
+
+
+def test_adaptive_pairs_cover_the_symmetric_radius():
+    rng = np.random.default_rng(0)
+    x, radii = rng.random((200, 2)), rng.uniform(0.02, 0.15, 200)
+    I, J = pairs_adaptive(x, radii)
+    found = set(zip(I.tolist(), J.tolist()))
+    d = x[None] - x[:, None]
+    dist = np.linalg.norm(d - np.round(d), axis=-1)
+    need = (dist < 0.5 * (radii[:, None] + radii[None])) & ~np.eye(200, dtype=bool)
+    assert set(zip(*np.nonzero(need))) <= found
+
+
+@pytest.mark.parametrize("method", INITS)
+def test_initialisations(method):
+    x = initial_points(777, 3, method, seed=9)
+    assert x.shape == (777, 3) and np.all((x >= 0) & (x < 1))
+    assert np.array_equal(x, initial_points(777, 3, method, seed=9))
+    assert not np.array_equal(x, initial_points(777, 3, method, seed=10))
+
+
+def test_stratified_inits_have_one_point_per_cell():
+    x = initial_points(1024, 2, "jitter", seed=0)
+    cells = np.floor(x * 32).astype(int)
+    assert len({tuple(c) for c in cells}) == 1024
+
+
+@pytest.mark.parametrize("bad", [dict(n=0), dict(n=-5), dict(n=2.5), dict(dim=0), dict(method="gauss")])
+def test_bad_init_arguments(bad):
+    args = dict(n=10, dim=2, method="random") | bad
+    with pytest.raises(InputError):
+        initial_points(**args)
+
+
+def test_bad_points_are_rejected():
+    f = Filter(2)
+    with pytest.raises(InputError, match="NaN"):
+        f.apply(np.array([[0.1, np.nan], [0.2, 0.3]]))
+    with pytest.raises(InputError, match="shape"):
+        f.apply(np.zeros((10, 3)))
