@@ -19,6 +19,7 @@ Examples
 >>> bool(abs(P.mean() - 1) < 0.1)
 True
 """
+import hashlib
 import json
 import math
 import os
@@ -100,10 +101,17 @@ def _auto_fmax(n, dim, fmax):
     return fmax
 
 
+_POWER_CACHE = {}  # (shape, fmax, digest) -> mean power; the last few, so report/plots reuse them
+
+
 def _mean_power(arr, fmax):
     """Batch-averaged periodogram ``(M,)`` at :func:`losses.frequencies` ``(dim, fmax)``,
-    computed in chunks of realisations that fit :data:`MEMORY_BUDGET`."""
+    computed in chunks of realisations that fit :data:`MEMORY_BUDGET`. The last few results are
+    cached by content, so :func:`report` and :func:`plot_sheet` compute each spectrum once."""
     r, n, dim = arr.shape
+    key = (arr.shape, int(fmax), hashlib.sha1(np.ascontiguousarray(arr).view(np.uint8)).hexdigest())
+    if key in _POWER_CACHE:
+        return _POWER_CACHE[key].copy()
     per = _power_bytes(n, dim, fmax)
     if per > MEMORY_BUDGET:
         best = _auto_fmax(n, dim, fmax)
@@ -115,12 +123,11 @@ def _mean_power(arr, fmax):
         for s in range(0, r, chunk):
             x = torch.as_tensor(arr[s:s + chunk], dtype=torch.float64)
             total = total + losses.power(x, fmax).sum(0)
-    return (total / r).numpy()
-
-
-def _shells(dim, fmax):
-    K, shell = losses.frequencies(dim, fmax)
-    return K, shell
+    P = (total / r).numpy()
+    while len(_POWER_CACHE) >= 4:
+        _POWER_CACHE.pop(next(iter(_POWER_CACHE)))
+    _POWER_CACHE[key] = P
+    return P.copy()
 
 
 # ----------------------------------------------------------------------------- spectra
@@ -174,7 +181,7 @@ def spectrum_2d(points, fmax=None):
     fmax = _check_fmax(fmax, n, dim)
     full = int(math.ceil(fmax * math.sqrt(2.0))) + 1  # every k of the square lies in a shell <= full
     P = _mean_power(arr, full)
-    K, _ = _shells(2, full)
+    K, _ = losses.frequencies(2, full)
     keep = (np.abs(K[:, 0]) <= fmax) & (np.abs(K[:, 1]) <= fmax)
     kx, ky, p = K[keep, 0], K[keep, 1], P[keep]
     image = np.zeros((2 * fmax + 1, 2 * fmax + 1))
@@ -219,7 +226,7 @@ def anisotropy_db(points, fmax=None, band=(0.5, 2.0)):
     if not (0 <= lo < hi):
         raise InputError(f"band must satisfy 0 <= low < high, got {band!r} (e.g. band=(0.5, 2.0))")
     P = _mean_power(arr, fmax)
-    _, shell = _shells(dim, fmax)
+    _, shell = losses.frequencies(dim, fmax)
     counts = np.bincount(shell, minlength=fmax + 1)[1:].astype(np.float64)
     mean = np.bincount(shell, weights=P, minlength=fmax + 1)[1:] / np.maximum(counts, 1)
     msq = np.bincount(shell, weights=P * P, minlength=fmax + 1)[1:] / np.maximum(counts, 1)
@@ -366,7 +373,7 @@ class IntegrandFamily:
 
     ``gaussian``: ``f(x) = Π_d g(x_d - c_d)`` with centre ``c`` uniform in ``[0, 1)^D`` and width
     ``σ`` log-uniform in :data:`GAUSSIAN_WIDTHS` (0.05–0.25). ``periodic=True``: ``g`` is the
-    wrapped Gaussian ``Σ_m exp(-(t + m)² / 2σ²)`` (images ``|m| <= 3``, truncation error < 1e-30),
+    wrapped Gaussian ``Σ_m exp(-(t + m)² / 2σ²)`` (images ``|m| <= 2``, truncation error < 1e-21),
     a smooth function on the torus with integral ``(σ sqrt(2π))^D``. ``periodic=False``: the plain
     Gaussian on the unit cube, integral ``Π_d σ sqrt(π/2) (erf((1 - c_d)/(σ√2)) + erf(c_d/(σ√2)))``.
 
@@ -380,6 +387,9 @@ class IntegrandFamily:
     Attributes
     ----------
     integrals : ndarray ``(count,)``
+        ``∫ f`` over the unit cube (torus).
+    second_moments : ndarray ``(count,)``
+        ``∫ f²``, also in closed form, so ``white_noise_mse(n)`` is exact.
     """
 
     def __init__(self, kind, dim, count=256, seed=0, periodic=True):
@@ -396,17 +406,26 @@ class IntegrandFamily:
             s = self.sigma[:, None]
             if self.periodic:
                 self.integrals = (self.sigma * math.sqrt(2 * math.pi)) ** dim
+                # ∫ over the torus of the wrapped Gaussian squared, per axis: Σ_m σ√π exp(-m²/4σ²)
+                m = np.arange(-6, 7)[None, :]
+                self.second_moments = (s[:, 0] * math.sqrt(math.pi) * np.exp(-m.T**2 / (4 * s[:, 0] ** 2)).sum(0)) ** dim
             else:
                 from scipy.special import erf
 
                 c = self.centre
                 per_axis = s * math.sqrt(math.pi / 2) * (erf((1 - c) / (s * math.sqrt(2))) + erf(c / (s * math.sqrt(2))))
                 self.integrals = per_axis.prod(1)
+                self.second_moments = (s * math.sqrt(math.pi) / 2 * (erf((1 - c) / s) + erf(c / s))).prod(1)
         else:
             self.normal = _random_normals(rng, self.count, dim)
             self.point = rng.random((self.count, dim))
             self.offset = (self.normal * self.point).sum(1)  # f(x) = 1[n·x >= t]
             self.integrals = np.array([_halfspace_volume(a, t) for a, t in zip(self.normal, self.offset)])
+            self.second_moments = self.integrals.copy()  # f² = f for an indicator
+
+    def white_noise_mse(self, n):
+        """Expected MSE of ``n`` independent uniform samples: ``mean(∫f² - (∫f)²) / n``."""
+        return float(np.mean(self.second_moments - self.integrals**2) / n)
 
     def __call__(self, x, chunk=None):
         """Values ``(count, N)`` at points ``x`` ``(N, D)``."""
@@ -426,7 +445,7 @@ class IntegrandFamily:
             return np.exp((t * t).sum(-1) * inv[..., 0])
         t = t - np.round(t)  # in [-1/2, 1/2]
         g = np.zeros_like(t)
-        for m in range(-3, 4):
+        for m in range(-2, 3):  # |m| = 3 would add < exp(-50) for σ <= 0.25
             g += np.exp((t + m) ** 2 * inv)
         return g.prod(-1)
 
@@ -486,7 +505,7 @@ def integration_error(points, integrand="gaussian", count=256, seed=0, periodic=
 
     ``MSE = mean over integrands (and realisations) of (mean_i f(x_i) - ∫f)²``; see
     :class:`IntegrandFamily` for the integrands and their exact integrals. White noise gives
-    ``Var(f) / N`` on average.
+    ``mean Var(f) / N`` on average (:meth:`IntegrandFamily.white_noise_mse`).
 
     Parameters
     ----------
@@ -512,7 +531,7 @@ def integration_error(points, integrand="gaussian", count=256, seed=0, periodic=
 
 # ----------------------------------------------------------------------------- summary and plots
 
-def report(points, seed=0):
+def report(points, seed=0, integrands=None):
     """All scalar metrics of a pattern as a JSON-serialisable dict.
 
     Keys: ``n``, ``dim``, ``realisations``, ``fmax``; ``P1``, ``P2`` (radial spectrum at
@@ -520,8 +539,10 @@ def report(points, seed=0):
     ``rho_avg``; ``anisotropy_db`` (mean over 0.5–2 ``N^(1/D)``); ``effective_nyquist``;
     ``l2_star_discrepancy`` (None above :data:`L2_STAR_MAX_POINTS` points); ``mse_gaussian``,
     ``mse_heaviside`` (:func:`integration_error` with ``seed``) and the same divided by the
-    expected white-noise MSE (``*_vs_white``; below 1 is better than random). Spectral metrics use
-    ``fmax = 2 N^(1/D)``, lowered if needed so one periodogram fits :data:`MEMORY_BUDGET`.
+    exact expected white-noise MSE (``*_vs_white``, :meth:`IntegrandFamily.white_noise_mse`;
+    below 1 is better than random), over ``integrands`` random integrands (default 256, 64 above
+    65 536 points; recorded as ``integrands``). Spectral metrics use ``fmax = 2 N^(1/D)``,
+    lowered if needed so one periodogram fits :data:`MEMORY_BUDGET` (recorded as ``fmax``).
     """
     arr, _ = _check_points(points)
     r, n, dim = arr.shape
@@ -541,24 +562,15 @@ def report(points, seed=0):
         out["anisotropy_db"] = None
     out["effective_nyquist"] = effective_nyquist(arr, fmax=fmax)
     out["l2_star_discrepancy"] = l2_star_discrepancy(arr) if n <= L2_STAR_MAX_POINTS else None
+    count = check_count("integrands", integrands, example=256) if integrands is not None else (256 if n <= 65536 else 64)
+    out["integrands"] = count
     for kind in ("gaussian", "heaviside"):
-        family = IntegrandFamily(kind, dim, 256, seed, True)
+        family = IntegrandFamily(kind, dim, count, seed, True)
         mse = float(np.mean([((family(a).mean(1) - family.integrals) ** 2).mean() for a in arr]))
-        white = _white_mse(family, n, seed)
+        white = family.white_noise_mse(n)
         out[f"mse_{kind}"] = mse
         out[f"mse_{kind}_vs_white"] = mse / white if white > 0 else None
     return out
-
-
-def _white_mse(family, n, seed, probe=16384):
-    """Expected white-noise MSE ``mean Var(f) / N`` of ``family`` (variance estimated on a fixed
-    Sobol probe set of ``probe`` points; integrals are exact)."""
-    from scipy.stats import qmc
-
-    x = qmc.Sobol(family.dim, scramble=True, rng=np.random.default_rng([seed, 7])).random(probe)
-    vals = family(x)
-    second = (vals**2).mean(1)
-    return float(np.mean(np.maximum(second - family.integrals**2, 0.0)) / n)
 
 
 def plot_sheet(points, path, title=None, seed=0):
@@ -670,11 +682,13 @@ def plot_sheet(points, path, title=None, seed=0):
     ax.set_title("pair correlation" + (f"  (ρ_min {rho[0]:.2f}, ρ_avg {rho[1]:.2f})" if rho else ""))
 
     fig.tight_layout()
-    _atomic_savefig(fig, path)
+    save_figure(fig, path)
     return path
 
 
-def _atomic_savefig(fig, path):
+def save_figure(fig, path):
+    """Save a matplotlib figure as PNG atomically (temporary file in the same folder, then
+    ``os.replace``); creates the folder. Returns the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".png")
@@ -685,6 +699,7 @@ def _atomic_savefig(fig, path):
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+    return path
 
 
 def write_json(data, path):

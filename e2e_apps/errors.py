@@ -22,6 +22,10 @@ class FilterFileError(E2EError, OSError):
     """A filter file that is missing, corrupt, tampered with or of the wrong shape."""
 
 
+class PointsFileError(E2EError, OSError):
+    """A points file that is missing, unreadable or not a valid array file."""
+
+
 class ImageError(E2EError, OSError):
     """An image that cannot be read or written."""
 

@@ -32,9 +32,9 @@ def test_output_in_domain_and_deterministic(kernel):
     assert np.array_equal(y1, y2)
 
 
-@pytest.mark.parametrize("dim", [1, 2, 3])
-def test_tabulated_kernel_matches_direct_sum(dim):
-    f = random_filter(dim)
+@pytest.mark.parametrize("dim, kernel", [(1, "rbf"), (2, "rbf"), (3, "rbf"), (2, "radial"), (4, "radial")])
+def test_tabulated_kernel_matches_direct_sum(dim, kernel):
+    f = random_filter(dim, kernel)
     u = torch.rand(2000, dim, dtype=torch.float64, generator=torch.Generator().manual_seed(0)) * 2.2 - 1.1
     direct, table = f.kernel_direct(u, 1), f.kernel_values(u, 1)
     assert torch.max(torch.abs(direct - table)) <= (2e-3 if dim < 3 else 1e-2) * torch.max(torch.abs(direct))

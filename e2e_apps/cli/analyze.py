@@ -62,6 +62,12 @@ def main(argv):
     if args.json:
         analysis.write_json(metrics, args.json)
     if not args.quiet:
+        from ..core.losses import default_fmax
+
+        full = default_fmax(points.shape[1], points.shape[2])
+        if metrics["fmax"] < full:
+            print(f"note: N = {points.shape[1]} is large: spectra computed up to f = {metrics['fmax']} "
+                  f"(of {full}) to fit memory", file=sys.stderr)
         print(json.dumps(metrics, indent=2))
         print(f"wrote {args.output}" + (f" and {args.json}" if args.json else ""), file=sys.stderr)
 

@@ -13,3 +13,7 @@ def main(argv):
     write_points(args.output, points)
     if not args.quiet:
         print(f"wrote {len(points)} points ({points.shape[1]}D, filter {args.filter}) to {args.output}")
+
+
+if __name__ == "__main__":
+    main()

@@ -43,3 +43,7 @@ def main(argv):
     if not args.quiet:
         print(json.dumps(report, indent=2))
         print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()

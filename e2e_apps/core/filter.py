@@ -44,6 +44,14 @@ def _window(rho2):
     return torch.clamp(1.0 - rho2, min=0.0) ** 2
 
 
+def _spatial_order(points, cells=64):
+    """Permutation ``(B, N)`` sorting each set by a coarse grid cell (row-major over the first two
+    axes), which keeps neighbours close in memory."""
+    c = np.floor(np.clip(points[..., :2], 0, 1 - 1e-12) * cells).astype(np.int64)
+    key = c[..., 0] * cells + (c[..., 1] if points.shape[-1] > 1 else 0)
+    return np.argsort(key, axis=-1, kind="stable")
+
+
 class Filter(nn.Module):
     """A trainable point-pattern filter.
 
@@ -117,6 +125,14 @@ class Filter(nn.Module):
 
     def kernel_values(self, u, level):
         """``k_l(u)`` for kernel coordinates ``u`` ``(E, D)`` → ``(E,)`` (tabulated where available)."""
+        if self.kernel == "radial":  # hat functions = linear interpolation in the weight table
+            m = self.weights.shape[1]
+            rho2 = (u * u).sum(-1)
+            pos = torch.sqrt(rho2 + 1e-18).clamp(max=1.0) * (m - 1)
+            lo = pos.floor().clamp(max=m - 2)
+            t, lo = pos - lo, lo.long()
+            w = self.weights[level].to(u.dtype)
+            return _window(rho2) * (w[lo] * (1.0 - t) + w[lo + 1] * t)
         if not hasattr(self, "table_basis"):
             return self.kernel_direct(u, level)
         dim, size = self.dim, TABLE_SIZE[self.dim]
@@ -196,10 +212,13 @@ class Filter(nn.Module):
             raise InputError(f"points must have shape (N, {self.dim}), got {np.shape(points)}")
         if not np.all(np.isfinite(arr)):
             raise InputError("points contain NaN or Inf; pass finite coordinates in [0, 1)")
+        order = _spatial_order(arr)  # neighbours close in memory: faster search and gathers
+        sorted_pts = np.take_along_axis(wrap(arr), order[..., None], axis=1)
         with torch.no_grad():
             module = self.to(device=device, dtype=dtype)
-            out = module(torch.as_tensor(wrap(arr), device=device, dtype=dtype), spacing=spacing, density=density)
+            out = module(torch.as_tensor(sorted_pts, device=device, dtype=dtype), spacing=spacing, density=density)
             self.to(dtype=torch.float64)
         out = wrap(out.cpu().double().numpy())
+        np.put_along_axis(out, order[..., None], out.copy(), axis=1)  # back to the input order
         out[..., list(self.fixed)] = wrap(arr)[..., list(self.fixed)]  # exact, not via float32
         return out[0] if single else out

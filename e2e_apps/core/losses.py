@@ -142,26 +142,36 @@ def pair_correlation(x, rmax=2.5, bins=128, sigma=None):
     """Pair-correlation function by a Gaussian kernel density estimate of pair distances.
 
     Radii are in units of the mean spacing ``h = N^(-1/D)``. Each pair is weighted by the inverse
-    sphere area at its own distance and its kernel is reflected at ``r = 0``, so white noise gives
-    ``g = 1`` at every radius. Returns ``(r, g)``: ``r`` numpy ``(bins,)`` in ``(0, rmax)``, ``g``
-    tensor ``(bins,)``, batch-averaged."""
+    sphere area at its own distance, binned linearly onto the bin centres (O(pairs), differentiable)
+    and smoothed with a Gaussian of width ``sigma`` (default two bins) reflected at ``r = 0``, so
+    white noise gives ``g = 1`` at every radius. Returns ``(r, g)``: ``r`` numpy ``(bins,)`` in
+    ``(0, rmax)``, ``g`` tensor ``(bins,)``, batch-averaged."""
     from .neighbours import pairs_within
 
     bsz, n, dim = x.shape
     h = n ** (-1.0 / dim)
-    sigma = sigma or 2.0 * rmax / bins
-    r = (np.arange(bins) + 0.5) * rmax / bins
-    rt = torch.as_tensor(r, dtype=x.dtype, device=x.device)
+    step = rmax / bins
+    sigma = sigma or 2.0 * step
+    r = (np.arange(bins) + 0.5) * step
+    guard = int(math.ceil(4 * sigma / step)) + 2  # bins beyond rmax that still smooth into it
+    centres = (np.arange(-1, bins + guard) + 0.5) * step  # one guard bin below r = 0
+    gauss = lambda d: np.exp(-0.5 * (d / sigma) ** 2) / (sigma * math.sqrt(2 * math.pi))
+    smooth = torch.as_tensor(step * (gauss(r[None] - centres[:, None]) + gauss(r[None] + centres[:, None])),
+                             dtype=x.dtype, device=x.device)  # (bins + guard + 1, bins)
     area = dim * math.pi ** (dim / 2) / math.gamma(dim / 2 + 1)  # unit-sphere surface
     g = 0.0
     for b in range(bsz):
         I, J = pairs_within(x[b].detach().cpu().numpy(), (rmax + 4 * sigma) * h)
         I, J = torch.as_tensor(I, device=x.device), torch.as_tensor(J, device=x.device)
         d = x[b, J] - x[b, I]
-        dist = torch.sqrt(((d - torch.round(d)) ** 2).sum(-1) + 1e-20)[:, None] / h
-        kde = torch.exp(-0.5 * ((rt - dist) / sigma) ** 2) + torch.exp(-0.5 * ((rt + dist) / sigma) ** 2)
-        weight = 1.0 / (sigma * math.sqrt(2 * math.pi) * area * dist ** (dim - 1))
-        g = g + (kde * weight).sum(0) / (n * (n - 1) * h**dim)
+        dist = torch.sqrt(((d - torch.round(d)) ** 2).sum(-1) + 1e-20) / h
+        weight = 1.0 / (area * dist ** (dim - 1) * step)
+        pos = dist / step + 0.5  # position on the centres, counted from the guard bin below 0
+        lo = pos.floor()
+        t, lo = pos - lo, lo.long()
+        hist = torch.zeros(len(centres) + 1, dtype=x.dtype, device=x.device)
+        hist = hist.index_add(0, lo, weight * (1 - t)).index_add(0, lo + 1, weight * t)[: len(centres)]
+        g = g + hist @ smooth / (n * (n - 1) * h**dim)
     return r, g / bsz
 
 

@@ -33,7 +33,7 @@ class TrainConfig:
     lr: float = 3e-3
     lr_final: float = 3e-4
     seed: int = 0
-    dtype: str = "float32"
+    dtype: str = "float64"  # float32 training is not bitwise reproducible across runs with threads
 
     def check(self):
         check_count("dim", self.dim, example=2)
@@ -95,7 +95,6 @@ def train(program, *, checkpoint=None, device="cpu", progress=True, log=None, **
     if cfg.dim <= loss_fn.max_axis:
         raise InputError(f"program {cfg.program!r} names axis {loss_fn.max_axis} but dim={cfg.dim}")
     dtype = getattr(torch, cfg.dtype)
-    torch.manual_seed(cfg.seed)
     filt = make_filter(cfg, loss_fn.fixed).to(device=device, dtype=dtype)
     opt = torch.optim.Adam(filt.parameters(), lr=cfg.lr)
     gamma = (cfg.lr_final / cfg.lr) ** (1.0 / max(1, cfg.steps))

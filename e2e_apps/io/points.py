@@ -25,14 +25,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import E2EError, InputError
+from ..errors import InputError, PointsFileError
 
 FORMATS = (".npy", ".txt", ".csv")
 _SPLIT = re.compile(r"[,\s;]+")
-
-
-class PointsFileError(E2EError, OSError):
-    """A points file that is missing, unreadable or not a valid array file."""
 
 
 def _format(path, what):

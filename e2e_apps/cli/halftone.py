@@ -1,0 +1,358 @@
+"""``e2e-halftone`` (halftone images) and ``e2e-mask`` (write a dither mask).
+
+e2e-halftone IN... [-o OUT|DIR] [--levels K] [--mask NAME|FILE] [--method ordered|floyd-steinberg]
+             [--linear/--no-linear] [--size N] [--seed S] [--export-mask PATH] [--max-pixels N]
+             [--force] [-q]
+
+Inputs are image files or folders (a folder contributes its images, sorted, not recursing and
+skipping earlier ``*_halftone.*`` outputs). Output naming and replacement:
+
+- without ``-o``: ``IN_halftone.png`` beside each input (PNG whatever the input format: a halftone
+  must be stored losslessly);
+- ``-o FILE`` (one input only): that file; the extension picks the format (.png, .tif, .exr, .jpg);
+- ``-o DIR`` (an existing folder, a path ending in ``/``, or whenever there are several inputs or a
+  folder input): ``DIR/IN_halftone.png``; the folder is created if its parent exists.
+- An input is never overwritten (refused even with ``--force``); an existing output is refused
+  unless ``--force``; two inputs that would map to the same output are refused.
+- All-or-nothing: every output goes to a temporary file first and is renamed into place only after
+  every input succeeded; on any error nothing is written and the exit code is 2.
+
+Colour handling (``--linear``, the default): 8/16-bit inputs are taken as sRGB, EXR/float inputs as
+linear light (see :mod:`e2e_apps.io.images`); the dither preserves linear light; the output holds K
+codes uniformly spaced in sRGB (tagged sRGB), or their linear values in an EXR. ``--no-linear``:
+the stored numbers are dithered as if they were linear intensities and written as is.
+
+e2e-mask WIDTH [HEIGHT] -o mask.png|.tif|.exr|.npy|.xml [--method ...] [--seed S] [--sigma S]
+         [--name NAME] [--force] [-q]
+"""
+import argparse
+import os
+import sys
+import time
+
+import numpy as np
+
+from ..errors import InputError
+from ..halftone.dither import floyd_steinberg, halftone
+from ..halftone.export import EXPORT_EXTENSIONS, export_mask
+from ..halftone.masks import DEFAULT_MASK_SIZE, load_mask, mask_names, parse_size, void_and_cluster
+from ..io.images import (DEFAULT_MAX_PIXELS, READ_EXTENSIONS, WRITE_FORMATS, BatchWriter, check_output_path,
+                         linear_to_srgb, read_header, read_image, srgb_to_linear, to_linear)
+from .common import add_common, device, entry, parser
+
+SUFFIX = "_halftone"
+METHODS = ("ordered", "floyd-steinberg")
+
+
+class _Formatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Show defaults, except the unset ones (None/False), whose help text says what happens."""
+
+    def _get_help_string(self, action):
+        if action.default is None or action.default is False:
+            return action.help
+        return super()._get_help_string(action)
+
+
+def _int(text):
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    return v
+
+
+def _build_halftone_parser():
+    p = parser("e2e-halftone", "Halftone images with a blue-noise dither mask (or Bayer, white noise, "
+                               "void-and-cluster, a mask file, or Floyd-Steinberg).")
+    p.formatter_class = _Formatter
+    p.add_argument("inputs", nargs="*", metavar="IN", help="image files or folders of images")
+    p.add_argument("-o", "--output", default=None,
+                   help="output file (one input) or folder; default IN_halftone.png beside each input")
+    p.add_argument("--levels", type=_int, default=2, metavar="K", help="output levels per channel")
+    p.add_argument("--mask", default=None, metavar="NAME|FILE",
+                   help=f"dither mask: {'|'.join(mask_names())}|bayerN|a mask file (.png/.exr/.npy); "
+                        f"default learned")
+    p.add_argument("--method", choices=METHODS, default="ordered", help="ordered dithering or error diffusion")
+    p.add_argument("--linear", action=argparse.BooleanOptionalAction, default=True,
+                   help="decode sRGB and dither in linear light (--no-linear: take values as linear)")
+    p.add_argument("--size", type=_int, default=None, metavar="N",
+                   help=f"tile size of a generated mask (default {DEFAULT_MASK_SIZE})")
+    p.add_argument("--export-mask", default=None, metavar="PATH",
+                   help="also write the mask used: .png (16-bit), .tif, .exr, .npy or .xml (ImageMagick)")
+    p.add_argument("--max-pixels", type=_int, default=DEFAULT_MAX_PIXELS, metavar="N",
+                   help="refuse larger images (decompression-bomb guard); 0 = no limit")
+    p.add_argument("--force", action="store_true", help="replace existing output files (never an input)")
+    add_common(p, n=False, filter_default=None, output=False)
+    return p
+
+
+def _expand_inputs(paths):
+    """-> (list of files, whether a folder was given)."""
+    files, folder_given = [], False
+    for raw in paths:
+        if os.path.isdir(raw):
+            folder_given = True
+            found = sorted(
+                os.path.join(raw, n) for n in os.listdir(raw)
+                if os.path.splitext(n)[1].lower() in READ_EXTENSIONS and not n.startswith(".")
+                and not os.path.splitext(n)[0].endswith(SUFFIX) and os.path.isfile(os.path.join(raw, n)))
+            if not found:
+                raise InputError(f"{raw}: folder has no images ({', '.join(READ_EXTENSIONS[:6])}, …)")
+            files.extend(found)
+        else:
+            files.append(raw)
+    unique, seen = [], set()
+    for f in files:
+        key = os.path.realpath(f)
+        if key not in seen:
+            seen.add(key)
+            unique.append(f)
+    return unique, folder_given
+
+
+def _outputs(inputs, output, folder_given):
+    """Map inputs to output paths (see the module docstring)."""
+    def name(src):
+        return os.path.splitext(os.path.basename(src))[0] + SUFFIX + ".png"
+
+    if output is None:
+        return [os.path.join(os.path.dirname(src), name(src)) for src in inputs], None
+    as_dir = os.path.isdir(output) or output.endswith(("/", os.sep)) or len(inputs) > 1 or folder_given
+    if not as_dir:
+        return [output], None
+    folder = output.rstrip("/" + os.sep) or output
+    if os.path.exists(folder) and not os.path.isdir(folder):
+        raise InputError(f"-o {output}: several inputs need an output folder, but this is a file")
+    parent = os.path.dirname(os.path.abspath(folder))
+    if not os.path.isdir(folder) and not os.path.isdir(parent):
+        raise InputError(f"-o {output}: neither the folder nor its parent {parent} exists")
+    return [os.path.join(folder, name(src)) for src in inputs], (None if os.path.isdir(folder) else folder)
+
+
+def _mask_for(args):
+    name = args.mask or "learned"
+    try:
+        m = load_mask(name, size=args.size, seed=args.seed)
+    except NotImplementedError as exc:
+        raise InputError(f"--mask {name}: the learned mask is not available in this build ({exc}); "
+                         f"use --mask void-and-cluster") from None
+    return name, m
+
+
+def _bits_for(out_path, levels, info):
+    ext = os.path.splitext(out_path)[1].lower()
+    if ext == ".exr":
+        return "half" if levels <= 2048 else "float"
+    if ext in (".jpg", ".jpeg"):
+        return 8
+    return 16 if levels > 256 or (info.alpha is not None and info.bits > 8) else 8
+
+
+def _process(src, args, mask):
+    img, info = read_image(src, linear=False, max_pixels=args.max_pixels)
+    alpha = img[..., -1] if info.alpha is not None else None
+    colour = img[..., :-1] if alpha is not None else img
+    notes = list(info.notes)
+    if args.linear and info.transfer != "srgb":
+        lin = to_linear(colour, info.transfer)
+        over = float((lin > 1).mean())
+        if over > 0:
+            notes.append(f"{100 * over:.2f}% of samples above 1 clipped")
+        colour = linear_to_srgb(np.clip(lin, 0, 1))
+    if alpha is not None:
+        colour = colour if colour.ndim == 3 else colour[..., None]
+        work = np.concatenate([colour, alpha[..., None]], axis=-1)
+    else:
+        work = colour
+    if args.method == "floyd-steinberg":
+        codes = floyd_steinberg(work, levels=args.levels, linear=args.linear)
+    else:
+        codes = halftone(work, mask=mask, levels=args.levels, linear=args.linear)
+    return codes, info, notes
+
+
+def _halftone_cli(argv):
+    """e2e-halftone: see the module docstring (``e2e-halftone --help``)."""
+    args = _build_halftone_parser().parse_args(argv)
+    say = (lambda *a: None) if args.quiet else (lambda msg: print(msg, file=sys.stdout))
+    if args.levels < 2 or args.levels > 65536:
+        raise InputError(f"--levels must be in 2..65536, got {args.levels} (e.g. --levels 2)")
+    if args.size is not None:
+        parse_size(args.size, "--size", "--size 128")
+    if args.max_pixels < 0:
+        raise InputError(f"--max-pixels must be >= 0 (0 = no limit), got {args.max_pixels}")
+    if args.seed < 0:
+        raise InputError(f"--seed must be >= 0, got {args.seed}")
+    if args.device != "cpu":
+        device(args.device)
+    if args.method == "floyd-steinberg":
+        for flag, value in (("--mask", args.mask), ("--size", args.size), ("--export-mask", args.export_mask)):
+            if value is not None:
+                raise InputError(f"{flag} applies to --method ordered, not floyd-steinberg")
+    if not args.inputs and args.export_mask is None:
+        raise InputError("give at least one input image (or only --export-mask PATH)")
+    if args.export_mask is not None and os.path.splitext(args.export_mask)[1].lower() not in EXPORT_EXTENSIONS:
+        raise InputError(f"--export-mask {args.export_mask}: use one of {', '.join(EXPORT_EXTENSIONS)}")
+
+    inputs, folder_given = _expand_inputs(args.inputs)
+    if args.output is not None and not args.inputs:
+        raise InputError("-o needs input images")
+    outputs, make_folder = _outputs(inputs, args.output, folder_given) if inputs else ([], None)
+    # cheap checks first: every header (bombs, non-images) and every output path
+    for src in inputs:
+        read_header(src, max_pixels=args.max_pixels)
+    protect = list(inputs)
+    if args.export_mask is not None:
+        if any(os.path.realpath(args.export_mask) == os.path.realpath(o) for o in outputs):
+            raise InputError(f"--export-mask {args.export_mask} is also an image output")
+        check_output_path(args.export_mask, protect=protect, overwrite=args.force,
+                          extensions=(os.path.splitext(args.export_mask)[1].lower(),))
+    seen = {}
+    for src, dst in zip(inputs, outputs):
+        key = os.path.realpath(dst)
+        if key in seen:
+            raise InputError(f"{src} and {seen[key]} would both be written to {dst}; use -o DIR with distinct names")
+        seen[key] = src
+        if os.path.splitext(dst)[1].lower() not in WRITE_FORMATS:
+            raise InputError(f"-o {dst}: use one of {', '.join(sorted(WRITE_FORMATS))}")
+        if make_folder is None:
+            check_output_path(dst, protect=protect, overwrite=args.force)
+    mask_name, mask, mask_time = None, None, 0.0
+    if args.method == "ordered":
+        t0 = time.perf_counter()
+        mask_name, mask = _mask_for(args)
+        mask_time = time.perf_counter() - t0
+    report = []
+    try:
+        _write_all(args, inputs, outputs, protect, mask_name, mask, make_folder, report)
+    except BaseException:
+        if make_folder is not None and os.path.isdir(make_folder) and not os.listdir(make_folder):
+            os.rmdir(make_folder)
+        raise
+    for src, dst, info, notes, dt in report:
+        what = "Floyd-Steinberg" if args.method == "floyd-steinberg" else \
+            f"mask {mask_name} {mask.shape[1]}x{mask.shape[0]}"
+        extra = f"; {'; '.join(notes)}" if notes else ""
+        say(f"{src} -> {dst} ({info.width}x{info.height}, {args.levels} levels, {what}, "
+            f"{'linear light' if args.linear else 'values as linear'}, {dt:.2f}s{extra})")
+    if args.export_mask is not None:
+        say(f"mask {mask_name} {mask.shape[1]}x{mask.shape[0]} -> {args.export_mask} "
+            f"(made in {mask_time:.2f}s)")
+
+
+def _write_all(args, inputs, outputs, protect, mask_name, mask, make_folder, report):
+    """Halftone every input into a temporary file; rename them all only when all succeeded."""
+    with BatchWriter() as bw:
+        for src, dst in zip(inputs, outputs):
+            if make_folder is not None and not os.path.isdir(make_folder):
+                os.mkdir(make_folder)
+            t0 = time.perf_counter()
+            codes, info, notes = _process(src, args, mask)
+            bits = _bits_for(dst, args.levels, info)
+            if args.linear and bits in ("half", "float"):  # float files hold linear light
+                arr = codes.copy()
+                if arr.ndim == 2:
+                    arr = srgb_to_linear(arr)
+                else:
+                    ncol = arr.shape[-1] - 1 if info.alpha is not None else arr.shape[-1]
+                    arr[..., :ncol] = srgb_to_linear(arr[..., :ncol])
+                bw.add(dst, arr, bits, linear=True, protect=protect, overwrite=args.force)
+            else:
+                bw.add(dst, codes, bits, protect=protect, overwrite=args.force,
+                       colorspace="sRGB" if args.linear else None)
+            report.append((src, dst, info, notes, time.perf_counter() - t0))
+        if args.export_mask is not None:
+            export_mask(mask, args.export_mask, protect=protect + list(outputs), overwrite=args.force, batch=bw,
+                        name=_map_name(mask_name, mask.shape))
+
+
+def _map_name(mask_name, shape):
+    short = {"learned": "bn", "void-and-cluster": "vac", "white": "white"}.get(mask_name or "", None)
+    if short is None:
+        if mask_name and mask_name.lower().startswith("bayer"):
+            short = "bayer"
+        else:
+            short = "mask"
+    return f"{short}{shape[1]}x{shape[0]}"
+
+
+# ------------------------------------------------------------------------------------------------
+# e2e-mask
+# ------------------------------------------------------------------------------------------------
+def _build_mask_parser():
+    p = parser("e2e-mask", "Write a tileable dither mask (exact uniform levels) as a 16-bit PNG/TIFF, "
+                           "EXR, .npy or ImageMagick threshold map (.xml).")
+    p.formatter_class = _Formatter
+    p.add_argument("width", type=_int, metavar="WIDTH", help="mask width in pixels")
+    p.add_argument("height", type=_int, nargs="?", default=None, metavar="HEIGHT",
+                   help="mask height (default: WIDTH)")
+    p.add_argument("-o", "--output", required=True, help="mask.png|.tif|.exr|.npy|.xml")
+    p.add_argument("--method", default="learned", metavar="METHOD",
+                   help=f"{'|'.join(mask_names())}|bayerN (N a power of two)")
+    p.add_argument("--sigma", type=float, default=None, help="void-and-cluster Gaussian std (default 1.5)")
+    p.add_argument("--name", default=None, help="ImageMagick map name for .xml (default e.g. vac64x64)")
+    p.add_argument("--force", action="store_true", help="replace an existing output file")
+    add_common(p, n=False, filter_default=None, output=False)
+    return p
+
+
+def _mask_cli(argv):
+    args = _build_mask_parser().parse_args(argv)
+    say = (lambda *a: None) if args.quiet else (lambda msg: print(msg, file=sys.stdout))
+    hw = parse_size((args.height or args.width, args.width), "WIDTH HEIGHT", "e2e-mask 256 -o mask.png")
+    if args.seed < 0:
+        raise InputError(f"--seed must be >= 0, got {args.seed}")
+    method = args.method.strip().lower()
+    is_bayer = method.startswith("bayer") and (method == "bayer" or method[5:].isdigit())
+    if method not in mask_names() + ("vac",) and not is_bayer:
+        raise InputError(f"--method must be one of {', '.join(mask_names())} or bayerN, got {args.method!r}")
+    if args.sigma is not None and method not in ("void-and-cluster", "vac"):
+        raise InputError("--sigma applies to --method void-and-cluster only")
+    if args.name is not None and not args.output.lower().endswith(".xml"):
+        raise InputError("--name applies to .xml (ImageMagick) outputs only")
+    ext = os.path.splitext(args.output)[1].lower()
+    if ext not in EXPORT_EXTENSIONS:
+        raise InputError(f"-o {args.output}: use one of {', '.join(EXPORT_EXTENSIONS)}")
+    check_output_path(args.output, overwrite=args.force, extensions=(ext,))
+    t0 = time.perf_counter()
+    if method in ("void-and-cluster", "vac"):
+        mask = _vac_with_progress(hw, args.seed, 1.5 if args.sigma is None else args.sigma, args.quiet)
+    else:
+        try:
+            mask = load_mask(method, size=hw, seed=args.seed)
+        except NotImplementedError as exc:
+            raise InputError(f"--method {method}: the learned mask is not available in this build ({exc}); "
+                             f"use --method void-and-cluster") from None
+    dt = time.perf_counter() - t0
+    export_mask(mask, args.output, name=args.name or _map_name(method if method != "vac" else "void-and-cluster",
+                                                                 hw), overwrite=args.force)
+    say(f"{method} mask {hw[1]}x{hw[0]} -> {args.output} ({dt:.2f}s)")
+
+
+def _vac_with_progress(hw, seed, sigma, quiet):
+    if quiet or hw[0] * hw[1] < 128 * 128:
+        return void_and_cluster(hw, seed=seed, sigma=sigma)
+    from tqdm import tqdm
+
+    with tqdm(total=100, desc="void-and-cluster", unit="%", file=sys.stderr, leave=False) as bar:
+        last = [0]
+
+        def progress(frac):
+            pct = int(frac * 100)
+            if pct > last[0]:
+                bar.update(pct - last[0])
+                last[0] = pct
+
+        return void_and_cluster(hw, seed=seed, sigma=sigma, progress=progress)
+
+
+# ``entry`` names the program in error messages after the function's module: pin the names (both
+# commands live here, and ``python -m`` would say ``__main__``).
+_halftone_cli.__module__ = "e2e_apps.cli.halftone"
+_mask_cli.__module__ = "e2e_apps.cli.mask"
+main = entry(_halftone_cli)
+mask_main = entry(_mask_cli)
+
+
+if __name__ == "__main__":  # python -m e2e_apps.cli.halftone ...
+    main()

@@ -1,0 +1,23 @@
+"""Halftoning: dither masks and ordered / error-diffusion dithering, numpy in, numpy out.
+
+- :mod:`.masks`: mask sources behind one registry (:func:`load_mask`): ``learned``,
+  ``void-and-cluster``, ``bayer``, ``white`` or a file; :func:`rank_normalise`.
+- :mod:`.dither`: :func:`halftone` (ordered dithering with a tiled mask, K levels, RGB with
+  decorrelated channels, alpha kept) and :func:`floyd_steinberg` (the error-diffusion baseline).
+- :mod:`.export`: :func:`export_mask` to 16-bit PNG/TIFF, EXR, ``.npy`` or an ImageMagick
+  threshold map (``.xml``).
+"""
+from .dither import floyd_steinberg, halftone
+from .export import export_mask, imagemagick_thresholds
+from .masks import (DEFAULT_MASK_SIZE, bayer, bayer_matrix, load_mask, load_mask_file, mask_names,
+                    rank_normalise, void_and_cluster, white_noise)
+
+__all__ = ["halftone", "floyd_steinberg", "dither_mask", "load_mask", "load_mask_file", "mask_names",
+           "rank_normalise", "void_and_cluster", "bayer", "bayer_matrix", "white_noise", "export_mask",
+           "imagemagick_thresholds", "DEFAULT_MASK_SIZE"]
+
+
+def dither_mask(size, seed=0, method="learned"):
+    """A tileable dither mask of ``size`` (int or ``(H, W)``) with values in ``(0, 1)``, exact
+    uniform levels. ``method``: ``learned`` (default), ``void-and-cluster``, ``bayer``, ``white``."""
+    return load_mask(method, size=size, seed=seed)

@@ -1,0 +1,302 @@
+"""Ordered dithering with a tiled mask, and Floyd–Steinberg error diffusion. Numpy in, numpy out.
+
+Conventions shared by :func:`halftone` and :func:`floyd_steinberg`:
+
+- ``image`` is ``(H, W)`` or ``(H, W, C)`` with C = 1 (grey), 2 (grey + alpha), 3 (RGB) or 4 (RGBA);
+  floats in ``[0, 1]`` (values outside are clipped; NaN/Inf are errors), or uint8/uint16 (scaled by
+  the dtype's maximum).
+- The output has the same shape, float32. Colour channels hold the K output *codes*
+  ``j / (K-1)``, ``j = 0..K-1``, uniformly spaced in the image's encoding, i.e. exactly what a
+  K-level (e.g. 1-bit) file or device stores. Alpha is copied unchanged.
+- ``linear=True`` (default): the values are sRGB-encoded, like every 8-bit image; the choice
+  between the two codes around a value is made in *linear light*, so the blurred output emits the
+  same light as the input (dithering in gamma space makes mid-tones too dark/light). With K = 2
+  this is the same as comparing the encoded value with the sRGB-encoded mask.
+- ``linear=False``: the values are linear intensities already; codes are linear too.
+
+Ordered dithering picks, between the codes ``c_j <= v < c_{j+1}`` around a value, the upper one
+where ``frac > mask`` (``frac`` = the value's position between the two, in linear light when
+``linear``), so with a mask of exact uniform levels every tile reproduces each tone to within
+``1/(2N)``. For K = 2 this is ``v > mask``: the set of pixels that are on at grey ``g`` is
+``{mask < g}``, the threshold slice that the mask metrics measure.
+
+Colour (RGB/RGBA): one mask, and channel ``c`` uses it shifted toroidally by
+``c * (round(H/3), round(2W/3))`` (``H, W``: the mask tile). Why offsets rather than independent
+seeds: each channel then has exactly the mask's spectral quality (no seed lottery), it costs one
+mask instead of three (void-and-cluster at 256² takes seconds), and it works for every mask source,
+including Bayer and user files, which have no seed. The three channels sit √2/3 of a tile apart
+from each other on the torus, pairwise, which is as far apart as three translates can be; a
+blue-noise mask's autocorrelation has died out within a few pixels, so the channels' dot patterns
+are as uncorrelated as those of independent masks (|corr| at the sampling-noise level 1/√N, which
+the tests check) and their sum stays blue.
+"""
+import bisect
+
+import numpy as np
+
+from ..errors import InputError
+from ..io.images import linear_to_srgb, srgb_to_linear
+from .masks import load_mask
+
+__all__ = ["halftone", "floyd_steinberg", "channel_offsets", "tile_mask"]
+
+
+def _check_levels(levels):
+    if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or not 2 <= levels <= 65536:
+        raise InputError(f"levels must be an integer in 2..65536, got {levels!r} (e.g. levels=2 for black/white)")
+    return int(levels)
+
+
+def _as_image(image):
+    a = np.asarray(image)
+    if a.dtype == np.bool_:
+        a = a.astype(np.float32)
+    elif np.issubdtype(a.dtype, np.integer):
+        a = a.astype(np.float32) / np.float32(np.iinfo(a.dtype).max)
+    elif np.issubdtype(a.dtype, np.floating):
+        a = a.astype(np.float32, copy=False)
+    else:
+        raise InputError(f"image must be a numeric array, got dtype {a.dtype}")
+    if a.ndim not in (2, 3) or (a.ndim == 3 and a.shape[-1] not in (1, 2, 3, 4)):
+        raise InputError(f"image must have shape (H, W) or (H, W, C) with C in 1..4, got {np.shape(image)}")
+    if a.shape[0] == 0 or a.shape[1] == 0:
+        raise InputError(f"image is empty: shape {np.shape(image)}")
+    lo, hi = float(a.min()), float(a.max())
+    if not (np.isfinite(lo) and np.isfinite(hi)):
+        raise InputError("image has NaN/Inf values; replace them first (e.g. np.nan_to_num)")
+    if lo < 0 or hi > 1:
+        a = np.clip(a, 0, 1)
+    return a
+
+
+def _split_alpha(a, alpha):
+    """-> (colour (H, W, Cc), alpha (H, W) or None)."""
+    if a.ndim == 2:
+        a = a[..., None]
+    c = a.shape[-1]
+    if isinstance(alpha, str):
+        if alpha != "auto":
+            raise InputError(f"alpha must be 'auto', None or a channel index, got {alpha!r}")
+        idx = c - 1 if c in (2, 4) else None
+    elif alpha is None:
+        idx = None
+    elif isinstance(alpha, (int, np.integer)) and not isinstance(alpha, bool) and -c <= alpha < c:
+        idx = int(alpha) % c
+    else:
+        raise InputError(f"alpha must be 'auto', None or a channel index in 0..{c - 1}, got {alpha!r}")
+    if idx is None:
+        return a, None, None
+    colour = np.delete(a, idx, axis=-1) if idx != c - 1 else a[..., :idx]
+    return colour, a[..., idx], idx
+
+
+def _merge(out_colour, alpha, idx, ndim_in):
+    if alpha is not None:
+        out = np.insert(out_colour, idx, alpha, axis=-1) if idx != out_colour.shape[-1] else \
+            np.concatenate([out_colour, alpha[..., None]], axis=-1)
+    else:
+        out = out_colour
+    if ndim_in == 2:
+        out = out[..., 0]
+    return np.ascontiguousarray(out, dtype=np.float32)
+
+
+def channel_offsets(mask_shape, channels):
+    """Toroidal offsets ``(dy, dx)`` of the mask for each colour channel (see the module docstring)."""
+    h, w = mask_shape
+    step = (int(round(h / 3)), int(round(2 * w / 3)))
+    return [((c * step[0]) % h, (c * step[1]) % w) for c in range(channels)]
+
+
+def tile_mask(mask, shape, offset=(0, 0)):
+    """Tile ``mask`` (shifted toroidally by ``offset``) over ``shape`` ``(H, W)``."""
+    m = np.asarray(mask)
+    if offset != (0, 0):
+        m = np.roll(m, offset, axis=(0, 1))
+    h, w = shape
+    reps = (-(-h // m.shape[0]), -(-w // m.shape[1]))
+    return np.tile(m, reps)[:h, :w]
+
+
+def _resolve_mask(mask, size, seed):
+    if mask is None:
+        mask = "learned"
+    if isinstance(mask, np.ndarray):
+        if size is not None:
+            raise InputError("size applies to named masks only, not to a mask array")
+        m = mask
+        if m.ndim != 2 or m.size == 0 or not np.issubdtype(m.dtype, np.number):
+            raise InputError(f"mask must be a non-empty 2-D numeric array, got shape {m.shape} dtype {m.dtype}")
+        m = m.astype(np.float64)
+        if not np.isfinite(m).all() or m.min() < 0 or m.max() > 1:
+            raise InputError("mask values must be finite and in [0, 1]; use rank_normalise(mask)")
+        return m
+    return load_mask(mask, size=size, seed=seed)
+
+
+def _ordered_channel(v, tile, levels, linear):
+    """Dither one channel ``v`` (H, W) float32 with the mask ``tile`` (float64), tiled."""
+    h, w = v.shape
+    s = levels - 1
+    if levels == 2:  # on where v > mask (linear light: compare with the sRGB-encoded mask)
+        thr = linear_to_srgb(tile) if linear else tile
+        return (v > tile_mask(thr.astype(np.float32), (h, w))).astype(np.float32)
+    if not linear:  # upper code where frac = v*s - j exceeds the mask
+        j = np.minimum(np.floor(v * np.float32(s)), np.float32(s - 1))
+        frac = v * np.float32(s) - j
+        q = j + (frac > tile_mask(tile.astype(np.float32), (h, w)))
+        q *= np.float32(1.0 / s)
+        return q
+    # linear light: between codes c_j < c_{j+1} (linear values l_j < l_{j+1}) the upper one wins
+    # where lin(v) > l_j + mask * (l_{j+1} - l_j), i.e. where v > T_j(mask) = enc(l_j + mask (...)):
+    # per-tile thresholds for every interval, gathered per pixel (no transfer curve on the image)
+    lev = srgb_to_linear(np.arange(levels, dtype=np.float64) / s)
+    thr = linear_to_srgb(lev[:-1, None, None] + tile[None] * np.diff(lev)[:, None, None]).astype(np.float32)
+    n = tile.size
+    itype = np.int32 if s * n < 2 ** 31 else np.int64
+    j = (v * np.float32(s)).astype(itype)
+    np.minimum(j, s - 1, out=j)
+    pos = tile_mask(np.arange(n, dtype=itype).reshape(tile.shape), (h, w))
+    idx = j * itype(n)
+    idx += pos
+    q = (j + (v > np.take(thr.ravel(), idx))).astype(np.float32)
+    q *= np.float32(1.0 / s)
+    return q
+
+
+def halftone(image, mask=None, levels=2, linear=True, seed=0, *, size=None, alpha="auto", decorrelate=True):
+    """Ordered dithering of ``image`` with a tiled dither mask.
+
+    Parameters
+    ----------
+    image : ndarray ``(H, W)`` or ``(H, W, C)``
+        See the module docstring (C = 1..4; alpha is copied).
+    mask : None, str, path or ndarray
+        None: the learned mask. A name (``learned``, ``void-and-cluster``, ``bayer``, ``bayerN``,
+        ``white``), a mask file, or a 2-D array with values in ``[0, 1]`` (ideally exact uniform
+        levels, see :func:`~e2e_apps.halftone.masks.rank_normalise`), tiled over the image.
+    levels : int
+        Number of output levels K (2 = black and white).
+    linear : bool
+        True: the input is sRGB-encoded and dithering preserves linear light. False: the input is
+        taken as linear intensities.
+    seed : int
+        Seed of a generated mask.
+    size : int or (H, W), optional
+        Tile size of a generated mask (default 128).
+    alpha : "auto", None or int
+        Which channel is alpha: "auto" = the last one of a 2- or 4-channel image.
+    decorrelate : bool
+        Offset the mask per colour channel (default True); False uses the same mask for all.
+
+    Returns
+    -------
+    float32 ndarray, the shape of ``image``: codes ``j/(K-1)`` (and alpha).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from e2e_apps.halftone import halftone
+    >>> grey = np.full((64, 64), 0.5, np.float32)
+    >>> out = halftone(grey, mask="bayer", linear=False)
+    >>> float(out.mean())
+    0.5
+    """
+    levels = _check_levels(levels)
+    a = _as_image(image)
+    colour, alpha_ch, idx = _split_alpha(a, alpha)
+    m = _resolve_mask(mask, size, seed)
+    h, w = colour.shape[:2]
+    nc = colour.shape[-1]
+    offsets = channel_offsets(m.shape, nc) if decorrelate else [(0, 0)] * nc
+    out = np.empty(colour.shape, np.float32)
+    for c in range(nc):
+        tile = np.roll(m, offsets[c], axis=(0, 1)) if offsets[c] != (0, 0) else m
+        out[..., c] = _ordered_channel(colour[..., c], tile, levels, linear)
+    return _merge(out, alpha_ch, idx, 2 if np.ndim(image) == 2 else 3)
+
+
+def _fs_channel(lin, lev, serpentine):
+    """Floyd–Steinberg on one channel: ``lin`` (H, W) float in the dithering space, ``lev`` the
+    increasing level values there. Returns level indices (H, W) int."""
+    h, w = lin.shape
+    mids = ((lev[1:] + lev[:-1]) / 2).tolist()
+    levl = lev.tolist()
+    rows = lin.tolist()
+    out = np.empty((h, w), dtype=np.int32)
+    e7, e3, e5, e1 = 7 / 16, 3 / 16, 5 / 16, 1 / 16
+    two = len(levl) == 2
+    mid0 = mids[0]
+    lo0, hi0 = levl[0], levl[-1]
+    cur = [0.0] * (w + 2)  # error arriving at the current row, index x + 1
+    for y in range(h):
+        row = rows[y]
+        nxt = [0.0] * (w + 2)
+        res = [0] * w
+        if not serpentine or y % 2 == 0:
+            for x in range(w):
+                v = row[x] + cur[x + 1]
+                if two:
+                    if v >= mid0:
+                        q = 1
+                        e = v - hi0
+                    else:
+                        q = 0
+                        e = v - lo0
+                else:
+                    q = bisect.bisect_right(mids, v)
+                    e = v - levl[q]
+                res[x] = q
+                cur[x + 2] += e * e7
+                nxt[x] += e * e3
+                nxt[x + 1] += e * e5
+                nxt[x + 2] += e * e1
+        else:
+            for x in range(w - 1, -1, -1):
+                v = row[x] + cur[x + 1]
+                if two:
+                    if v >= mid0:
+                        q = 1
+                        e = v - hi0
+                    else:
+                        q = 0
+                        e = v - lo0
+                else:
+                    q = bisect.bisect_right(mids, v)
+                    e = v - levl[q]
+                res[x] = q
+                cur[x] += e * e7
+                nxt[x + 2] += e * e3
+                nxt[x + 1] += e * e5
+                nxt[x] += e * e1
+        out[y] = res
+        cur = nxt
+    return out
+
+
+def floyd_steinberg(image, levels=2, linear=True, *, serpentine=True, alpha="auto"):
+    """Floyd–Steinberg error diffusion (the classic 7/16, 3/16, 5/16, 1/16 kernel), the baseline.
+
+    Same conventions as :func:`halftone` (codes out, alpha kept, ``linear`` = the input is sRGB and
+    the error is diffused in linear light). ``serpentine`` (default) alternates the scan direction
+    per row, which removes the worst directional worms. Pure Python inner loop: about 0.3 s per
+    channel at 512².
+
+    >>> import numpy as np
+    >>> out = floyd_steinberg(np.full((32, 32), 0.25, np.float32), linear=False)
+    >>> abs(float(out.mean()) - 0.25) < 0.01
+    True
+    """
+    levels = _check_levels(levels)
+    a = _as_image(image)
+    colour, alpha_ch, idx = _split_alpha(a, alpha)
+    codes = np.arange(levels, dtype=np.float64) / (levels - 1)
+    lev = srgb_to_linear(codes) if linear else codes
+    out = np.empty(colour.shape, np.float32)
+    for c in range(colour.shape[-1]):
+        v = colour[..., c].astype(np.float64)
+        if linear:
+            v = srgb_to_linear(v)
+        q = _fs_channel(v, lev, bool(serpentine))
+        out[..., c] = codes[q]
+    return _merge(out, alpha_ch, idx, 2 if np.ndim(image) == 2 else 3)

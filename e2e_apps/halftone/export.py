@@ -1,0 +1,121 @@
+"""Write dither masks for other tools: 16-bit PNG/TIFF, EXR, ``.npy`` and ImageMagick threshold maps.
+
+=========  ====================================================================================
+``.png``   16-bit grey, ``round(value * 65535)``: distinct levels up to 65536 pixels (256²);
+``.tif``   larger masks share codes (load them back with rank normalisation, or use .exr/.npy)
+``.exr``   float32 grey (``Y``), the values exactly (distinct up to 2^24 pixels)
+``.npy``   float32 array ``(H, W)``, read with ``np.load(path)``
+``.xml``   an ImageMagick threshold map (``thresholds.xml`` format)
+=========  ====================================================================================
+
+ImageMagick: the map has ``levels`` ``1 .. D-1`` with ``divisor = D`` = number of distinct mask
+values + 1 (ties, e.g. a tiled Bayer mask, keep equal levels), in raster order, like the built-in
+``o8x8``. ImageMagick reads ``thresholds.xml`` from the folders in ``MAGICK_CONFIGURE_PATH``::
+
+    e2e-mask 64 -o maps/thresholds.xml --method void-and-cluster
+    MAGICK_CONFIGURE_PATH=maps convert in.png -colorspace Gray -ordered-dither vac64x64 out.png
+
+(``-ordered-dither NAME,K`` gives K levels; ImageMagick dithers the stored, gamma-encoded values.)
+"""
+import os
+import re
+from xml.sax.saxutils import escape, quoteattr
+
+import numpy as np
+
+from ..errors import InputError
+from ..io.images import BatchWriter, check_output_path
+
+__all__ = ["export_mask", "imagemagick_thresholds", "EXPORT_EXTENSIONS"]
+
+EXPORT_EXTENSIONS = (".png", ".tif", ".tiff", ".exr", ".npy", ".xml")
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.-]*$")
+
+
+def _check_mask(mask):
+    m = np.asarray(mask)
+    if m.ndim != 2 or m.size == 0 or not np.issubdtype(m.dtype, np.number):
+        raise InputError(f"mask must be a non-empty 2-D numeric array, got shape {m.shape}")
+    m = m.astype(np.float64)
+    if not np.isfinite(m).all() or m.min() < 0 or m.max() > 1:
+        raise InputError("mask values must be finite and in [0, 1]; use rank_normalise(mask)")
+    return m
+
+
+def imagemagick_thresholds(mask, name, description=None):
+    """The text of an ImageMagick ``thresholds.xml`` holding ``mask`` as map ``name``.
+
+    >>> print(imagemagick_thresholds([[0.125, 0.625], [0.875, 0.375]], "demo2x2").splitlines()[-6])
+        <levels width="2" height="2" divisor="5">
+    """
+    m = _check_mask(mask)
+    if not isinstance(name, str) or not _NAME.match(name):
+        raise InputError(f"threshold map name must be an XML name (letters, digits, _ . -; not starting "
+                         f"with a digit), got {name!r} (e.g. 'bn64x64')")
+    h, w = m.shape
+    _, dense = np.unique(m.ravel(), return_inverse=True)
+    levels = dense.reshape(h, w) + 1
+    divisor = int(levels.max()) + 1
+    if description is None:
+        description = f"e2e-apps dither mask {w}x{h} ({divisor - 1} levels)"
+    width = len(str(divisor - 1))
+    rows = "\n".join("      " + " ".join(f"{int(v):>{width}d}" for v in row) for row in levels)
+    return (
+        '<?xml version="1.0" encoding="UTF-8"?>\n'
+        "<!DOCTYPE thresholds [\n"
+        "  <!ELEMENT thresholds (threshold)+>\n"
+        "  <!ELEMENT threshold (description, levels)>\n"
+        "  <!ATTLIST threshold map ID #REQUIRED alias CDATA #IMPLIED>\n"
+        "  <!ELEMENT description (#PCDATA)>\n"
+        "  <!ELEMENT levels (#PCDATA)>\n"
+        "  <!ATTLIST levels width CDATA #REQUIRED height CDATA #REQUIRED divisor CDATA #REQUIRED>\n"
+        "]>\n"
+        "<!-- Written by e2e-apps. Use: MAGICK_CONFIGURE_PATH=<this folder> "
+        f"convert in.png -ordered-dither {name} out.png -->\n"
+        "<thresholds>\n"
+        f"  <threshold map={quoteattr(name)}>\n"
+        f"    <description>{escape(description)}</description>\n"
+        f'    <levels width="{w}" height="{h}" divisor="{divisor}">\n'
+        f"{rows}\n"
+        "    </levels>\n"
+        "  </threshold>\n"
+        "</thresholds>\n"
+    )
+
+
+def export_mask(mask, path, *, name=None, description=None, protect=(), overwrite=True, batch=None):
+    """Write ``mask`` (2-D, values in ``[0, 1]``) to ``path``; the format comes from the extension
+    (see the module docstring). Atomic; ``protect`` paths are never written; an existing file is
+    replaced only with ``overwrite=True``. ``name``: the ImageMagick map name for ``.xml``
+    (default ``bn{W}x{H}``). ``batch``: an open :class:`~e2e_apps.io.images.BatchWriter` to join
+    (then the file appears when the batch commits)."""
+    m = _check_mask(mask)
+    p = os.fspath(path)
+    ext = os.path.splitext(p)[1].lower()
+    if ext not in EXPORT_EXTENSIONS:
+        raise InputError(f"{p}: mask files can be {', '.join(EXPORT_EXTENSIONS)}, got {ext or 'no extension'!r}")
+    own = batch is None
+    bw = BatchWriter() if own else batch
+    try:
+        if ext in (".png", ".tif", ".tiff"):
+            bw.add(p, m, 16, protect=protect, overwrite=overwrite)
+        elif ext == ".exr":
+            bw.add(p, m.astype(np.float32), "float", protect=protect, overwrite=overwrite)
+        else:
+            check_output_path(p, protect=protect, overwrite=overwrite, extensions=(ext,))
+            tmp = bw.reserve(p)
+            if ext == ".npy":
+                with open(tmp, "wb") as fh:
+                    np.save(fh, m.astype(np.float32), allow_pickle=False)
+            else:
+                text = imagemagick_thresholds(m, name or f"bn{m.shape[1]}x{m.shape[0]}", description)
+                with open(tmp, "w", encoding="utf-8") as fh:
+                    fh.write(text)
+    except BaseException:
+        if own:
+            bw.abort()
+        raise
+    if own:
+        bw.commit()
+    return p
+

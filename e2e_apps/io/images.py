@@ -1,0 +1,679 @@
+"""Image files in and out, through OpenImageIO: numpy arrays, linear light, safe writes.
+
+Reading
+-------
+:func:`read_image` returns ``(array, info)``: a float32 array ``(H, W)`` (one channel) or ``(H, W, C)``
+(C = 2 grey+alpha, 3 RGB, 4 RGBA; alpha is always last), and an :class:`ImageInfo` with the channel
+names, the alpha index, the stored sample format and bit depth, the declared colour space and the
+transfer curve that was assumed.
+
+The linear rule (``linear=True``, the default): integer images (8- and 16-bit PNG, JPEG, TIFF, …)
+are display-encoded and are decoded from sRGB (IEC 61966-2-1) to linear light, unless the file
+declares a linear colour space (``oiio:ColorSpace`` such as ``lin_rec709``/``linear``/``raw``) or a
+pure gamma (``Gamma2.2``/``g22_…``, decoded with that exponent). Float images (EXR, HDR, float or half
+TIFF) are taken as already linear unless the file declares sRGB. Alpha is never transformed.
+``linear=False`` returns the stored values, only scaled to ``[0, 1]`` for integer formats.
+
+Other rules: palette images come back expanded to RGB (OpenImageIO's expansion); CMYK JPEG/TIFF come
+back as RGB (OpenImageIO converts them; a raw ``C M Y K`` channel set is converted here with
+``R = (1-C)(1-K)``); alpha comes back *straight* (un-associated): PNG/TIFF are read with
+OpenImageIO's ``oiio:UnassociatedAlpha`` hint, and associated-alpha files (EXR) are divided by alpha
+where alpha > 0. Only the first subimage is read. The pixel count is checked against ``max_pixels``
+from the header, before any pixel is decoded, so a tiny file that declares 200000×200000 pixels is
+refused in microseconds.
+
+Writing
+-------
+:func:`write_image` picks the format from the extension (``.png``, ``.jpg``/``.jpeg``, ``.tif``/``.tiff``,
+``.exr``) and the sample format from ``bits`` (8, 16, ``"half"``, ``"float"``). With ``linear=True``
+the array holds linear light and is sRGB-encoded for integer formats (float formats store linear
+light as is); with ``linear=False`` the values are stored as given. The write is atomic (a temporary
+file in the same folder, then :func:`os.replace`), never replaces a path passed in ``protect``
+(the inputs), and replaces an existing file only with ``overwrite=True``.
+
+Every failure raises :class:`~e2e_apps.errors.ImageError` (an ``OSError``) or
+:class:`~e2e_apps.errors.InputError` (a ``ValueError``) with a one-line message naming the file.
+
+Examples
+--------
+>>> import numpy as np, tempfile, os
+>>> from e2e_apps.io.images import read_image, write_image
+>>> folder = tempfile.mkdtemp()
+>>> ramp = np.tile(np.linspace(0, 1, 64, dtype=np.float32), (16, 1))
+>>> write_image(os.path.join(folder, "ramp.png"), ramp, bits=16)
+>>> img, info = read_image(os.path.join(folder, "ramp.png"), linear=False)
+>>> img.shape, info.format, info.transfer, float(abs(img - ramp).max()) < 1e-4
+((16, 64), 'uint16', 'srgb', True)
+"""
+import contextlib
+import dataclasses
+import os
+import re
+import sys
+import tempfile
+
+import numpy as np
+
+from ..errors import ImageError, InputError
+
+__all__ = ["read_image", "write_image", "read_header", "ImageInfo", "BatchWriter", "srgb_to_linear",
+           "linear_to_srgb", "to_linear", "same_file", "check_output_path", "DEFAULT_MAX_PIXELS", "WRITE_FORMATS",
+           "READ_EXTENSIONS"]
+
+DEFAULT_MAX_PIXELS = 1 << 28  # 268 435 456 pixels: a 16384 x 16384 image; about 4 GiB as float32 RGBA
+
+#: extensions a folder given as input is scanned for
+READ_EXTENSIONS = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".exr", ".hdr", ".bmp", ".tga", ".webp", ".pnm",
+                   ".pgm", ".ppm")
+
+#: extension -> (OpenImageIO format name, allowed bit depths, default bit depth)
+WRITE_FORMATS = {
+    ".png": ("png", (8, 16), 8),
+    ".jpg": ("jpeg", (8,), 8),
+    ".jpeg": ("jpeg", (8,), 8),
+    ".tif": ("tiff", (8, 16, "half", "float"), 8),
+    ".tiff": ("tiff", (8, 16, "half", "float"), 8),
+    ".exr": ("openexr", ("half", "float"), "half"),
+}
+
+
+def _oiio():
+    try:
+        import OpenImageIO as oiio
+    except ImportError as exc:  # pragma: no cover - a declared dependency
+        raise ImageError("image I/O needs OpenImageIO: pip install OpenImageIO") from exc
+    return oiio
+
+
+# --------------------------------------------------------------------------------------------
+# transfer curves
+# --------------------------------------------------------------------------------------------
+def srgb_to_linear(x):
+    """Decode sRGB-encoded values in ``[0, 1]`` to linear light (IEC 61966-2-1, exact piecewise form).
+
+    Keeps float32 as float32; integer arrays are first scaled by their dtype's maximum.
+
+    >>> float(srgb_to_linear(np.float32(0.5)))  # doctest: +ELLIPSIS
+    0.2140...
+    """
+    x = _as_unit_float(x)
+    dt = x.dtype.type
+    y = np.asarray(np.maximum(x, dt(0.04045)))
+    y += dt(0.055)
+    y *= dt(1 / 1.055)
+    np.power(y, dt(2.4), out=y)
+    np.copyto(y, x * dt(1 / 12.92), where=x <= dt(0.04045))
+    return y if y.ndim else y[()]
+
+
+def linear_to_srgb(x):
+    """Encode linear light in ``[0, 1]`` to sRGB (inverse of :func:`srgb_to_linear`).
+
+    >>> float(linear_to_srgb(srgb_to_linear(np.float32(0.5))))  # doctest: +ELLIPSIS
+    0.5...
+    """
+    x = _as_unit_float(x)
+    dt = x.dtype.type
+    y = np.asarray(np.maximum(x, dt(0.0031308)))
+    np.power(y, dt(1 / 2.4), out=y)
+    y *= dt(1.055)
+    y -= dt(0.055)
+    np.copyto(y, x * dt(12.92), where=x <= dt(0.0031308))
+    return y if y.ndim else y[()]
+
+
+def _as_unit_float(x):
+    x = np.asarray(x)
+    if x.dtype == np.bool_:
+        return x.astype(np.float32)
+    if np.issubdtype(x.dtype, np.integer):
+        return x.astype(np.float32) / np.float32(np.iinfo(x.dtype).max)
+    if x.dtype in (np.float32, np.float64):
+        return x
+    return x.astype(np.float32)
+
+
+# --------------------------------------------------------------------------------------------
+# helpers
+# --------------------------------------------------------------------------------------------
+@contextlib.contextmanager
+def _quiet_stderr():
+    """Keep C libraries (libpng, libjpeg, libtiff) from printing on file descriptor 2 while
+    OpenImageIO runs; their messages also reach OpenImageIO's own error string, which we report."""
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError, AttributeError):
+        yield
+        return
+    try:
+        with tempfile.TemporaryFile() as sink:
+            os.dup2(sink.fileno(), 2)
+            try:
+                yield
+            finally:
+                os.dup2(saved, 2)
+    finally:
+        os.close(saved)
+
+
+@contextlib.contextmanager
+def _no_oiio_size_limit(oiio):
+    """OpenImageIO refuses some huge headers on its own with a multi-line message; lift its limit
+    while opening so that *our* pixel limit decides, with one clear line."""
+    old = oiio.get_int_attribute("limits:imagesize_MB", 0)
+    oiio.attribute("limits:imagesize_MB", 1 << 30)
+    try:
+        yield
+    finally:
+        oiio.attribute("limits:imagesize_MB", old)
+
+
+def _first_line(msg, default="unknown error"):
+    for line in str(msg or "").splitlines():
+        line = line.strip()
+        if line:
+            return line
+    return default
+
+
+def same_file(a, b):
+    """True when paths ``a`` and ``b`` name the same file (symlinks and hard links included)."""
+    try:
+        if os.path.exists(a) and os.path.exists(b):
+            return os.path.samefile(a, b)
+    except OSError:
+        pass
+    return os.path.realpath(os.fspath(a)) == os.path.realpath(os.fspath(b))
+
+
+def _png_dimensions(path):
+    """(width, height) from a PNG's IHDR, for messages; None if not a PNG."""
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(24)
+    except OSError:
+        return None
+    if len(head) == 24 and head[:8] == b"\x89PNG\r\n\x1a\n" and head[12:16] == b"IHDR":
+        return int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
+    return None
+
+
+def _check_max_pixels(max_pixels):
+    if max_pixels is None:
+        return DEFAULT_MAX_PIXELS
+    try:
+        ok = int(max_pixels) == max_pixels and int(max_pixels) >= 0
+    except (TypeError, ValueError, OverflowError):
+        ok = False
+    if not ok:
+        raise InputError(f"max_pixels must be an integer >= 0 (0 = no limit), got {max_pixels!r} "
+                         f"(e.g. max_pixels={DEFAULT_MAX_PIXELS})")
+    return int(max_pixels)
+
+
+def _check_input_path(path):
+    p = os.fspath(path)
+    if not isinstance(p, str) or not p:
+        raise InputError(f"image path must be a non-empty string, got {path!r}")
+    if os.path.isdir(p):
+        raise ImageError(f"{p}: is a folder, not an image file")
+    if not os.path.exists(p):
+        raise ImageError(f"{p}: no such file")
+    if not os.path.isfile(p):
+        raise ImageError(f"{p}: not a regular file")
+    if not os.access(p, os.R_OK):
+        raise ImageError(f"{p}: not readable (permission denied)")
+    if os.path.getsize(p) == 0:
+        raise ImageError(f"{p}: empty file (0 bytes), not an image")
+    return p
+
+
+# --------------------------------------------------------------------------------------------
+# reading
+# --------------------------------------------------------------------------------------------
+@dataclasses.dataclass(frozen=True)
+class ImageInfo:
+    """What :func:`read_image` found in a file and did to it."""
+
+    path: str
+    width: int
+    height: int
+    channels: tuple  #: names of the returned channels, e.g. ("R", "G", "B", "A") or ("Y",)
+    alpha: object  #: index of the alpha channel in the returned array (always the last), or None
+    format: str  #: stored sample format: "uint8", "uint16", "half", "float", …
+    bits: int  #: stored bits per sample (1, 2, 4, 8, 16, 32, …)
+    colorspace: str  #: colour space the file declares ("" when none)
+    transfer: str  #: transfer curve assumed: "srgb", "linear" or "gamma<g>"
+    linear: bool  #: whether the returned colour values are linear light
+    file_format: str  #: OpenImageIO format name ("png", "jpeg", "tiff", "openexr", …)
+    source_channels: tuple = ()  #: channel names stored in the file (before any conversion)
+    notes: tuple = ()  #: conversions applied, e.g. ("CMYK converted to RGB",)
+
+    @property
+    def is_float(self):
+        return self.format in ("half", "float", "double")
+
+    def asdict(self):
+        return dataclasses.asdict(self)
+
+
+_FLOAT_FORMATS = ("half", "float", "double")
+
+
+def _format_name(typedesc):
+    s = str(typedesc)
+    return {"uchar": "uint8", "ushort": "uint16", "uint": "uint32", "char": "int8", "short": "int16",
+            "int": "int32"}.get(s, s)
+
+
+def _transfer(colorspace, is_float, gamma_attr):
+    """The transfer curve of the stored values (see the module docstring for the rule)."""
+    cs = (colorspace or "").strip().lower()
+    if cs:
+        if re.search(r"(^|[^a-z])(lin|linear|raw|scene_linear|acescg|aces2065)", cs) or cs.startswith("lin"):
+            return "linear"
+        m = re.match(r"^(?:gamma\s*|g)(\d)\.?(\d+)", cs)
+        if m:
+            g = float(f"{m.group(1)}.{m.group(2)}")
+            if gamma_attr and gamma_attr > 0:
+                g = float(gamma_attr)
+            return "linear" if abs(g - 1.0) < 1e-6 else f"gamma{g:g}"
+        if "srgb" in cs:
+            return "srgb"
+    return "linear" if is_float else "srgb"
+
+
+def _decode(values, transfer):
+    if transfer == "srgb":
+        return srgb_to_linear(values)
+    if transfer.startswith("gamma"):
+        return np.power(np.clip(values, 0, None), np.float32(float(transfer[5:]))).astype(np.float32)
+    return values
+
+
+def read_header(path, max_pixels=None):
+    """Open ``path``, check it against ``max_pixels``, and return its :class:`ImageInfo` without
+    decoding pixels (``linear`` and ``channels`` describe what :func:`read_image` would return)."""
+    return _read(path, linear=True, max_pixels=max_pixels, pixels=False)[1]
+
+
+def read_image(path, linear=True, max_pixels=None):
+    """Read an image file into a float32 array.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Any format OpenImageIO reads (PNG, JPEG, TIFF, EXR, HDR, …).
+    linear : bool
+        True (default): return linear light (see the module docstring for the rule per format).
+        False: return the stored values (integers scaled to ``[0, 1]``), no transfer curve.
+    max_pixels : int, optional
+        Refuse images with more pixels than this (checked from the header, before decoding).
+        Default :data:`DEFAULT_MAX_PIXELS` (2^28); ``0`` disables the limit.
+
+    Returns
+    -------
+    image : ndarray, float32, ``(H, W)`` or ``(H, W, C)`` with C in 2..4 (alpha last, straight)
+    info : ImageInfo
+
+    Raises
+    ------
+    ImageError
+        Missing, empty, truncated, corrupt or non-image files, folders, zero-size images, images
+        over the pixel limit, unsupported channel layouts.
+    InputError
+        NaN or Inf samples in a float image, or a bad argument.
+    """
+    return _read(path, linear=linear, max_pixels=max_pixels, pixels=True)
+
+
+def _read(path, linear, max_pixels, pixels):
+    oiio = _oiio()
+    max_pixels = _check_max_pixels(max_pixels)
+    p = _check_input_path(path)
+    config = oiio.ImageSpec()
+    config.attribute("oiio:UnassociatedAlpha", 1)
+    with _quiet_stderr(), _no_oiio_size_limit(oiio):
+        inp = oiio.ImageInput.open(p, config)
+    if inp is None:
+        msg = _first_line(oiio.geterror())
+        if re.search(r"claims|exceeds|too large|malicious", msg, re.I):
+            dims = _png_dimensions(p)
+            what = f"declares {dims[0]}x{dims[1]} pixels" if dims else "declares an implausibly large image"
+            raise ImageError(f"{p}: refused, the header {what} (possible decompression bomb; {msg})")
+        if "not the name of an image format" in msg or "not a" in msg.lower() or "format" in msg.lower():
+            raise ImageError(f"{p}: not an image file OpenImageIO can read ({msg})")
+        raise ImageError(f"{p}: cannot open image ({msg})")
+    try:
+        spec = inp.spec()
+        file_format = inp.format_name()
+        width, height, depth = int(spec.width), int(spec.height), max(int(spec.depth), 1)
+        if width <= 0 or height <= 0:
+            raise ImageError(f"{p}: zero-size image ({width}x{height} pixels)")
+        if depth > 1:
+            raise ImageError(f"{p}: volume images (depth {depth}) are not supported")
+        npix = width * height
+        if max_pixels and npix > max_pixels:
+            raise ImageError(f"{p}: {width}x{height} = {npix} pixels exceeds the pixel limit of {max_pixels} "
+                             f"(possible decompression bomb); raise the limit with --max-pixels / max_pixels= "
+                             f"if the image is genuine")
+        names = tuple(str(n) for n in spec.channelnames)
+        nch = int(spec.nchannels)
+        fmt = _format_name(spec.format)
+        bits = int(spec.get_int_attribute("oiio:BitsPerSample", 0)) or int(spec.format.size()) * 8
+        colorspace = spec.get_string_attribute("oiio:ColorSpace", "")
+        is_float = fmt in _FLOAT_FORMATS
+        transfer = _transfer(colorspace, is_float, spec.get_float_attribute("oiio:Gamma", 0.0))
+        notes = []
+        for key in ("jpeg:ColorSpace", "tiff:ColorSpace", "psd:ColorMode"):
+            if spec.get_string_attribute(key, "").upper() == "CMYK" and nch in (3, 4) and "C" not in names:
+                notes.append("CMYK converted to RGB by OpenImageIO")
+        # which channels to return, alpha last
+        upper = [n.upper() for n in names]
+        alpha_idx = int(spec.alpha_channel) if 0 <= int(spec.alpha_channel) < nch else None
+        if alpha_idx is None and "A" in upper:
+            alpha_idx = upper.index("A")
+        cmyk = all(c in upper for c in "CMYK") and nch in (4, 5)
+        if cmyk:
+            colour = [upper.index(c) for c in "CMYK"]
+        elif nch > 4 or (nch == 4 and alpha_idx is None):
+            if all(c in upper for c in "RGB"):
+                colour = [upper.index(c) for c in "RGB"]
+            elif "Y" in upper:
+                colour = [upper.index("Y")]
+            else:
+                raise ImageError(f"{p}: unsupported channel layout {','.join(names)} ({nch} channels); "
+                                 f"expected 1-4 channels: Y, YA, RGB or RGBA")
+            if nch > 4:
+                notes.append(f"used channels {','.join(names[i] for i in colour)}"
+                             f"{',' + names[alpha_idx] if alpha_idx is not None else ''} of {nch}")
+        else:
+            colour = [i for i in range(nch) if i != alpha_idx]
+            if len(colour) == 2 or len(colour) == 0:
+                raise ImageError(f"{p}: unsupported channel layout {','.join(names)} ({nch} channels); "
+                                 f"expected 1-4 channels: Y, YA, RGB or RGBA")
+        out_names = tuple("RGB"[i] for i in range(3)) if cmyk else tuple(names[i] for i in colour)
+        if len(out_names) == 1:
+            out_names = ("Y",)
+        if alpha_idx is not None:
+            out_names = out_names + ("A",)
+        associated = alpha_idx is not None and not spec.get_int_attribute("oiio:UnassociatedAlpha", 0) \
+            and file_format not in ("png",)
+        info = ImageInfo(path=p, width=width, height=height, channels=out_names,
+                         alpha=(len(out_names) - 1) if alpha_idx is not None else None, format=fmt, bits=bits,
+                         colorspace=colorspace, transfer=transfer, linear=bool(linear),
+                         file_format=file_format, source_channels=names, notes=tuple(notes))
+        if not pixels:
+            return None, info
+        with _quiet_stderr():
+            data = inp.read_image(0, 0, 0, nch, oiio.FLOAT)
+        err = inp.geterror() if inp.has_error else ""
+        if data is None or err:
+            raise ImageError(f"{p}: truncated or corrupt image data ({_first_line(err or oiio.geterror())})")
+    finally:
+        inp.close()
+        oiio.geterror()  # never leave a pending global error behind
+    data = np.asarray(data, dtype=np.float32).reshape(height, width, nch)
+    if is_float:
+        bad = ~np.isfinite(data)
+        if bad.any():
+            y, x, c = (int(v[0]) for v in np.nonzero(bad))
+            raise InputError(f"{p}: {int(bad.sum())} NaN/Inf samples (first at x={x}, y={y}, channel "
+                             f"{names[c]}); fix the image, e.g. oiiotool {os.path.basename(p)} --fixnan black")
+    if cmyk:
+        c, m, yy, k = (data[..., i] for i in colour)
+        colour_data = np.stack([(1 - c) * (1 - k), (1 - m) * (1 - k), (1 - yy) * (1 - k)], axis=-1)
+        notes.append("CMYK converted to RGB")
+    else:
+        colour_data = data[..., colour]
+    alpha = data[..., alpha_idx] if alpha_idx is not None else None
+    if alpha is not None and associated:
+        safe = np.where(alpha > 0, alpha, 1)[..., None]
+        colour_data = np.where(alpha[..., None] > 0, colour_data / safe, colour_data)
+        notes.append("associated alpha divided out (straight colour returned)")
+    if linear:
+        colour_data = _decode(colour_data, transfer)
+    out = colour_data if alpha is None else np.concatenate([colour_data, alpha[..., None]], axis=-1)
+    if out.shape[-1] == 1:
+        out = out[..., 0]
+    info = dataclasses.replace(info, notes=tuple(notes), linear=bool(linear))
+    return np.ascontiguousarray(out, dtype=np.float32), info
+
+
+# --------------------------------------------------------------------------------------------
+# writing
+# --------------------------------------------------------------------------------------------
+def _check_bits(ext, bits):
+    fmt, allowed, default = WRITE_FORMATS[ext]
+    if bits is None:
+        return default
+    if isinstance(bits, str):
+        bits = bits.lower()
+        if bits in ("8", "16"):
+            bits = int(bits)
+    if bits not in allowed:
+        raise InputError(f"bits={bits!r} is not supported for {ext} files; choose one of "
+                         f"{', '.join(repr(b) for b in allowed)}")
+    return bits
+
+
+def check_output_path(path, protect=(), overwrite=True, extensions=None):
+    """Validate an output path before any work is done; return its extension (lower case).
+
+    Raises ImageError for an extension not in ``extensions`` (default: the image formats of
+    :data:`WRITE_FORMATS`), a path that is a folder or one of ``protect`` (the inputs), an existing
+    file when ``overwrite`` is False, and a missing or unwritable folder.
+    """
+    p = os.fspath(path)
+    ext = os.path.splitext(p)[1].lower()
+    extensions = tuple(WRITE_FORMATS) if extensions is None else tuple(extensions)
+    if ext not in extensions:
+        raise ImageError(f"{p}: cannot write {ext or 'files without an extension'}; use one of "
+                         f"{', '.join(sorted(extensions))}")
+    for q in protect or ():
+        if q is not None and same_file(p, q):
+            raise ImageError(f"{p}: refusing to overwrite an input file; choose another output path")
+    if os.path.isdir(p):
+        raise ImageError(f"{p}: is a folder; give an output file name")
+    if os.path.exists(p) and not overwrite:
+        raise ImageError(f"{p}: output exists; pass --force to replace it")
+    folder = os.path.dirname(os.path.abspath(p))
+    if not os.path.isdir(folder):
+        raise ImageError(f"{p}: output folder {folder} does not exist")
+    if not os.access(folder, os.W_OK):
+        raise ImageError(f"{p}: output folder {folder} is not writable")
+    return ext
+
+
+def _prepare_array(array, name="array"):
+    a = np.asarray(array)
+    if a.dtype == np.bool_:
+        a = a.astype(np.float32)
+    elif np.issubdtype(a.dtype, np.integer):
+        a = a.astype(np.float32) / np.float32(np.iinfo(a.dtype).max)
+    elif not np.issubdtype(a.dtype, np.floating):
+        raise InputError(f"{name} must be a numeric array, got dtype {a.dtype}")
+    if a.ndim == 2:
+        a = a[..., None]
+    if a.ndim != 3 or a.shape[-1] not in (1, 2, 3, 4):
+        raise InputError(f"{name} must have shape (H, W) or (H, W, C) with C in 1..4, got {np.shape(array)}")
+    if a.shape[0] == 0 or a.shape[1] == 0:
+        raise InputError(f"{name} is empty: shape {np.shape(array)}")
+    if not np.isfinite(a).all():
+        raise InputError(f"{name} has NaN/Inf values; replace them first (e.g. np.nan_to_num)")
+    return a
+
+
+def _write_file(tmp, fmt_name, ext, a, bits, linear, colorspace, quality, final_path):
+    """Write array ``a`` (H, W, C float) to ``tmp`` with OpenImageIO."""
+    oiio = _oiio()
+    h, w, c = a.shape
+    alpha = c - 1 if c in (2, 4) else None
+    if fmt_name == "jpeg" and alpha is not None:
+        raise ImageError(f"{final_path}: JPEG has no alpha channel; write .png, .tif or .exr")
+    is_int = bits in (8, 16)
+    if linear and is_int:
+        a = a.copy()
+        ncol = c - 1 if alpha is not None else c
+        a[..., :ncol] = linear_to_srgb(np.clip(a[..., :ncol], 0, 1))
+        colorspace = colorspace or "sRGB"
+    elif linear and not is_int:
+        colorspace = colorspace or "lin_rec709"
+    if alpha is not None and fmt_name == "openexr":  # EXR stores associated alpha
+        a = a.copy()
+        a[..., :alpha] = a[..., :alpha] * a[..., alpha:alpha + 1]
+    if bits == 8:
+        pix, td = np.round(np.clip(a, 0, 1) * 255).astype(np.uint8), oiio.UINT8
+    elif bits == 16:
+        pix, td = np.round(np.clip(a, 0, 1) * 65535).astype(np.uint16), oiio.UINT16
+    elif bits == "half":
+        pix, td = a.astype(np.float16), oiio.HALF
+    else:
+        pix, td = a.astype(np.float32), oiio.FLOAT
+    spec = oiio.ImageSpec(w, h, c, td)
+    spec.channelnames = {1: ("Y",), 2: ("Y", "A"), 3: ("R", "G", "B"), 4: ("R", "G", "B", "A")}[c]
+    spec.alpha_channel = -1 if alpha is None else alpha
+    if alpha is not None and fmt_name in ("png", "tiff"):
+        spec.attribute("oiio:UnassociatedAlpha", 1)
+    if colorspace:
+        spec.attribute("oiio:ColorSpace", colorspace)
+    if fmt_name == "jpeg":
+        spec.attribute("Compression", f"jpeg:{int(quality)}")
+    elif fmt_name == "openexr":
+        spec.attribute("compression", "zip")
+    elif fmt_name == "tiff":
+        spec.attribute("compression", "zip")
+    with _quiet_stderr():
+        out = oiio.ImageOutput.create(fmt_name)
+        if out is None:
+            raise ImageError(f"{final_path}: OpenImageIO cannot write {fmt_name} ({_first_line(oiio.geterror())})")
+        try:
+            ok = out.open(tmp, spec) and out.write_image(np.ascontiguousarray(pix))
+            err = "" if ok else _first_line(out.geterror() or oiio.geterror())
+        finally:
+            out.close()
+            oiio.geterror()
+    if not ok:
+        raise ImageError(f"{final_path}: writing failed ({err})")
+
+
+def _umask():
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def to_linear(values, transfer):
+    """Decode stored colour values with a transfer curve named as in :attr:`ImageInfo.transfer`
+    (``"srgb"``, ``"linear"`` or ``"gamma<g>"``) to linear light."""
+    if transfer not in ("srgb", "linear") and not str(transfer).startswith("gamma"):
+        raise InputError(f"transfer must be 'srgb', 'linear' or 'gamma<g>', got {transfer!r}")
+    return _decode(np.asarray(values, dtype=np.float32), transfer)
+
+
+class BatchWriter:
+    """Write several images all-or-nothing: each goes to a temporary file beside its target; only
+    when the ``with`` block ends without error are they all renamed into place (otherwise every
+    temporary file is removed and no target is touched).
+
+    >>> # with BatchWriter() as bw:
+    >>> #     bw.add("a_halftone.png", a); bw.add("b_halftone.png", b)
+    """
+
+    def __init__(self):
+        self._pending = []  # (tmp, final)
+
+    def add(self, path, array, bits=None, *, linear=False, protect=(), overwrite=True, colorspace=None,
+            quality=95):
+        """Validate and write ``array`` to a temporary file for ``path`` (see :func:`write_image`)."""
+        p = os.fspath(path)
+        ext = check_output_path(p, protect=protect, overwrite=overwrite)
+        for _, final in self._pending:
+            if same_file(final, p):
+                raise ImageError(f"{p}: two outputs of this run would be written to the same file")
+        fmt_name = WRITE_FORMATS[ext][0]
+        bits = _check_bits(ext, bits)
+        a = _prepare_array(array)
+        tmp = self.reserve(p, ext)
+        _write_file(tmp, fmt_name, ext, a, bits, linear, colorspace, quality, p)
+        return p
+
+    def reserve(self, path, suffix=None):
+        """Create and register an empty temporary file beside ``path``; return its name, for
+        writers other than :func:`write_image` (masks as .npy / .xml)."""
+        p = os.fspath(path)
+        folder = os.path.dirname(os.path.abspath(p))
+        base = os.path.basename(p)
+        suffix = suffix if suffix is not None else os.path.splitext(p)[1]
+        try:
+            fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{base}.", suffix=f".tmp{suffix}")
+        except OSError as exc:
+            raise ImageError(f"{p}: cannot write into folder {folder} ({exc.strerror or exc})") from None
+        os.close(fd)
+        self._pending.append((tmp, p))
+        with contextlib.suppress(OSError):  # mkstemp makes 0600 files; give the usual umask mode
+            os.chmod(tmp, 0o666 & ~_umask())
+        return tmp
+
+    def commit(self):
+        done = []
+        try:
+            for tmp, final in self._pending:
+                os.replace(tmp, final)
+                done.append(final)
+        except OSError as exc:
+            self.abort()
+            raise ImageError(f"{final}: cannot move the finished file into place ({exc.strerror or exc})") from None
+        self._pending = []
+        return done
+
+    def abort(self):
+        for tmp, _ in self._pending:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+        self._pending = []
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is None:
+            self.commit()
+        else:
+            self.abort()
+        return False
+
+
+def write_image(path, array, bits=None, *, linear=False, protect=(), overwrite=True, colorspace=None,
+                quality=95):
+    """Write ``array`` to ``path`` atomically; the format comes from the extension.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        ``.png`` (8/16-bit), ``.jpg``/``.jpeg`` (8-bit), ``.tif``/``.tiff`` (8/16/half/float), ``.exr``
+        (half/float).
+    array : ndarray ``(H, W)`` or ``(H, W, C)``, C in 1..4 (2 = grey+alpha, 4 = RGBA; alpha last,
+        straight). Floats are taken in ``[0, 1]`` for integer formats (clipped); integer arrays are
+        scaled by their dtype's maximum.
+    bits : 8, 16, "half" or "float"
+        Sample format; default 8 for PNG/JPEG/TIFF and "half" for EXR.
+    linear : bool
+        True: the colour values are linear light; integer formats get them sRGB-encoded (and tagged
+        sRGB), float formats store them as is (tagged linear). False (default): values are stored as
+        given.
+    protect : iterable of paths
+        Paths that must never be written (pass the inputs): writing to one raises ImageError.
+    overwrite : bool
+        Whether an existing ``path`` may be replaced (default True).
+    colorspace : str, optional
+        Colour space name to record in the file (``oiio:ColorSpace``).
+    quality : int
+        JPEG quality 1..100.
+    """
+    if not (isinstance(quality, int) and 1 <= quality <= 100):
+        raise InputError(f"quality must be an integer in 1..100, got {quality!r} (e.g. quality=95)")
+    with BatchWriter() as bw:
+        bw.add(path, array, bits, linear=linear, protect=protect, overwrite=overwrite, colorspace=colorspace,
+               quality=quality)

@@ -1,0 +1,100 @@
+"""Filter files: round trip, hash check, pickles, wrong shapes, unknown ids; training resumes."""
+import io
+import json
+import pickle
+import zipfile
+
+import numpy as np
+import pytest
+import torch
+
+from e2e_apps.core import files
+from e2e_apps.core.filter import Filter
+from e2e_apps.core.train import train
+from e2e_apps.errors import FilterFileError, InputError
+
+
+def make(tmp_path, name="f.npz"):
+    f = Filter(2, iterations=2, rbfs=6, kernel="radial")
+    with torch.no_grad():
+        f.weights.normal_(0, 0.2)
+    return f, tmp_path / name
+
+
+def test_round_trip(tmp_path):
+    f, path = make(tmp_path)
+    digest = files.save_filter(f, path)
+    g = files.read_filter(path, digest)
+    assert g.config() == f.config() and torch.equal(g.weights, f.weights)
+
+
+def test_hash_mismatch_is_refused(tmp_path):
+    f, path = make(tmp_path)
+    digest = files.save_filter(f, path)
+    data = bytearray(path.read_bytes())
+    data[-30] ^= 0xFF
+    path.write_bytes(bytes(data))
+    with pytest.raises(FilterFileError, match="sha256"):
+        files.read_filter(path, digest)
+
+
+def test_pickled_content_is_refused(tmp_path):
+    path = tmp_path / "evil.npz"
+    np.savez(path, weights=np.array([{"a": 1}], dtype=object), config=np.array("{}"))
+    with pytest.raises(FilterFileError, match="plain-array"):
+        files.read_filter(path)
+
+
+@pytest.mark.parametrize("weights, config", [
+    (np.zeros((3, 6)), {"dim": 2, "iterations": 2, "rbfs": 6}),  # wrong shape
+    (np.full((2, 6), np.nan), {"dim": 2, "iterations": 2, "rbfs": 6}),  # not finite
+    (np.zeros((2, 6)), {"dim": 2, "iterations": 2}),  # missing key
+    (np.zeros((2, 6)), {"dim": 2, "iterations": 2, "rbfs": 6, "kernel": "spline"}),  # unknown kernel
+])
+def test_malformed_files_are_refused(tmp_path, weights, config):
+    path = tmp_path / "bad.npz"
+    np.savez(path, weights=weights, config=np.array(json.dumps({"format": 1, **config})))
+    with pytest.raises(FilterFileError):
+        files.read_filter(path)
+
+
+def test_not_a_zip_is_refused(tmp_path):
+    path = tmp_path / "junk.npz"
+    path.write_bytes(b"PK\x03\x04 truncated")
+    with pytest.raises(FilterFileError):
+        files.read_filter(path)
+
+
+def test_unknown_id_lists_known_ones():
+    with pytest.raises(InputError) as info:
+        files.load_filter("purple-d7")
+    assert "blue-d2" in str(info.value)
+
+
+def test_shipped_filters_pass_their_hash():
+    entries = files.manifest()["filters"]
+    assert {"blue-d2.v1", "step-d2.v1"} <= {e["id"] for e in entries}
+    for e in entries:
+        assert files.sha256(files.filters_dir() / e["file"]) == e["sha256"]
+        for key in ("program", "training", "evaluation", "target_provenance", "N_train"):
+            assert key in e
+
+
+def test_training_resumes_from_checkpoint(tmp_path):
+    opts = dict(n=128, steps=4, iterations=2, rbfs=6, kernel="radial", batch=2, progress=False)
+    full, _ = train("bn(s, target='step')", **opts)
+    ckpt = tmp_path / "run.ckpt"
+    train("bn(s, target='step')", checkpoint=ckpt, **{**opts, "steps": 2})  # interrupted run: 2 of 4 steps
+    state = torch.load(ckpt, weights_only=True)
+    assert state["step"] == 2
+    with pytest.raises(InputError, match="another configuration"):
+        train("bn(s, target='step')", checkpoint=ckpt, **opts)
+
+
+def test_training_is_deterministic_and_lowers_the_loss():
+    opts = dict(n=256, steps=25, iterations=4, kernel="radial", init="stratified", batch=4, lr=1e-2, progress=False)
+    a, rep_a = train("bn(s, target='step')", **opts)
+    b, rep_b = train("bn(s, target='step')", **opts)
+    assert torch.equal(a.weights, b.weights)
+    from e2e_apps.core.train import evaluate
+    assert evaluate(a, "bn(s)", n=256, target="step") < evaluate(Filter(2, 4, kernel="radial", init="stratified"), "bn(s)", n=256, target="step")
