@@ -43,11 +43,7 @@ PCF_MAX_POINTS = 16384
 #: ``report`` skips the O(N²) L2-star discrepancy above this point count.
 L2_STAR_MAX_POINTS = 16384
 
-# Centre densities δ of the densest known lattice packings (Conway & Sloane, SPLAG, Table 1.2):
-# Z, A2 (hexagonal), A3 = D3 (fcc), D4, D5, E6, E7, E8, Λ9, Λ10.
-CENTRE_DENSITY = {1: 1 / 2, 2: 1 / (2 * math.sqrt(3)), 3: 1 / (4 * math.sqrt(2)), 4: 1 / 8,
-                  5: 1 / (8 * math.sqrt(2)), 6: 1 / (8 * math.sqrt(3)), 7: 1 / 16, 8: 1 / 16,
-                  9: 1 / (16 * math.sqrt(2)), 10: 1 / (16 * math.sqrt(3))}
+CENTRE_DENSITY = losses.CENTRE_DENSITY
 
 GAUSSIAN_WIDTHS = (0.05, 0.25)  # σ range (log-uniform) of the Gaussian integrands
 
@@ -315,14 +311,8 @@ def pcf(points, rmax=2.5, bins=128, seed=0):
 
 
 def packing_distance(n, dim):
-    """``d_max``: nearest-neighbour distance of ``n`` points in the densest lattice packing of the
-    unit torus, ``2 (δ_D / n)^(1/D)`` with ``δ_D`` the centre density of the densest known lattice
-    (:data:`CENTRE_DENSITY`: hexagonal in 2D, giving ``sqrt(2 / (sqrt(3) n))``; fcc in 3D; D4, D5,
-    E6–E8, Λ9, Λ10). Defined for ``D <= 10``."""
-    n = check_count("n", n)
-    if dim not in CENTRE_DENSITY:
-        raise InputError(f"relative radius is defined for 1 <= D <= 10 (known densest lattices), got D={dim}")
-    return 2.0 * (CENTRE_DENSITY[dim] / n) ** (1.0 / dim)
+    """``d_max`` of ``n`` points in ``dim`` dimensions: :func:`e2e_apps.core.losses.packing_distance`."""
+    return losses.packing_distance(check_count("n", n), dim)
 
 
 def nearest_neighbour_distances(points):

@@ -80,3 +80,21 @@ def test_train_cli_bad_program(tmp_path, program):
                           capture_output=True, text=True)
     assert proc.returncode == 2 and "program" in proc.stderr and "Traceback" not in proc.stderr
     assert not out.exists()
+
+
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+
+@settings(max_examples=25, deadline=None)
+@given(n=st.integers(1, 300), seed=st.integers(0, 2**31), clustered=st.booleans())
+def test_applying_a_shipped_filter_to_any_points(n, seed, clustered):
+    """Any finite input — including duplicates and tight clusters — stays finite, in the domain,
+    in shape, and is filtered deterministically."""
+    rng = np.random.default_rng(seed)
+    pts = rng.random((n, 2)) * (0.05 if clustered else 1.0)
+    if n > 3:
+        pts[1] = pts[0]  # an exact duplicate
+    f = e2e_apps.load_filter("blue-d2")
+    a, b = f.apply(pts), f.apply(pts)
+    assert a.shape == pts.shape and np.all(np.isfinite(a)) and np.all((a >= 0) & (a < 1))
+    assert np.array_equal(a, b)

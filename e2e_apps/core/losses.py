@@ -175,6 +175,42 @@ def pair_correlation(x, rmax=2.5, bins=128, sigma=None):
     return r, g / bsz
 
 
+def separation(x, radius=0.8):
+    """Poisson-disk hinge: ``Σ_pairs (1 - d / R)² / N`` over pairs closer than ``R = radius · d_max``
+    (``d_max`` = spacing of the densest packing, :func:`packing_distance`). Zero for patterns whose
+    relative radius ``ρ_min`` is at least ``radius``; it sees the rare close pairs that spectra and
+    PCF averages miss."""
+    from .neighbours import pairs_within
+
+    bsz, n, dim = x.shape
+    R = radius * packing_distance(n, dim)
+    total = x.new_zeros(())
+    for b in range(bsz):
+        I, J = pairs_within(x[b].detach().cpu().numpy(), R)
+        if len(I):
+            d = x[b, torch.as_tensor(J, device=x.device)] - x[b, torch.as_tensor(I, device=x.device)]
+            dist = torch.sqrt(((d - torch.round(d)) ** 2).sum(-1) + 1e-20)
+            total = total + ((1.0 - dist / R) ** 2).sum() / n
+    return total / bsz
+
+
+# Centre densities δ of the densest known lattice packings (Conway & Sloane, SPLAG, Table 1.2):
+# Z, A2 (hexagonal), A3 = D3 (fcc), D4, D5, E6, E7, E8, Λ9, Λ10.
+CENTRE_DENSITY = {1: 1 / 2, 2: 1 / (2 * math.sqrt(3)), 3: 1 / (4 * math.sqrt(2)), 4: 1 / 8,
+                  5: 1 / (8 * math.sqrt(2)), 6: 1 / (8 * math.sqrt(3)), 7: 1 / 16, 8: 1 / 16,
+                  9: 1 / (16 * math.sqrt(2)), 10: 1 / (16 * math.sqrt(3))}
+
+
+def packing_distance(n, dim):
+    """``d_max``: nearest-neighbour distance of ``n`` points in the densest lattice packing of the
+    unit torus, ``2 (δ_D / n)^(1/D)`` with ``δ_D`` the centre density of the densest known lattice
+    (hexagonal in 2D, giving ``sqrt(2 / (sqrt(3) n))``; fcc in 3D; D4, D5, E6–E8, Λ9, Λ10).
+    Defined for ``D <= 10``."""
+    if dim not in CENTRE_DENSITY:
+        raise InputError(f"relative radius is defined for 1 <= D <= 10 (known densest lattices), got D={dim}")
+    return 2.0 * (CENTRE_DENSITY[dim] / n) ** (1.0 / dim)
+
+
 def pcf_loss(x, target_g, rmax=2.5, bins=128):
     """Mean squared difference between the PCF of ``x`` and ``target_g`` ``(bins,)`` on the same radii."""
     _, g = pair_correlation(x, rmax, bins)

@@ -9,7 +9,8 @@ Grammar
 * ``s`` is the pattern being trained.
 * Losses take one point-set argument and keywords: ``bn`` / ``spectrum`` (``target=``, ``fmax=``,
   ``norm="l1"|"l2"``), ``pcf`` / ``histogram`` (``target=``, ``rmax=``), ``anisotropy``,
-  ``discrepancy`` (``sigma_min=``, ``sigma_max=``).
+  ``discrepancy`` (``sigma_min=``, ``sigma_max=``), ``separation`` (``radius=``: a hinge on pairs
+  closer than ``radius`` times the packing distance).
 * Operators map point sets to point sets:
   ``proj(s, 1)`` all 1D projections, ``proj(s)`` or ``proj(s, 2)`` all 2D projections,
   ``proj(s, xz)`` one projection by axis letters (x y z w v = axes 0..4);
@@ -38,6 +39,7 @@ LOSS_KEYWORDS = {
     "histogram": {"target", "rmax"},
     "anisotropy": {"fmax"},
     "discrepancy": {"sigma_min", "sigma_max"},
+    "separation": {"radius"},
 }
 OPERATORS = ("proj", "prog", "grid", "radial")
 KNOWN = sorted(set(LOSS_KEYWORDS) | set(OPERATORS) | {"s"})
@@ -209,6 +211,11 @@ class Program:
         if name == "anisotropy":
             fmax = kw.get("fmax")
             return lambda p: losses.anisotropy(p, int(fmax) if fmax else None)
+        if name == "separation":
+            radius = float(kw.get("radius", 0.8))
+            if not 0 < radius <= 1:
+                self._error(node, f"separation radius must be in (0, 1] (relative to the packing distance), got {radius}")
+            return lambda p: losses.separation(p, radius)
         lo, hi = float(kw.get("sigma_min", 0.02)), float(kw.get("sigma_max", 0.2))
         if not 0 < lo < hi:
             self._error(node, f"discrepancy needs 0 < sigma_min < sigma_max, got {lo}, {hi}")
