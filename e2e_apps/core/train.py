@@ -33,6 +33,7 @@ class TrainConfig:
     lr: float = 3e-3
     lr_final: float = 3e-4
     seed: int = 0
+    start: str = ""  # warm start: weights of this filter (shipped id or .npz path); "" = zeros
     dtype: str = "float64"  # float32 training is not bitwise reproducible across runs with threads
 
     def check(self):
@@ -73,7 +74,8 @@ def train(program, *, checkpoint=None, device="cpu", progress=True, log=None, **
         JSON-lines loss log, one record per step.
     **options
         Fields of :class:`TrainConfig` (``dim``, ``n``, ``target``, ``steps``, ``iterations``,
-        ``reach``, ``kernel``, ``init``, ``batch``, ``lr``, ``lr_final``, ``seed``, …).
+        ``reach``, ``kernel``, ``init``, ``batch``, ``lr``, ``lr_final``, ``seed``, ``start`` — a
+        filter to fine-tune, …).
 
     Returns
     -------
@@ -95,7 +97,15 @@ def train(program, *, checkpoint=None, device="cpu", progress=True, log=None, **
     if cfg.dim <= loss_fn.max_axis:
         raise InputError(f"program {cfg.program!r} names axis {loss_fn.max_axis} but dim={cfg.dim}")
     dtype = getattr(torch, cfg.dtype)
-    filt = make_filter(cfg, loss_fn.fixed).to(device=device, dtype=dtype)
+    filt = make_filter(cfg, loss_fn.fixed)
+    if cfg.start:
+        from .files import load_filter
+
+        begin = load_filter(cfg.start)
+        if begin.config() != filt.config():
+            raise InputError(f"start filter {cfg.start!r} has another configuration: {begin.config()} vs {filt.config()}")
+        filt.load_state_dict(begin.state_dict())
+    filt = filt.to(device=device, dtype=dtype)
     opt = torch.optim.Adam(filt.parameters(), lr=cfg.lr)
     gamma = (cfg.lr_final / cfg.lr) ** (1.0 / max(1, cfg.steps))
     sched = torch.optim.lr_scheduler.ExponentialLR(opt, gamma)
@@ -110,7 +120,7 @@ def train(program, *, checkpoint=None, device="cpu", progress=True, log=None, **
         sched.load_state_dict(state["scheduler"])
         start, elapsed = int(state["step"]), float(state["seconds"])
     t0 = time.perf_counter() - elapsed
-    logf = open(log, "a") if log else None
+    logf = open(log, "a", buffering=1) if log else None  # line-buffered: survives interruption
     bar = tqdm(range(start, cfg.steps), initial=start, total=cfg.steps, disable=not progress, desc="train", unit="step")
     loss = torch.tensor(float("nan"))
     for step in bar:
