@@ -58,6 +58,18 @@ def test_fixed_dimensions_do_not_move():
     assert np.array_equal(y[:, :2], x[:, :2]) and not np.allclose(y[:, 2], x[:, 2])
 
 
+def test_verlet_lists_match_rebuilding_every_iteration(monkeypatch):
+    """The skin only adds pairs beyond the reach, where the window is zero: same result."""
+    import e2e_apps.core.filter as module
+
+    f = random_filter(2, kernel="radial", scale=1.0)
+    x = initial_points(400, 2, "random", seed=6)
+    with_skin = f.apply(x, dtype=torch.float64)
+    monkeypatch.setattr(module, "SKIN", 0.0)
+    monkeypatch.setattr(module, "_max_move", lambda *a: float("inf"))  # rebuild at every iteration
+    assert np.allclose(with_skin, f.apply(x, dtype=torch.float64), atol=1e-12)
+
+
 def test_adaptive_density_runs_and_stays_in_domain():
     f = random_filter(2)
     x = initial_points(600, 2, "random", seed=5)
@@ -79,14 +91,16 @@ def brute_pairs(x, r, scale=None):
 def test_pairs_match_brute_force(n, dim, r, seed):
     x = np.random.default_rng(seed).random((n, dim))
     I, J = pairs_within(x, r)
-    assert set(zip(I.tolist(), J.tolist())) == brute_pairs(x, r)
+    assert np.all(I < J)
+    assert set(zip(I.tolist(), J.tolist())) | set(zip(J.tolist(), I.tolist())) == brute_pairs(x, r)
 
 
 def test_adaptive_pairs_cover_the_symmetric_radius():
     rng = np.random.default_rng(0)
     x, radii = rng.random((200, 2)), rng.uniform(0.02, 0.15, 200)
     I, J = pairs_adaptive(x, radii)
-    found = set(zip(I.tolist(), J.tolist()))
+    assert np.all(I < J)
+    found = set(zip(I.tolist(), J.tolist())) | set(zip(J.tolist(), I.tolist()))
     d = x[None] - x[:, None]
     dist = np.linalg.norm(d - np.round(d), axis=-1)
     need = (dist < 0.5 * (radii[:, None] + radii[None])) & ~np.eye(200, dtype=bool)

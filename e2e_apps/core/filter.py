@@ -34,9 +34,10 @@ from torch import nn
 
 from ..errors import InputError
 from .neighbours import pairs_adaptive, pairs_within
-from .points import hammersley, torus_offset, wrap
+from .points import hammersley, wrap
 
 KERNELS = ("rbf", "radial")
+SKIN = 0.3  # Verlet-list margin, as a fraction of the reach
 TABLE_SIZE = {1: 257, 2: 129, 3: 49}  # grid points per axis of the tabulated RBF kernel
 
 
@@ -50,6 +51,18 @@ def _spatial_order(points, cells=64):
     c = np.floor(np.clip(points[..., :2], 0, 1 - 1e-12) * cells).astype(np.int64)
     key = c[..., 0] * cells + (c[..., 1] if points.shape[-1] > 1 else 0)
     return np.argsort(key, axis=-1, kind="stable")
+
+
+def _per_axis(inv_r, dim):
+    """Inverse radius per axis as ``dim`` broadcastable pieces: ``(D,)`` → scalars, ``(E, 1)`` →
+    the same ``(E,)`` column for every axis (adaptive radius per pair)."""
+    return [inv_r[:, 0]] * dim if inv_r.dim() == 2 else [inv_r[c] for c in range(dim)]
+
+
+def _max_move(pts, ref, scale):
+    """Largest toroidal displacement between two position arrays, in kernel-space units."""
+    d = pts - ref
+    return float(np.sqrt((((d - np.round(d)) * scale) ** 2).sum(-1)).max())
 
 
 class Filter(nn.Module):
@@ -123,16 +136,20 @@ class Filter(nn.Module):
         w = self.weights[level].to(u.dtype)
         return _window((u * u).sum(-1)) * (self._basis(u) @ w)
 
+    def _radial_values(self, rho2, level):
+        """Radial family from squared distances ``rho2`` ``(E,)``: hat functions are a linear
+        interpolation in the weight table."""
+        m = self.weights.shape[1]
+        pos = torch.sqrt(rho2 + 1e-18).clamp(max=1.0) * (m - 1)
+        lo = pos.floor().clamp(max=m - 2)
+        t, lo = pos - lo, lo.long()
+        w = self.weights[level].to(rho2.dtype)
+        return _window(rho2) * (w[lo] * (1.0 - t) + w[lo + 1] * t)
+
     def kernel_values(self, u, level):
         """``k_l(u)`` for kernel coordinates ``u`` ``(E, D)`` → ``(E,)`` (tabulated where available)."""
-        if self.kernel == "radial":  # hat functions = linear interpolation in the weight table
-            m = self.weights.shape[1]
-            rho2 = (u * u).sum(-1)
-            pos = torch.sqrt(rho2 + 1e-18).clamp(max=1.0) * (m - 1)
-            lo = pos.floor().clamp(max=m - 2)
-            t, lo = pos - lo, lo.long()
-            w = self.weights[level].to(u.dtype)
-            return _window(rho2) * (w[lo] * (1.0 - t) + w[lo + 1] * t)
+        if self.kernel == "radial":
+            return self._radial_values(sum(u[:, c] * u[:, c] for c in range(u.shape[1])), level)
         if not hasattr(self, "table_basis"):
             return self.kernel_direct(u, level)
         dim, size = self.dim, TABLE_SIZE[self.dim]
@@ -144,25 +161,11 @@ class Filter(nn.Module):
         out = F.grid_sample(table[None, None], grid, mode="bilinear", padding_mode="zeros", align_corners=True)
         return out.reshape(-1)
 
-    def _edges(self, x, level, spacing, density):
-        """Neighbour edges of the flattened batch and the inverse radius per edge (or per axis)."""
-        bsz, n, dim = x.shape
-        pts = x.detach().cpu().numpy()
-        reach = float(self.reach[level])
-        if density is None:
-            ii, jj = zip(*(pairs_within(p, reach, 1.0 / spacing) for p in pts))
-            inv_r = torch.as_tensor(1.0 / (reach * spacing), dtype=x.dtype, device=x.device)
-        else:
-            h = (n * torch.clamp(density(x), min=1e-6)) ** (-1.0 / dim)  # (B, N)
-            hn = h.detach().cpu().numpy()
-            ii, jj = zip(*(pairs_adaptive(p, reach * hp) for p, hp in zip(pts, hn)))
-        offs = [b * n for b in range(bsz)]
-        I = torch.as_tensor(np.concatenate([i + o for i, o in zip(ii, offs)]), device=x.device)
-        J = torch.as_tensor(np.concatenate([j + o for j, o in zip(jj, offs)]), device=x.device)
-        if density is not None:
-            hf = h.reshape(-1)
-            inv_r = (1.0 / (0.5 * reach * (hf[I] + hf[J])))[:, None]
-        return I, J, inv_r
+    def _flatten(self, lists, n, device):
+        """Per-set pair lists → indices into the flattened batch."""
+        I = torch.as_tensor(np.concatenate([i + b * n for b, (i, _) in enumerate(lists)]), device=device)
+        J = torch.as_tensor(np.concatenate([j + b * n for b, (_, j) in enumerate(lists)]), device=device)
+        return I, J
 
     def forward(self, x, spacing=None, density=None):
         """Apply all iterations.
@@ -187,17 +190,45 @@ class Filter(nn.Module):
             return x
         spacing = np.broadcast_to(np.asarray(n ** (-1.0 / dim) if spacing is None else spacing, dtype=np.float64), (dim,))
         free = self.free.to(x.dtype)
+        scale = 1.0 / spacing  # kernel-space metric: distances in mean spacings
+        ref, list_reach = None, 0.0
         for level in range(self.iterations):
-            I, J, inv_r = self._edges(x, level, spacing, density)
-            flat = x.reshape(-1, dim)
-            d = torus_offset(flat[I], flat[J])  # (E, D)
-            u = d * inv_r
-            k = self.kernel_values(u, level)
-            if self.kernel == "radial":  # move along unit directions, scaled by the radius
-                d = d / torch.sqrt((u * u).sum(-1, keepdim=True) + 1e-12)
-            num = torch.zeros_like(flat).index_add_(0, I, k[:, None] * d)
-            den = torch.ones_like(flat[:, 0]).index_add_(0, I, k.abs())
-            x = wrap(flat + num / den[:, None] * free).reshape(bsz, n, dim)
+            reach = float(self.reach[level])
+            pts = x.detach().cpu().numpy()
+            if density is None:
+                # Verlet list: pairs within reach * (1 + SKIN), rebuilt only once some point has moved
+                # far enough that a pair now inside the reach could be missing from it.
+                if ref is None or 2.0 * _max_move(pts, ref, scale) > list_reach - reach:
+                    list_reach, ref = reach * (1.0 + SKIN), pts
+                    I, J = self._flatten([pairs_within(p, list_reach, scale) for p in pts], n, x.device)
+                inv_r = torch.as_tensor(scale / reach, dtype=x.dtype, device=x.device)
+            else:
+                h = (n * torch.clamp(density(x), min=1e-6)) ** (-1.0 / dim)  # (B, N)
+                hn = h.detach().cpu().numpy()
+                I, J = self._flatten([pairs_adaptive(p, reach * hp) for p, hp in zip(pts, hn)], n, x.device)
+                hf = h.reshape(-1)
+                inv_r = (1.0 / (0.5 * reach * (hf[I] + hf[J])))[:, None]
+            # Column by column: 1D gathers and scatters are several times faster than (E, D) ones.
+            cols = [x.reshape(-1, dim)[:, c] for c in range(dim)]
+            d = [c.index_select(0, J) - c.index_select(0, I) for c in cols]
+            d = [dc - torch.round(dc) for dc in d]  # toroidal offsets i → j, each pair once
+            u = [dc * ir for dc, ir in zip(d, _per_axis(inv_r, dim))]
+            rho2 = sum(uc * uc for uc in u)
+            if self.kernel == "radial":  # even kernel; moves along unit directions, scaled by the radius
+                k_ij = k_ji = self._radial_values(rho2, level)
+                inv_rho = torch.rsqrt(rho2 + 1e-12)
+                d = [dc * inv_rho for dc in d]
+            else:
+                uu = torch.stack(u, -1)
+                k_ij, k_ji = self.kernel_values(uu, level), self.kernel_values(-uu, level)
+            den = torch.ones_like(cols[0]).index_add_(0, I, k_ij.abs()).index_add_(0, J, k_ji.abs())
+            new = []
+            for c, dc, f in zip(cols, d, self.free.tolist()):
+                if f:
+                    num = torch.zeros_like(c).index_add_(0, I, k_ij * dc).index_add_(0, J, -k_ji * dc)
+                    c = c + num / den
+                new.append(c)
+            x = wrap(torch.stack(new, -1)).reshape(bsz, n, dim)
         return x
 
     def apply(self, points, spacing=None, density=None, device="cpu", dtype=torch.float32):

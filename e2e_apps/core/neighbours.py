@@ -1,7 +1,7 @@
 """Periodic fixed-radius neighbour search on the torus (scipy's cKDTree, O(N log N)).
 
-The filter works on directed edge lists ``(I, J)``: every ordered pair of distinct points closer
-than the receptive-field radius, in both directions.
+The filter works on pair lists ``(I, J)``: every unordered pair ``i < j`` of points closer than a
+radius, listed once.
 """
 import numpy as np
 from scipy.spatial import cKDTree
@@ -15,7 +15,7 @@ def _tree(points, scale):
 
 
 def pairs_within(points, radius, scale=None):
-    """All ordered pairs closer than ``radius`` on the torus.
+    """All pairs ``i < j`` closer than ``radius`` on the torus.
 
     Parameters
     ----------
@@ -27,16 +27,16 @@ def pairs_within(points, radius, scale=None):
 
     Returns
     -------
-    I, J : ndarray int64 ``(E,)``, both directions of every pair, self-pairs excluded.
+    I, J : ndarray int64 ``(E,)`` with ``I < J``.
     """
     tree, _ = _tree(points, scale)
     p = tree.query_pairs(float(radius), output_type="ndarray").astype(np.int64)
-    return np.concatenate([p[:, 0], p[:, 1]]), np.concatenate([p[:, 1], p[:, 0]])
+    return p[:, 0].copy(), p[:, 1].copy()
 
 
 def pairs_adaptive(points, radii):
-    """Ordered pairs ``(i, j)`` with ``|x_i - x_j| < max(radii[i], radii[j])`` (a superset of the
-    symmetric test ``< (r_i + r_j) / 2``; the filter's window removes the rest).
+    """Pairs ``i < j`` with ``|x_i - x_j| < max(radii[i], radii[j])`` (a superset of the symmetric
+    test ``< (r_i + r_j) / 2``; the filter's window removes the rest).
 
     ``points`` ``(N, D)``, ``radii`` ``(N,)``. Returns ``I, J`` as in :func:`pairs_within`."""
     tree, pts = _tree(points, None)
@@ -44,7 +44,6 @@ def pairs_adaptive(points, radii):
     counts = np.fromiter(map(len, hits), dtype=np.int64, count=len(hits))
     i = np.repeat(np.arange(len(hits), dtype=np.int64), counts)
     j = np.concatenate(hits).astype(np.int64) if counts.sum() else np.zeros(0, np.int64)
-    keep = i != j
-    i, j = np.concatenate([i[keep], j[keep]]), np.concatenate([j[keep], i[keep]])
-    code = np.unique(i * len(hits) + j)
+    lo, hi = np.minimum(i, j), np.maximum(i, j)
+    code = np.unique((lo * len(hits) + hi)[lo != hi])
     return code // len(hits), code % len(hits)
