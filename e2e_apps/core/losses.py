@@ -171,12 +171,12 @@ def pair_correlation(x, rmax=2.5, bins=128, sigma=None):
         t, lo = pos - lo, lo.long()
         hist = torch.zeros(len(centres) + 1, dtype=x.dtype, device=x.device)
         hist = hist.index_add(0, lo, weight * (1 - t)).index_add(0, lo + 1, weight * t)[: len(centres)]
-        g = g + hist @ smooth / (n * (n - 1) * h**dim)
+        g = g + hist @ smooth / (0.5 * n * (n - 1) * h**dim)  # each unordered pair once
     return r, g / bsz
 
 
 def separation(x, radius=0.8):
-    """Poisson-disk hinge: ``Σ_pairs (1 - d / R)² / N`` over pairs closer than ``R = radius · d_max``
+    """Poisson-disk hinge: ``(1/N) Σ_i Σ_j (1 - d_ij / R)²`` over pairs closer than ``R = radius · d_max``
     (``d_max`` = spacing of the densest packing, :func:`packing_distance`). Zero for patterns whose
     relative radius ``ρ_min`` is at least ``radius``; it sees the rare close pairs that spectra and
     PCF averages miss."""
@@ -190,7 +190,7 @@ def separation(x, radius=0.8):
         if len(I):
             d = x[b, torch.as_tensor(J, device=x.device)] - x[b, torch.as_tensor(I, device=x.device)]
             dist = torch.sqrt(((d - torch.round(d)) ** 2).sum(-1) + 1e-20)
-            total = total + ((1.0 - dist / R) ** 2).sum() / n
+            total = total + 2.0 * ((1.0 - dist / R) ** 2).sum() / n  # each pair counts for both points
     return total / bsz
 
 
