@@ -22,8 +22,6 @@ True
 import hashlib
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +29,7 @@ import torch
 from scipy.spatial import cKDTree
 
 from .core import losses
+from .core.files import atomic_write
 from .errors import InputError, check_count
 
 #: Bytes the periodogram may use at once; realisations are processed in chunks that fit it.
@@ -677,32 +676,11 @@ def plot_sheet(points, path, title=None, seed=0):
 
 
 def save_figure(fig, path):
-    """Save a matplotlib figure as PNG atomically (temporary file in the same folder, then
-    ``os.replace``); creates the folder. Returns the path."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".png")
-    os.close(fd)
-    try:
-        fig.savefig(tmp, format="png")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    """Save a matplotlib figure as PNG atomically; creates the folder. Returns the path."""
+    return atomic_write(path, lambda tmp: fig.savefig(tmp, format="png"))
 
 
 def write_json(data, path):
     """Write ``data`` as indented JSON, atomically."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     text = json.dumps(data, indent=2, sort_keys=False) + "\n"
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".json")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return atomic_write(path, lambda tmp: Path(tmp).write_text(text))

@@ -12,7 +12,6 @@ In one run, on this machine:
 import argparse
 import json
 import math
-import resource
 import subprocess
 import sys
 import time

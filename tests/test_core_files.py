@@ -1,8 +1,5 @@
 """Filter files: round trip, hash check, pickles, wrong shapes, unknown ids; training resumes."""
-import io
 import json
-import pickle
-import zipfile
 
 import numpy as np
 import pytest

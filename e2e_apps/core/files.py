@@ -38,17 +38,23 @@ def sha256(path):
 
 
 def atomic_write(path, write):
-    """Call ``write(tmp_path)`` then rename onto ``path``: readers never see a partial file."""
+    """Call ``write(tmp_path)`` on a temporary file beside ``path``, then rename it onto ``path``:
+    readers never see a partial file, and a failure leaves nothing behind. The file gets the
+    usual permissions (``0666 & ~umask``), not mkstemp's 0600. Returns ``path``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
     os.close(fd)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
     try:
         write(tmp)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+    return path
 
 
 def save_filter(filt, path):

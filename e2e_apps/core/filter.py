@@ -189,7 +189,6 @@ class Filter(nn.Module):
         if n < 2:
             return x
         spacing = np.broadcast_to(np.asarray(n ** (-1.0 / dim) if spacing is None else spacing, dtype=np.float64), (dim,))
-        free = self.free.to(x.dtype)
         scale = 1.0 / spacing  # kernel-space metric: distances in mean spacings
         ref, list_reach = None, 0.0
         for level in range(self.iterations):

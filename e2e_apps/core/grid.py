@@ -92,7 +92,7 @@ def _offset_tables(filt, level, ux, uy, dtype, device):
 _SIGN = False
 
 
-def filter_grid(filt, values, spacing, iterations=None):
+def filter_grid(filt, values, spacing, iterations=None, return_all=False):
     """Apply a gridded 3-D filter (``fixed=(0, 1)``) to value images.
 
     Parameters
@@ -105,6 +105,9 @@ def filter_grid(filt, values, spacing, iterations=None):
         ``(h_x, h_y, h_v)`` in torus units (e.g. :func:`mask_spacing`).
     iterations : int or None
         Apply only the first ``iterations`` levels (default all).
+
+    return_all : bool
+        Return the list of the outputs of every iteration instead (for losses on intermediates).
 
     Returns
     -------
@@ -124,6 +127,7 @@ def filter_grid(filt, values, spacing, iterations=None):
     levels = filt.iterations if iterations is None else int(iterations)
     tabulated = filt.kernel == "rbf" and hasattr(filt, "table_basis")
     v = values
+    outputs = []
     size = TABLE_SIZE[3]
     half = 0.5 * (size - 1)
     for level in range(levels):
@@ -161,7 +165,8 @@ def filter_grid(filt, values, spacing, iterations=None):
             den = den + k.abs()
         v = v + num / den
         v = v - torch.floor(v)
-    return v
+        outputs.append(v)
+    return outputs if return_all else v
 
 
 def apply_grid(filt, values, spacing, iterations=None, band_pixels=1 << 15):
@@ -433,13 +438,13 @@ def leakage_loss(values, levels, tau, band=0.5, target="step", cut=0.6, shape_we
 
 
 def uniformity_loss(values):
-    """Mean squared difference between the sorted values of each image and the uniform quantiles
-    ``(i + 1/2)/N`` (0 for an exactly uniform histogram)."""
+    """``12 ×`` the mean squared difference between the sorted values of each image and the uniform
+    quantiles ``(i + 1/2)/N``: 0 for an exactly uniform histogram, 1 for a constant image of 1/2."""
     bsz = values.shape[0]
     flat = values.reshape(bsz, -1)
     n = flat.shape[1]
     q = (torch.arange(n, dtype=values.dtype, device=values.device) + 0.5) / n
-    return ((torch.sort(flat, dim=1).values - q) ** 2).mean() * n  # scaled: white-noise-size values ~ 1
+    return 12.0 * ((torch.sort(flat, dim=1).values - q) ** 2).mean()
 
 
 def threshold_loss(values, levels, tau, **kw):

@@ -1,5 +1,4 @@
 """Drawing point sets with a trained filter."""
-import numpy as np
 
 from ..errors import check_count
 from .files import load_filter

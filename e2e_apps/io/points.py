@@ -17,14 +17,13 @@ Examples
 >>> read_points(p).tolist()
 [[0.25, 0.5], [0.75, 0.125]]
 """
-import os
 import re
-import tempfile
 import zipfile
 from pathlib import Path
 
 import numpy as np
 
+from ..core.files import atomic_write
 from ..errors import InputError, PointsFileError
 
 FORMATS = (".npy", ".txt", ".csv")
@@ -150,10 +149,8 @@ def write_points(path, points):
         raise InputError(f"points must have shape (N, D) with N >= 1, got {np.shape(points)} (e.g. (1024, 2))")
     if not np.all(np.isfinite(arr)):
         raise InputError("points contain NaN or Inf; only finite coordinates can be written")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=ext)
-    try:
-        with os.fdopen(fd, "wb") as fh:
+    def write(tmp):
+        with open(tmp, "wb") as fh:
             if ext == ".npy":
                 np.save(fh, arr, allow_pickle=False)
             elif ext == ".txt":
@@ -162,8 +159,6 @@ def write_points(path, points):
                 d = arr.shape[1]
                 names = ["x", "y", "z"][:d] if d <= 3 else [f"x{i}" for i in range(d)]
                 np.savetxt(fh, arr, fmt="%.17g", delimiter=",", header=",".join(names), comments="")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+
+    atomic_write(path, write)
     return path
