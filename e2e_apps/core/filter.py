@@ -141,10 +141,11 @@ class Filter(nn.Module):
         interpolation in the weight table."""
         m = self.weights.shape[1]
         pos = torch.sqrt(rho2 + 1e-18).clamp(max=1.0) * (m - 1)
-        lo = pos.floor().clamp(max=m - 2)
-        t, lo = pos - lo, lo.long()
+        lo = pos.detach().to(torch.int64).clamp(max=m - 2)  # floor, as pos >= 0
+        t = pos - lo
         w = self.weights[level].to(rho2.dtype)
-        return _window(rho2) * (w[lo] * (1.0 - t) + w[lo + 1] * t)
+        w_lo, w_hi = w.index_select(0, lo), w.index_select(0, lo + 1)
+        return _window(rho2) * (w_lo + (w_hi - w_lo) * t)
 
     def kernel_values(self, u, level):
         """``k_l(u)`` for kernel coordinates ``u`` ``(E, D)`` → ``(E,)`` (tabulated where available)."""
@@ -163,6 +164,8 @@ class Filter(nn.Module):
 
     def _flatten(self, lists, n, device):
         """Per-set pair lists → indices into the flattened batch."""
+        if len(lists) == 1:
+            return tuple(torch.from_numpy(a).to(device) for a in lists[0])
         I = torch.as_tensor(np.concatenate([i + b * n for b, (i, _) in enumerate(lists)]), device=device)
         J = torch.as_tensor(np.concatenate([j + b * n for b, (_, j) in enumerate(lists)]), device=device)
         return I, J

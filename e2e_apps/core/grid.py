@@ -37,19 +37,40 @@ import torch
 from ..errors import InputError
 from .filter import TABLE_SIZE
 
-__all__ = ["mask_spacing", "grid_points", "stencil", "filter_grid", "apply_grid", "randomised_bayer", "slice_spectra",
+__all__ = ["mask_spacing", "to_pattern", "from_pattern", "make_mask", "grid_points", "stencil", "filter_grid", "apply_grid", "randomised_bayer", "slice_spectra",
            "slice_levels", "leakage_loss", "uniformity_loss", "threshold_loss", "radial_index"]
 
 
 # ----------------------------------------------------------------------------- geometry
 
-def mask_spacing(shape, slab):
+def mask_spacing(shape, slab, value_scale=1.0):
     """Per-axis spacing ``(h_x, h_y, h_v)`` of an ``(H, W)`` mask for slab parameter ``b``:
-    ``(sqrt(b)/W, sqrt(b)/H, 1/b)``."""
+    ``(sqrt(b)/W, sqrt(b)/H, a/b)`` with ``a`` the ``value_scale`` of :func:`to_pattern` (the value
+    axis of the pattern is ``a`` times the mask value, so its spacing is too)."""
     h, w = shape
     if not slab > 0:
-        raise InputError(f"slab must be > 0, got {slab!r} (e.g. slab=8)")
-    return (math.sqrt(slab) / w, math.sqrt(slab) / h, 1.0 / slab)
+        raise InputError(f"slab must be > 0, got {slab!r} (e.g. slab=4)")
+    if not 0 < value_scale <= 1:
+        raise InputError(f"value_scale must be in (0, 1], got {value_scale!r} (e.g. value_scale=0.5)")
+    return (math.sqrt(slab) / w, math.sqrt(slab) / h, value_scale / slab)
+
+
+def to_pattern(values, value_scale=0.5):
+    """Mask values in ``[0, 1)`` → the free coordinate of the pattern, ``a · v`` in ``[0, a)``.
+
+    With ``a = 1/2`` the values fill half of the torus axis: the toroidal difference of two mask
+    values is then their plain difference (it never wraps), so the filter treats black and white
+    as far apart — an interval, not a ring — while it is still the torus filter of the design."""
+    return values * value_scale
+
+
+def from_pattern(z, value_scale=0.5):
+    """Inverse of :func:`to_pattern` after filtering: values pushed below 0 wrapped to the top of the
+    torus; coordinates at or above ``(1 + a)/2`` (the middle of the unused part) are unwrapped by
+    ``-1``. Returns ``z / a`` (monotone in the mask order; rank-normalise for the final mask)."""
+    if isinstance(z, torch.Tensor):
+        return torch.where(z >= 0.5 * (1 + value_scale), z - 1.0, z) / value_scale
+    return np.where(z >= 0.5 * (1 + value_scale), z - 1.0, z) / value_scale
 
 
 def grid_points(values):
@@ -78,6 +99,15 @@ def stencil(shape, radius_x, radius_y):
 
 # ----------------------------------------------------------------------------- the filter on a grid
 
+def _support(filt):
+    """Radius (in kernel coordinates) beyond which the kernel is exactly zero. The tabulated RBF
+    kernel is read by multilinear interpolation of a table whose nodes are windowed, so it reaches
+    one cell diagonal beyond the unit ball (values ~1e-3 of the peak there); the generic path
+    includes those pairs too, so the stencil does."""
+    if filt.kernel == "rbf" and hasattr(filt, "table_basis"):
+        return 1.0 + 2.0 * math.sqrt(2.0) / (TABLE_SIZE[3] - 1)
+    return 1.0
+
 def _offset_tables(filt, level, ux, uy, dtype, device):
     """1-D kernel tables ``(O, S)`` over the ``u_v`` nodes for offsets with kernel coords (ux, uy)."""
     size = TABLE_SIZE[3]
@@ -87,9 +117,6 @@ def _offset_tables(filt, level, ux, uy, dtype, device):
                      nodes[None, :].expand(len(ux), -1)], -1).reshape(-1, 3)
     k = filt.kernel_values(u.to(device=device, dtype=dtype), level)
     return k.reshape(len(ux), size)
-
-
-_SIGN = False
 
 
 def filter_grid(filt, values, spacing, iterations=None, return_all=False):
@@ -132,8 +159,11 @@ def filter_grid(filt, values, spacing, iterations=None, return_all=False):
     half = 0.5 * (size - 1)
     for level in range(levels):
         reach = float(filt.reach[level])
-        oy, ox, uy, ux = stencil((h, w), reach * hx * w, reach * hy * h)
+        margin = _support(filt)
+        oy, ox, uy, ux = stencil((h, w), margin * reach * hx * w, margin * reach * hy * h)
+        ux, uy = ux * margin, uy * margin  # kernel coordinates (the stencil was built on the wider radius)
         if len(oy) == 0:
+            outputs.append(v)
             continue
         inv_rv = 1.0 / (reach * hv)
         num = torch.zeros_like(v)
@@ -146,18 +176,16 @@ def filter_grid(filt, values, spacing, iterations=None, return_all=False):
             d = nb - v
             d = d - torch.round(d)
             u = d * inv_rv
-            lim = 1.0 - float(ux[o] * ux[o] + uy[o] * uy[o])  # |u|² < 1  <=>  u_v² < lim
-            inside = (u * u < lim).to(v.dtype)
-            if tabulated:
+            if tabulated:  # the table's end nodes are 0 (outside the ball), so clamping is exact
                 pos = ((u + 1.0) * half).clamp(0.0, size - 1.0)
                 lo = pos.detach().floor().clamp(max=size - 2)
                 t = pos - lo
                 idx = lo.long()
-                k = (torch.take(tables[o], idx) + t * torch.take(slopes[o], idx)) * inside
-                du = d if not _SIGN else torch.sign(d) * (reach * hv)
-            else:
+                k = torch.take(tables[o], idx) + t * torch.take(slopes[o], idx)
+                du = d
+            else:  # windowed exactly: zero for |u| >= 1
                 uu = torch.stack([torch.full_like(u, float(ux[o])), torch.full_like(u, float(uy[o])), u], -1)
-                k = filt.kernel_values(uu.reshape(-1, 3), level).reshape(u.shape) * inside
+                k = filt.kernel_values(uu.reshape(-1, 3), level).reshape(u.shape)
                 du = d
                 if filt.kernel == "radial":
                     du = d / torch.sqrt(float(ux[o] ** 2 + uy[o] ** 2) + u * u + 1e-12)
@@ -195,10 +223,11 @@ def apply_grid(filt, values, spacing, iterations=None, band_pixels=1 << 15):
     rows = max(1, min(h, band_pixels // w))
     buf = [np.empty((rows, w), np.float32) for _ in range(5)]
     ibuf = np.empty((rows, w), np.int32)
-    mbuf = np.empty((rows, w), bool)
     for level in range(levels):
         reach = float(filt.reach[level])
-        oy, ox, uy, ux = stencil((h, w), reach * hx * w, reach * hy * h)
+        margin = _support(filt)
+        oy, ox, uy, ux = stencil((h, w), margin * reach * hx * w, margin * reach * hy * h)
+        ux, uy = ux * margin, uy * margin
         if len(oy) == 0:
             continue
         with torch.no_grad():
@@ -210,7 +239,6 @@ def apply_grid(filt, values, spacing, iterations=None, band_pixels=1 << 15):
         slopes = np.zeros_like(tables)
         tables[:, ext:ext + size] = tab
         slopes[:, ext:ext + size - 1] = tab[:, 1:] - tab[:, :-1]
-        cut = (rv * np.sqrt(np.clip(1.0 - ux * ux - uy * uy, 0.0, None))).astype(np.float32)  # |d_v| < cut  <=>  |u| < 1
         scale32, shift = np.float32(scale), np.float32(half + ext)
         my, mx = int(np.abs(oy).max()), int(np.abs(ox).max())
         vp = np.pad(v, ((my, my), (mx, mx)), mode="wrap")
@@ -220,15 +248,13 @@ def apply_grid(filt, values, spacing, iterations=None, band_pixels=1 << 15):
             r1 = min(h, r0 + rows)
             n = r1 - r0
             d, t, pos, k, fl = (b[:n] for b in buf)
-            idx, inside = ibuf[:n], mbuf[:n]
+            idx = ibuf[:n]
             vb, nu, de = v[r0:r1], num[r0:r1], den[r0:r1]
             for o in range(len(oy)):
                 y0, x0 = r0 + my + int(oy[o]), mx + int(ox[o])
                 np.subtract(vp[y0:y0 + n, x0:x0 + w], vb, out=d)
                 np.rint(d, out=t)
                 d -= t  # toroidal difference in [-1/2, 1/2]
-                np.abs(d, out=t)
-                np.less(t, cut[o], out=inside)
                 np.multiply(d, scale32, out=pos)
                 pos += shift
                 np.floor(pos, out=fl)
@@ -236,7 +262,6 @@ def apply_grid(filt, values, spacing, iterations=None, band_pixels=1 << 15):
                 pos -= fl
                 np.multiply(pos, slopes[o].take(idx), out=k)
                 k += tables[o].take(idx)
-                k *= inside
                 np.multiply(k, d, out=t)
                 nu += t
                 np.abs(k, out=t)
@@ -273,6 +298,10 @@ def _axis_splits(n):
         length = new_len
         block = 2 * block + bit
     return out
+
+
+def _is_power_of_two(n):
+    return n & (n - 1) == 0
 
 
 def randomised_bayer(shape, seed=0):
@@ -330,7 +359,7 @@ def randomised_bayer(shape, seed=0):
         if split_x:
             blk_x = 2 * blk_x + xb
             cx, ix = (cx + 1) // 2, ix + 1
-    if h & (h - 1) == 0 and w & (w - 1) == 0:  # equal sub-blocks everywhere: closed form
+    if _is_power_of_two(h) and _is_power_of_two(w):  # equal sub-blocks everywhere: closed form
         rank = np.zeros((h, w), np.int64)
         scale = 1
         for k, d, _, _ in plan:  # rank = d_0 + k_0 (d_1 + k_1 (d_2 + ...)): the coarsest digit is least significant
@@ -458,3 +487,18 @@ def threshold_loss(values, levels, tau, **kw):
     frac = (pos - lo).clamp(0, 1)
     t = flat[:, lo] * (1 - frac) + flat[:, lo + 1] * frac  # (B, L)
     return leakage_loss(values, t, tau, **kw)
+
+
+# ----------------------------------------------------------------------------- masks
+
+def make_mask(filt, shape, seed=0, slab=4.0, value_scale=0.5):
+    """A dither mask from a gridded filter: :func:`randomised_bayer` ``(H, W)`` for ``seed``,
+    :func:`to_pattern`, :func:`apply_grid` with :func:`mask_spacing`, :func:`from_pattern`.
+
+    Returns float64 ``(H, W)`` *before* rank normalisation (ranks are what a mask means; use
+    ``e2e_apps.halftone.masks.rank_normalise``). Toroidal (the filter wraps), deterministic per
+    seed."""
+    h, w = int(shape[0]), int(shape[1])
+    v0 = randomised_bayer((h, w), seed)
+    z = apply_grid(filt, to_pattern(v0, value_scale), mask_spacing((h, w), slab, value_scale))
+    return from_pattern(z, value_scale)

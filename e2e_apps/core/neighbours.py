@@ -30,8 +30,8 @@ def pairs_within(points, radius, scale=None):
     I, J : ndarray int64 ``(E,)`` with ``I < J``.
     """
     tree, _ = _tree(points, scale)
-    p = tree.query_pairs(float(radius), output_type="ndarray").astype(np.int64)
-    return p[:, 0].copy(), p[:, 1].copy()
+    p = tree.query_pairs(float(radius), output_type="ndarray").astype(np.int64, copy=False)
+    return np.ascontiguousarray(p[:, 0]), np.ascontiguousarray(p[:, 1])
 
 
 def pairs_adaptive(points, radii):

@@ -16,7 +16,13 @@ Grammar
   ``proj(s, xz)`` one projection by axis letters (x y z w v = axes 0..4);
   ``prog(s)`` the prefixes ``N/4, N/2, N`` (or ``prog(s, 0.1, 0.5, 1)``);
   ``grid(s, xy)`` declares the named axes gridded (fixed during filtering);
-  ``radial(s)`` the first two axes mapped onto the disk of radius 1/2 (Shirley–Chiu).
+  ``radial(s)`` the first two axes mapped onto the disk of radius 1/2 (Shirley–Chiu);
+  ``threshold(grid(s, xy))`` the soft threshold slices of a gridded pattern on a full pixel grid
+  (a dither mask: x, y pixel centres in raster order, the free axis the value), for ``bn`` /
+  ``spectrum`` only: the blue-noise slice loss of :func:`e2e_apps.core.grid.threshold_loss`
+  (``target="step"`` by default; ``fmax`` and ``norm`` do not apply).
+* ``uniform(s)`` is 0 when every free (non-gridded) coordinate has an exactly uniform histogram
+  (:func:`e2e_apps.core.grid.uniformity_loss`).
 * An operator may also wrap a loss: ``proj(bn(s))`` means ``bn(proj(s))``.
 * ``+ - * /`` with numbers combine losses: ``bn(s) + 0.1*anisotropy(s)``.
 
@@ -26,10 +32,11 @@ import ast
 import itertools
 import math
 
+import numpy as np
 import torch
 
 from ..errors import ProgramError
-from . import losses
+from . import grid, losses
 
 AXES = "xyzwv"
 LOSS_KEYWORDS = {
@@ -40,8 +47,10 @@ LOSS_KEYWORDS = {
     "anisotropy": {"fmax"},
     "discrepancy": {"sigma_min", "sigma_max"},
     "separation": {"radius"},
+    "uniform": set(),
 }
-OPERATORS = ("proj", "prog", "grid", "radial")
+OPERATORS = ("proj", "prog", "grid", "radial", "threshold")
+SLICE_LOSSES = ("bn", "spectrum")  # the losses defined on threshold slices
 KNOWN = sorted(set(LOSS_KEYWORDS) | set(OPERATORS) | {"s"})
 
 
@@ -95,6 +104,9 @@ class Program:
         Axes declared gridded with ``grid(...)``.
     max_axis : int
         Highest axis index the program names (the pattern needs more dimensions than this).
+    calls : int
+        Evaluations so far; ``threshold()`` draws the levels of evaluation ``k`` from the seed
+        ``(20190, k)`` (set it to the training step to make resumed runs reproducible).
 
     Calling the program on ``x`` ``(B, N, D)`` returns a scalar loss tensor.
     """
@@ -103,6 +115,7 @@ class Program:
         if not isinstance(text, str) or not text.strip():
             raise ProgramError(f"program must be a non-empty string, got {text!r} (e.g. 'bn(s) + proj(bn(s))')")
         self.text, self.default_target = text.strip(), target
+        self.calls = 0  # evaluations so far: threshold() draws the levels of call k from seed (20190, k)
         self.fixed, self.max_axis, self._cache = set(), -1, {}
         try:
             tree = ast.parse(self.text, mode="eval")
@@ -192,9 +205,15 @@ class Program:
         if len(node.args) != 1:
             self._error(node, f"{name}() takes exactly one point set, e.g. {name}(s); got {len(node.args)} arguments")
         kind, sets = self._build(node.args[0])
-        if kind != "set":
+        if kind == "slices" and name not in SLICE_LOSSES:
+            self._error(node.args[0], f"{name}() is not defined on threshold slices; use bn(threshold(...))")
+        if kind not in ("set", "slices"):
             self._error(node.args[0], f"{name}() takes a point set such as s or proj(s), got a {kind}")
         kw = self._keywords(node, LOSS_KEYWORDS[name])
+        if kind == "slices":
+            if set(kw) - {"target"}:
+                self._error(node, f"{name}() on threshold slices takes only target=, got {sorted(kw)}")
+            return "loss", self._slice_loss(kw.get("target", "step"), sets)
         one = self._make_loss(node, name, kw)
         return "loss", lambda x: torch.stack([one(p) for p in sets(x)]).mean()
 
@@ -216,10 +235,38 @@ class Program:
             if not 0 < radius <= 1:
                 self._error(node, f"separation radius must be in (0, 1] (relative to the packing distance), got {radius}")
             return lambda p: losses.separation(p, radius)
+        if name == "uniform":
+            return lambda p: torch.stack([grid.uniformity_loss(p[..., a]) for a in range(p.shape[-1])
+                                          if a not in self.fixed]).mean()
         lo, hi = float(kw.get("sigma_min", 0.02)), float(kw.get("sigma_max", 0.2))
         if not 0 < lo < hi:
             self._error(node, f"discrepancy needs 0 < sigma_min < sigma_max, got {lo}, {hi}")
         return lambda p: losses.discrepancy(p, (lo, hi))
+
+    def _slice_loss(self, target, sets):
+        """Loss on the soft threshold slices of gridded patterns: each set ``(B, H·W, D)`` in raster
+        order (two gridded axes, one free value axis) becomes value images ``(B, H, W)``; the
+        levels are drawn fresh on every call (stratified, half of them in the shadows and
+        highlights) from a generator seeded by the call count, so training is reproducible."""
+        def loss(x):
+            self.calls += 1
+            rng = np.random.default_rng([20190, self.calls])
+            out = []
+            for p in sets(x):
+                free = [a for a in range(p.shape[-1]) if a not in self.fixed]
+                if len(free) != 1:
+                    raise ProgramError(f"program {self.text!r}: threshold() needs exactly one free axis, "
+                                       f"the pattern has {len(free)}")
+                gx, gy = sorted(self.fixed)
+                n = p.shape[1]
+                w = int(round(0.5 / float(p[0, 0, gx])))
+                if w < 1 or n % w or abs(float(p[0, 1 % n, gx] - p[0, 0, gx]) * w - (1 if w > 1 else 0)) > 1e-6:
+                    raise ProgramError(f"program {self.text!r}: threshold() needs the pixel grid in raster order "
+                                       f"(e2e_apps.core.grid.grid_points)")
+                values = p[..., free[0]].reshape(p.shape[0], n // w, w)
+                out.append(grid.threshold_loss(values, grid.slice_levels(32, rng), 8.0 / n, target=target))
+            return torch.stack(out).mean()
+        return loss
 
     def _target(self, spec, p):
         spec = self.default_target if spec is None else spec
@@ -250,6 +297,13 @@ class Program:
         if kind != "set":
             self._error(first, f"{name}() takes a point set such as s, got a {kind}")
         extra = [self._build(a) for a in node.args[1:]]
+        if name == "threshold":
+            if extra:
+                self._error(node, "threshold() takes only a gridded point set, e.g. threshold(grid(s, xy))")
+            if len(self.fixed) != 2:
+                self._error(node, "threshold() needs a pattern with two gridded axes (the pixel grid), "
+                                  "e.g. threshold(grid(s, xy))")
+            return "slices", sets
         if name == "proj":
             return "set", self._proj(node, sets, extra)
         if name == "prog":
