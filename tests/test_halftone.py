@@ -161,7 +161,7 @@ def test_learned_mask_plugs_in(monkeypatch):
     monkeypatch.setattr(masks, "_CACHE", {})
     m = load_mask("learned", size=(8, 16), seed=4)
     assert m.shape == (8, 16) and is_permutation(m) and calls == [((8, 16), 4)]
-    assert np.array_equal(dither_mask((8, 16), seed=4), m)
+    assert np.array_equal(dither_mask((8, 16), seed=4, method="learned"), m)
     monkeypatch.setattr(learned, "learned_mask", lambda shape, seed: np.zeros((3, 3)))
     monkeypatch.setattr(masks, "_CACHE", {})
     with pytest.raises(InputError):

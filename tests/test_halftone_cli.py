@@ -178,10 +178,12 @@ def test_export_mask(grey, tmp_path, capsys):
     assert rc == 2 and "ordered" in err
 
 
-def test_default_mask_is_learned(grey, capsys, monkeypatch):
+def test_default_mask_and_learned_mask(grey, capsys, monkeypatch):
     monkeypatch.setattr(masks, "_CACHE", {})
-    monkeypatch.setattr(learned, "learned_mask", lambda shape, seed: np.random.default_rng(seed).random(shape))
     rc, out, _ = run(main, [grey, "--size", 16], capsys)
+    assert rc == 0 and f"mask {masks.DEFAULT_MASK} 16x16" in out
+    monkeypatch.setattr(learned, "learned_mask", lambda shape, seed: np.random.default_rng(seed).random(shape))
+    rc, out, _ = run(main, [grey, "--size", 16, "--mask", "learned", "--force"], capsys)
     assert rc == 0 and "mask learned 16x16" in out
 
     def pending(shape, seed):
@@ -190,7 +192,7 @@ def test_default_mask_is_learned(grey, capsys, monkeypatch):
     monkeypatch.setattr(masks, "_CACHE", {})
     monkeypatch.setattr(learned, "learned_mask", pending)
     before = listing(grey.parent)
-    rc, _, err = run(main, [grey, "--force"], capsys)
+    rc, _, err = run(main, [grey, "--mask", "learned", "--force"], capsys)
     assert_clean_failure(rc, err, grey.parent, before)
     assert "void-and-cluster" in err
 

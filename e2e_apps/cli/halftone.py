@@ -35,7 +35,7 @@ import numpy as np
 from ..errors import InputError
 from ..halftone.dither import floyd_steinberg, halftone
 from ..halftone.export import EXPORT_EXTENSIONS, export_mask
-from ..halftone.masks import DEFAULT_MASK_SIZE, load_mask, mask_names, parse_size, void_and_cluster
+from ..halftone.masks import DEFAULT_MASK, DEFAULT_MASK_SIZE, load_mask, mask_names, parse_size, void_and_cluster
 from ..io.images import (DEFAULT_MAX_PIXELS, READ_EXTENSIONS, WRITE_FORMATS, BatchWriter, check_output_path,
                          linear_to_srgb, read_header, read_image, srgb_to_linear, to_linear)
 from .common import add_common, device, entry, parser
@@ -71,7 +71,7 @@ def _build_halftone_parser():
     p.add_argument("--levels", type=_int, default=2, metavar="K", help="output levels per channel")
     p.add_argument("--mask", default=None, metavar="NAME|FILE",
                    help=f"dither mask: {'|'.join(mask_names())}|bayerN|a mask file (.png/.exr/.npy); "
-                        f"default learned")
+                        f"default {DEFAULT_MASK}")
     p.add_argument("--method", choices=METHODS, default="ordered", help="ordered dithering or error diffusion")
     p.add_argument("--linear", action=argparse.BooleanOptionalAction, default=True,
                    help="decode sRGB and dither in linear light (--no-linear: take values as linear)")
@@ -130,7 +130,7 @@ def _outputs(inputs, output, folder_given):
 
 
 def _mask_for(args):
-    name = args.mask or "learned"
+    name = args.mask or DEFAULT_MASK
     try:
         m = load_mask(name, size=args.size, seed=args.seed)
     except NotImplementedError as exc:
@@ -287,7 +287,7 @@ def _build_mask_parser():
     p.add_argument("height", type=_int, nargs="?", default=None, metavar="HEIGHT",
                    help="mask height (default: WIDTH)")
     p.add_argument("-o", "--output", required=True, help="mask.png|.tif|.exr|.npy|.xml")
-    p.add_argument("--method", default="learned", metavar="METHOD",
+    p.add_argument("--method", default=DEFAULT_MASK, metavar="METHOD",
                    help=f"{'|'.join(mask_names())}|bayerN (N a power of two)")
     p.add_argument("--sigma", type=float, default=None, help="void-and-cluster Gaussian std (default 1.5)")
     p.add_argument("--name", default=None, help="ImageMagick map name for .xml (default e.g. vac64x64)")

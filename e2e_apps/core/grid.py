@@ -1,35 +1,43 @@
-"""Gridded patterns on a full regular grid: the filter as a stencil, and soft threshold slices.
+"""Gridded patterns on a full pixel grid: the filter as a stencil, randomised Bayer, threshold slices.
 
 A dither mask is a *gridded* 3-D pattern: pixel centres ``x = (c + 1/2)/W``, ``y = (r + 1/2)/H``
-are fixed (``Filter(3, fixed=(0, 1))``, ``grid(s, xy)`` in a sample program) and one value ``v`` per
+are fixed (``Filter(3, fixed=(0, 1))``, ``grid(s, xy)`` in a sample program) and one value per
 pixel is free. Because the fixed axes form a full regular grid, the neighbours of a pixel are a
-fixed *stencil* of pixel offsets — every offset whose 2-D kernel coordinate has ``|u_xy| < 1`` — so
-no neighbour search is needed. :func:`filter_grid` applies the *same* :class:`~.filter.Filter`
-(same kernels, same guarded update ``v += Σ k(u) d_v / (1 + Σ |k|)``, same toroidal wrap of every
-axis) to a batch of value images ``(B, H, W)`` by looping over the stencil with shifted copies of the
-image (O(H W) memory at any size); it equals ``Filter.forward`` on the corresponding point set to
-float tolerance (see the tests).
+fixed *stencil* of pixel offsets, so no neighbour search is needed. :func:`filter_grid` applies the
+*same* :class:`~.filter.Filter` — same kernels (``Filter.kernel_values``), same guarded update
+``v += Σ k(u) d_v / (1 + Σ |k|)``, same toroidal wrap of every axis — to value images ``(B, H, W)``,
+one shifted copy of the image per stencil offset (O(H W) memory at any size, differentiable for
+training). It equals ``Filter.forward`` on :func:`grid_points` to float rounding (tests).
+:func:`apply_grid` is the same computation in float32 numpy, banded to stay in cache: the fast path
+for making masks.
 
-Kernel evaluation per offset: for the tabulated 3-D RBF kernel, the offset fixes ``(u_x, u_y)``, and
-trilinear interpolation is linear interpolation in ``u_v`` of the bilinear values at the table's
-``u_v`` nodes. So each offset gets a 1-D table (``Filter.kernel_values`` at ``(u_x, u_y, node)``,
-differentiable in the weights) and each neighbour costs one 1-D lookup — the same numbers as the
-generic path, much faster. Other kernel families call ``Filter.kernel_values`` directly.
+Kernel evaluation: an offset fixes ``(u_x, u_y)``, and trilinear interpolation of the tabulated RBF
+kernel is linear interpolation in ``u_v`` of its bilinear values at the table's ``u_v`` nodes. So
+each offset gets a 1-D table (``kernel_values`` at ``(u_x, u_y, node)``, differentiable in the
+weights) and a neighbour costs one 1-D lookup instead of a 3-D one — the same numbers. The stencil
+holds every offset where the interpolated kernel can be non-zero (one table cell beyond the unit
+ball, as in the generic path). Other kernel families call ``kernel_values`` per offset.
 
-Spacing of a mask (:func:`mask_spacing`): with a *slab* parameter ``b``, ``h_x = sqrt(b)/W``,
-``h_y = sqrt(b)/H``, ``h_v = 1/b``: a value slab of thickness ``1/b`` holds ``N/b`` pixels, about
-``sqrt(b)`` pixels apart, so one mean spacing is the same in all three scaled axes.
-
-Losses (:func:`slice_spectra`, :func:`leakage_loss`, :func:`uniformity_loss`): soft threshold
-slices ``w = sigmoid((t - v)/τ)`` and their normalised periodograms
-``S(f) = |FFT2(w - mean w)|² / (N g (1 - g))`` (white noise = 1), compared with a blue-noise target
-at the slice's own density.
+Mask geometry: :func:`mask_spacing` ``(shape, slab b, value_scale a)`` gives ``h_x = sqrt(b)/W``,
+``h_y = sqrt(b)/H``, ``h_v = a/b``: a value slab of thickness ``1/b`` holds ``N/b`` pixels about
+``sqrt(b)`` px apart, so one mean spacing is the same on the three scaled axes. :func:`to_pattern`
+puts the mask values on ``[0, a)`` of the torus axis; with ``a = 1/2`` two values never meet
+through the wrap, so black and white are far apart (the value axis behaves as an interval) while
+the filter is still the torus filter. :func:`from_pattern` undoes it after filtering.
 
 Initialisation (:func:`randomised_bayer`): the Bayer recursion with a random symmetry of the 2×2
-cell in every block at every level — every threshold level is a stratified (jittered) pattern with
-no lattice.
+cell in every block at every level — every threshold level is stratified (jittered), no level is a
+lattice — for any ``H×W``, tileable at its own size. (A white-noise start cannot be fixed by a
+local filter: its low frequencies are wrong at every scale.)
+
+Losses: soft threshold slices ``w = sigmoid((t - v)/τ)`` (:func:`slice_spectra`) at quantile
+levels (:func:`threshold_loss`), the benchmark's low-frequency band and a flat spectrum above
+(:func:`leakage_loss`), and :func:`uniformity_loss`. The sample-program operator
+``threshold(grid(s, xy))`` uses them. :func:`make_mask` is the whole mask pipeline.
 """
 import math
+import os
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import torch
@@ -37,8 +45,8 @@ import torch
 from ..errors import InputError
 from .filter import TABLE_SIZE
 
-__all__ = ["mask_spacing", "to_pattern", "from_pattern", "make_mask", "grid_points", "stencil", "filter_grid", "apply_grid", "randomised_bayer", "slice_spectra",
-           "slice_levels", "leakage_loss", "uniformity_loss", "threshold_loss", "radial_index"]
+__all__ = ["mask_spacing", "to_pattern", "from_pattern", "make_mask", "refine", "rank_levels", "grid_points", "stencil", "filter_grid", "apply_grid", "randomised_bayer", "slice_spectra",
+           "slice_levels", "leakage_loss", "lowpass_loss", "quantile_levels", "uniformity_loss", "threshold_loss", "radial_index"]
 
 
 # ----------------------------------------------------------------------------- geometry
@@ -132,7 +140,6 @@ def filter_grid(filt, values, spacing, iterations=None, return_all=False):
         ``(h_x, h_y, h_v)`` in torus units (e.g. :func:`mask_spacing`).
     iterations : int or None
         Apply only the first ``iterations`` levels (default all).
-
     return_all : bool
         Return the list of the outputs of every iteration instead (for losses on intermediates).
 
@@ -197,15 +204,46 @@ def filter_grid(filt, values, spacing, iterations=None, return_all=False):
     return outputs if return_all else v
 
 
-def apply_grid(filt, values, spacing, iterations=None, band_pixels=1 << 15):
+def _stencil_rows(vp, v, num, den, r0, r1, my, mx, oy, ox, tables, slopes, scale, shift, rows):
+    """Accumulate numerator and denominator of the update for image rows ``r0:r1``, band by band
+    (``rows`` rows at a time: the working set stays in cache), every stencil offset per band."""
+    w = v.shape[1]
+    buf = [np.empty((rows, w), np.float32) for _ in range(4)]
+    ibuf = np.empty((rows, w), np.int32)
+    for b0 in range(r0, r1, rows):
+        b1 = min(r1, b0 + rows)
+        n = b1 - b0
+        d, t, pos, k = (b[:n] for b in buf)
+        idx = ibuf[:n]
+        vb, nu, de = v[b0:b1], num[b0:b1], den[b0:b1]
+        for o in range(len(oy)):
+            y0, x0 = b0 + my + int(oy[o]), mx + int(ox[o])
+            np.subtract(vp[y0:y0 + n, x0:x0 + w], vb, out=d)
+            np.rint(d, out=t)
+            d -= t  # toroidal difference in [-1/2, 1/2]
+            np.multiply(d, scale, out=pos)
+            pos += shift  # table position, >= 0
+            np.floor(pos, out=t)
+            idx[...] = t
+            pos -= t  # fraction within the table cell
+            np.multiply(pos, slopes[o].take(idx), out=k)
+            k += tables[o].take(idx)  # k = linear interpolation of the offset's 1-D table
+            np.multiply(k, d, out=t)
+            nu += t
+            np.abs(k, out=t)
+            de += t
+
+
+def apply_grid(filt, values, spacing, iterations=None, band_pixels=1 << 16, workers=None):
     """:func:`filter_grid` without gradients, numpy in, numpy out (float32 arithmetic): the fast path
     for making masks.
 
     ``values`` ``(H, W)`` in ``[0, 1)``; returns float64 ``(H, W)`` in ``[0, 1)``, equal to
     :func:`filter_grid` to float32 rounding. Same stencil, same 1-D offset tables, same guarded
-    update; the image is processed in bands of about ``band_pixels`` pixels per stencil offset so the
-    working set stays in cache at any size, with neighbours read from a toroidally padded copy
-    (no per-offset copies of the image)."""
+    update; neighbours are read from a toroidally padded copy (no per-offset copies of the image),
+    in bands of about ``band_pixels`` pixels so the working set stays in cache at any size, and the
+    bands are shared among ``workers`` threads (default: the CPU count, at most 4; numpy releases
+    the GIL in its loops). The result does not depend on ``workers``."""
     if filt.dim != 3 or tuple(filt.fixed) != (0, 1):
         raise InputError(f"apply_grid needs a 3-D filter with fixed=(0, 1), got dim={filt.dim}, fixed={tuple(filt.fixed)}")
     v = np.asarray(values, dtype=np.float32)
@@ -221,54 +259,45 @@ def apply_grid(filt, values, spacing, iterations=None, band_pixels=1 << 15):
     half = 0.5 * (size - 1)
     levels = filt.iterations if iterations is None else int(iterations)
     rows = max(1, min(h, band_pixels // w))
-    buf = [np.empty((rows, w), np.float32) for _ in range(5)]
-    ibuf = np.empty((rows, w), np.int32)
-    for level in range(levels):
-        reach = float(filt.reach[level])
-        margin = _support(filt)
-        oy, ox, uy, ux = stencil((h, w), margin * reach * hx * w, margin * reach * hy * h)
-        ux, uy = ux * margin, uy * margin
-        if len(oy) == 0:
-            continue
-        with torch.no_grad():
-            tab = _offset_tables(filt, level, ux, uy, torch.float64, "cpu").numpy()
-        rv = reach * hv
-        scale = half / rv  # table positions per unit of value difference
-        ext = max(0, int(math.ceil(0.5 * scale - half)) + 1)  # |d| <= 1/2 always lands in the table
-        tables = np.zeros((len(oy), size + 2 * ext), np.float32)
-        slopes = np.zeros_like(tables)
-        tables[:, ext:ext + size] = tab
-        slopes[:, ext:ext + size - 1] = tab[:, 1:] - tab[:, :-1]
-        scale32, shift = np.float32(scale), np.float32(half + ext)
-        my, mx = int(np.abs(oy).max()), int(np.abs(ox).max())
-        vp = np.pad(v, ((my, my), (mx, mx)), mode="wrap")
-        num = np.zeros_like(v)
-        den = np.ones_like(v)
-        for r0 in range(0, h, rows):
-            r1 = min(h, r0 + rows)
-            n = r1 - r0
-            d, t, pos, k, fl = (b[:n] for b in buf)
-            idx = ibuf[:n]
-            vb, nu, de = v[r0:r1], num[r0:r1], den[r0:r1]
-            for o in range(len(oy)):
-                y0, x0 = r0 + my + int(oy[o]), mx + int(ox[o])
-                np.subtract(vp[y0:y0 + n, x0:x0 + w], vb, out=d)
-                np.rint(d, out=t)
-                d -= t  # toroidal difference in [-1/2, 1/2]
-                np.multiply(d, scale32, out=pos)
-                pos += shift
-                np.floor(pos, out=fl)
-                idx[...] = fl
-                pos -= fl
-                np.multiply(pos, slopes[o].take(idx), out=k)
-                k += tables[o].take(idx)
-                np.multiply(k, d, out=t)
-                nu += t
-                np.abs(k, out=t)
-                de += t
-        v = v + num / den
-        v -= np.floor(v)
-        v[v >= 1.0] = 0.0
+    workers = min(4, os.cpu_count() or 1) if workers is None else max(1, int(workers))
+    chunks = max(1, min(workers, h // rows))
+    bounds = [round(h * c / chunks) for c in range(chunks + 1)]
+    pool = ThreadPoolExecutor(chunks) if chunks > 1 else None
+    try:
+        for level in range(levels):
+            reach = float(filt.reach[level])
+            margin = _support(filt)
+            oy, ox, uy, ux = stencil((h, w), margin * reach * hx * w, margin * reach * hy * h)
+            ux, uy = ux * margin, uy * margin
+            if len(oy) == 0:
+                continue
+            with torch.no_grad():
+                tab = _offset_tables(filt, level, ux, uy, torch.float64, "cpu").numpy()
+            rv = reach * hv
+            scale = half / rv  # table positions per unit of value difference
+            ext = max(0, int(math.ceil(0.5 * scale - half)) + 1)  # |d| <= 1/2 always lands in the table
+            tables = np.zeros((len(oy), size + 2 * ext), np.float32)
+            slopes = np.zeros_like(tables)
+            tables[:, ext:ext + size] = tab
+            slopes[:, ext:ext + size - 1] = tab[:, 1:] - tab[:, :-1]
+            my, mx = int(np.abs(oy).max()), int(np.abs(ox).max())
+            vp = np.pad(v, ((my, my), (mx, mx)), mode="wrap")
+            num = np.zeros_like(v)
+            den = np.ones_like(v)
+            args = (vp, v, num, den)
+            rest = (my, mx, oy, ox, tables, slopes, np.float32(scale), np.float32(half + ext), rows)
+            if pool is None:
+                _stencil_rows(*args, 0, h, *rest)
+            else:
+                jobs = [pool.submit(_stencil_rows, *args, bounds[c], bounds[c + 1], *rest) for c in range(chunks)]
+                for job in jobs:
+                    job.result()
+            v = v + num / den
+            v -= np.floor(v)
+            v[v >= 1.0] = 0.0
+    finally:
+        if pool is not None:
+            pool.shutdown()
     return v.astype(np.float64)
 
 
@@ -466,6 +495,21 @@ def leakage_loss(values, levels, tau, band=0.5, target="step", cut=0.6, shape_we
     return leak.mean() + shape_weight * shape.mean()
 
 
+def lowpass_loss(values, levels, tau, sigmas=(1.0, 3.0), count=4):
+    """Smooth-discrepancy analogue for threshold slices: the mean over slices of
+    ``Σ_f ω(f) S(f) / Σ_f ω(f)`` with ``ω(f) = mean_σ exp(-4π² σ² |f|²)`` over ``count`` widths
+    log-spaced in ``sigmas`` (pixels): the power of a slice that survives a Gaussian blur (what a
+    viewer — and the benchmark's blurred PSNR — sees), relative to white noise (= 1). It weights the
+    lowest frequencies, which the band mean of :func:`leakage_loss` barely sees."""
+    S, g = slice_spectra(values, levels, tau)
+    h, w = S.shape[-2:]
+    f2 = radial_index((h, w)) ** 2
+    wts = np.mean([np.exp(-4 * math.pi ** 2 * s * s * f2) for s in np.geomspace(sigmas[0], sigmas[1], count)], 0)
+    wts[0, 0] = 0.0
+    wt = torch.as_tensor(wts / wts.sum(), dtype=S.dtype, device=S.device)
+    return (S * wt).sum((-1, -2)).mean()
+
+
 def uniformity_loss(values):
     """``12 ×`` the mean squared difference between the sorted values of each image and the uniform
     quantiles ``(i + 1/2)/N``: 0 for an exactly uniform histogram, 1 for a constant image of 1/2."""
@@ -476,29 +520,54 @@ def uniformity_loss(values):
     return 12.0 * ((torch.sort(flat, dim=1).values - q) ** 2).mean()
 
 
-def threshold_loss(values, levels, tau, **kw):
-    """:func:`leakage_loss` at quantile thresholds: level ``t`` becomes the ``t``-quantile of each
-    image's values, so the loss only depends on the *ranks* (as the rank-normalised mask does)."""
+def quantile_levels(values, levels):
+    """The ``levels``-quantiles ``(B, L)`` of each image's values (differentiable)."""
     bsz = values.shape[0]
     flat = torch.sort(values.reshape(bsz, -1), dim=1).values
     n = flat.shape[1]
     pos = torch.as_tensor(levels, dtype=values.dtype, device=values.device) * n - 0.5
     lo = pos.floor().clamp(0, n - 2).long()
     frac = (pos - lo).clamp(0, 1)
-    t = flat[:, lo] * (1 - frac) + flat[:, lo + 1] * frac  # (B, L)
-    return leakage_loss(values, t, tau, **kw)
+    return flat[:, lo] * (1 - frac) + flat[:, lo + 1] * frac
+
+
+def threshold_loss(values, levels, tau, **kw):
+    """:func:`leakage_loss` at quantile thresholds: level ``t`` becomes the ``t``-quantile of each
+    image's values, so every slice has dot fraction ``t`` whatever the value histogram (as in the
+    rank-normalised mask); ``τ`` stays in value units (the softness of a slice)."""
+    return leakage_loss(values, quantile_levels(values, levels), tau, **kw)
 
 
 # ----------------------------------------------------------------------------- masks
 
-def make_mask(filt, shape, seed=0, slab=4.0, value_scale=0.5):
-    """A dither mask from a gridded filter: :func:`randomised_bayer` ``(H, W)`` for ``seed``,
-    :func:`to_pattern`, :func:`apply_grid` with :func:`mask_spacing`, :func:`from_pattern`.
+def rank_levels(values):
+    """Exact uniform levels ``(rank + 1/2)/N`` of an array (ties in raster order)."""
+    flat = np.asarray(values).ravel()
+    order = np.argsort(flat, kind="stable")
+    ranks = np.empty(flat.size, np.int64)
+    ranks[order] = np.arange(flat.size)
+    return ((ranks + 0.5) / flat.size).reshape(np.shape(values))
+
+
+def refine(filt, values, slab=4.0, value_scale=0.5, passes=1):
+    """``passes`` times: :func:`to_pattern`, :func:`apply_grid` with :func:`mask_spacing`,
+    :func:`from_pattern`, and (between passes) back to exact uniform levels. Returns the last
+    pass's values before rank normalisation."""
+    v = np.asarray(values, dtype=np.float64)
+    spacing = mask_spacing(v.shape, slab, value_scale)
+    for p in range(passes):
+        if p:
+            v = rank_levels(v)
+        v = from_pattern(apply_grid(filt, to_pattern(v, value_scale), spacing), value_scale)
+    return v
+
+
+def make_mask(filt, shape, seed=0, slab=4.0, value_scale=0.5, passes=1):
+    """A dither mask from a gridded filter: :func:`randomised_bayer` ``(H, W)`` for ``seed``, then
+    :func:`refine` (``passes`` applications of the filter, re-ranked in between).
 
     Returns float64 ``(H, W)`` *before* rank normalisation (ranks are what a mask means; use
     ``e2e_apps.halftone.masks.rank_normalise``). Toroidal (the filter wraps), deterministic per
     seed."""
     h, w = int(shape[0]), int(shape[1])
-    v0 = randomised_bayer((h, w), seed)
-    z = apply_grid(filt, to_pattern(v0, value_scale), mask_spacing((h, w), slab, value_scale))
-    return from_pattern(z, value_scale)
+    return refine(filt, randomised_bayer((h, w), seed), slab, value_scale, passes)

@@ -19,8 +19,10 @@ Grammar
   ``radial(s)`` the first two axes mapped onto the disk of radius 1/2 (Shirley–Chiu);
   ``threshold(grid(s, xy))`` the soft threshold slices of a gridded pattern on a full pixel grid
   (a dither mask: x, y pixel centres in raster order, the free axis the value), for ``bn`` /
-  ``spectrum`` only: the blue-noise slice loss of :func:`e2e_apps.core.grid.threshold_loss`
-  (``target="step"`` by default; ``fmax`` and ``norm`` do not apply).
+  ``spectrum`` (the blue-noise slice loss of :func:`e2e_apps.core.grid.threshold_loss`,
+  ``target="step"`` by default; ``fmax`` and ``norm`` do not apply) and ``discrepancy`` (the
+  Gaussian low-pass power of the slices, :func:`e2e_apps.core.grid.lowpass_loss`; ``sigma_min`` /
+  ``sigma_max`` in pixels, default 1 and 3).
 * ``uniform(s)`` is 0 when every free (non-gridded) coordinate has an exactly uniform histogram
   (:func:`e2e_apps.core.grid.uniformity_loss`).
 * An operator may also wrap a loss: ``proj(bn(s))`` means ``bn(proj(s))``.
@@ -50,7 +52,7 @@ LOSS_KEYWORDS = {
     "uniform": set(),
 }
 OPERATORS = ("proj", "prog", "grid", "radial", "threshold")
-SLICE_LOSSES = ("bn", "spectrum")  # the losses defined on threshold slices
+SLICE_LOSSES = ("bn", "spectrum", "discrepancy")  # the losses defined on threshold slices
 KNOWN = sorted(set(LOSS_KEYWORDS) | set(OPERATORS) | {"s"})
 
 
@@ -211,6 +213,11 @@ class Program:
             self._error(node.args[0], f"{name}() takes a point set such as s or proj(s), got a {kind}")
         kw = self._keywords(node, LOSS_KEYWORDS[name])
         if kind == "slices":
+            if name == "discrepancy":
+                lo, hi = float(kw.get("sigma_min", 1.0)), float(kw.get("sigma_max", 3.0))
+                if not 0 < lo <= hi:
+                    self._error(node, f"discrepancy needs 0 < sigma_min <= sigma_max (pixels), got {lo}, {hi}")
+                return "loss", self._slice_loss(None, sets, sigmas=(lo, hi))
             if set(kw) - {"target"}:
                 self._error(node, f"{name}() on threshold slices takes only target=, got {sorted(kw)}")
             return "loss", self._slice_loss(kw.get("target", "step"), sets)
@@ -243,7 +250,7 @@ class Program:
             self._error(node, f"discrepancy needs 0 < sigma_min < sigma_max, got {lo}, {hi}")
         return lambda p: losses.discrepancy(p, (lo, hi))
 
-    def _slice_loss(self, target, sets):
+    def _slice_loss(self, target, sets, sigmas=None):
         """Loss on the soft threshold slices of gridded patterns: each set ``(B, H·W, D)`` in raster
         order (two gridded axes, one free value axis) becomes value images ``(B, H, W)``; the
         levels are drawn fresh on every call (stratified, half of them in the shadows and
@@ -259,12 +266,17 @@ class Program:
                                        f"the pattern has {len(free)}")
                 gx, gy = sorted(self.fixed)
                 n = p.shape[1]
-                w = int(round(0.5 / float(p[0, 0, gx])))
-                if w < 1 or n % w or abs(float(p[0, 1 % n, gx] - p[0, 0, gx]) * w - (1 if w > 1 else 0)) > 1e-6:
+                xs = p[0, : min(n, 2), gx].detach()
+                w = int(round(0.5 / float(xs[0])))
+                if w < 1 or n % w or (n > 1 and abs(float(xs[-1] - xs[0]) * w - (1 if w > 1 else 0)) > 1e-6):
                     raise ProgramError(f"program {self.text!r}: threshold() needs the pixel grid in raster order "
                                        f"(e2e_apps.core.grid.grid_points)")
                 values = p[..., free[0]].reshape(p.shape[0], n // w, w)
-                out.append(grid.threshold_loss(values, grid.slice_levels(32, rng), 8.0 / n, target=target))
+                levels = grid.slice_levels(32, rng)
+                if sigmas is None:
+                    out.append(grid.threshold_loss(values, levels, 8.0 / n, target=target))
+                else:
+                    out.append(grid.lowpass_loss(values, grid.quantile_levels(values, levels), 8.0 / n, sigmas))
             return torch.stack(out).mean()
         return loss
 

@@ -9,15 +9,16 @@
 """
 from .dither import floyd_steinberg, halftone
 from .export import export_mask, imagemagick_thresholds
-from .masks import (DEFAULT_MASK_SIZE, bayer, bayer_matrix, load_mask, load_mask_file, mask_names,
+from .masks import (DEFAULT_MASK, DEFAULT_MASK_SIZE, bayer, bayer_matrix, load_mask, load_mask_file, mask_names,
                     rank_normalise, void_and_cluster, white_noise)
 
 __all__ = ["halftone", "floyd_steinberg", "dither_mask", "load_mask", "load_mask_file", "mask_names",
            "rank_normalise", "void_and_cluster", "bayer", "bayer_matrix", "white_noise", "export_mask",
-           "imagemagick_thresholds", "DEFAULT_MASK_SIZE"]
+           "imagemagick_thresholds", "DEFAULT_MASK", "DEFAULT_MASK_SIZE"]
 
 
-def dither_mask(size, seed=0, method="learned"):
+def dither_mask(size, seed=0, method=DEFAULT_MASK):
     """A tileable dither mask of ``size`` (int or ``(H, W)``) with values in ``(0, 1)``, exact
-    uniform levels. ``method``: ``learned`` (default), ``void-and-cluster``, ``bayer``, ``white``."""
+    uniform levels. ``method``: ``learned``, ``void-and-cluster`` (default, see
+    :data:`DEFAULT_MASK`), ``bayer``, ``white``."""
     return load_mask(method, size=size, seed=seed)

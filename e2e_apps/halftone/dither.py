@@ -36,7 +36,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..io.images import linear_to_srgb, srgb_to_linear
-from .masks import load_mask
+from .masks import DEFAULT_MASK, load_mask
 
 __all__ = ["halftone", "floyd_steinberg", "channel_offsets", "tile_mask"]
 
@@ -120,7 +120,7 @@ def tile_mask(mask, shape, offset=(0, 0)):
 
 def _resolve_mask(mask, size, seed):
     if mask is None:
-        mask = "learned"
+        mask = DEFAULT_MASK
     if isinstance(mask, np.ndarray):
         if size is not None:
             raise InputError("size applies to named masks only, not to a mask array")

@@ -1,13 +1,66 @@
-"""The learned blue-noise dither mask (a gridded point-pattern filter from :mod:`e2e_apps.core`).
+"""The learned blue-noise dither mask: a gridded point-pattern filter from :mod:`e2e_apps.core`.
 
-# TEMPORARY PLACEHOLDER: the lead replaces this file with the real implementation.
-# Contract used by e2e_apps.halftone.masks.load_mask("learned", size, seed):
-#     learned_mask(shape, seed) -> float array of exactly `shape` (H, W), values in [0, 1),
-#     toroidal (tileable), deterministic for a seed; load_mask rank-normalises the result.
-# Raising NotImplementedError makes the benchmark skip "learned" with a note.
+A mask is a gridded 3-D pattern — pixel centres fixed, one free value per pixel — and the shipped
+filter ``bluemask-d3`` (trained by ``scripts/train_mask.py`` with the sample program
+``bn(threshold(grid(s, xy)))``) moves the values so that every threshold slice is blue noise:
+
+1. a *randomised Bayer* array of the requested ``(H, W)`` for ``seed``
+   (:func:`e2e_apps.core.grid.randomised_bayer`: every level stratified, no lattice, any size,
+   tileable at its own size);
+2. the filter, applied on the torus as a fixed stencil of pixel offsets
+   (:func:`e2e_apps.core.grid.apply_grid`; the spacing and the number of passes come from the
+   filter's manifest entry; between passes the values are re-ranked);
+3. rank normalisation to the exact uniform levels ``(rank + 1/2)/N``.
+
+Every step is toroidal, so the mask tiles seamlessly; the same seed gives the same mask. The cost
+is linear in the pixel count (a 256² mask in a fraction of a second, 1024² in seconds).
+
+Contract used by :func:`e2e_apps.halftone.masks.load_mask` (``"learned"``): ``learned_mask(shape,
+seed)`` returns floats of exactly ``shape`` in ``(0, 1)``. Without the shipped filter (a checkout
+where ``scripts/train_mask.py`` has not been run) it raises ``NotImplementedError``, which the
+benchmark reports as "skipped".
 """
+import numpy as np
+
+from ..errors import InputError
+
+FILTER_ID = "bluemask-d3"
+
+_SHIPPED = {}
+
+
+def shipped_filter():
+    """``(Filter, manifest entry)`` of the shipped mask filter (loaded once, hash-checked)."""
+    if "filter" not in _SHIPPED:
+        from ..core.files import load_filter, manifest
+
+        entries = [e for e in manifest()["filters"] if e["id"].rsplit(".v", 1)[0] == FILTER_ID]
+        if not entries:
+            raise NotImplementedError(f"learned mask: the filter {FILTER_ID!r} is not shipped in this build "
+                                      f"(run scripts/train_mask.py)")
+        entry = max(entries, key=lambda e: int(e["id"].rsplit(".v", 1)[1]))
+        _SHIPPED["filter"] = (load_filter(entry["id"]), entry)
+    return _SHIPPED["filter"]
 
 
 def learned_mask(shape, seed=0):
-    """Return the learned dither mask of ``shape`` ``(H, W)`` for ``seed`` (pending)."""
-    raise NotImplementedError("learned mask: pending")
+    """The learned dither mask of ``shape`` ``(H, W)`` for ``seed``.
+
+    Returns float64 ``(H, W)`` with the exact uniform levels ``(rank + 1/2)/(H W)``; toroidal
+    (tileable) and deterministic per seed.
+
+    >>> m = learned_mask((32, 48), seed=1)       # doctest: +SKIP
+    >>> m.shape, sorted(m.ravel())[0] == 0.5 / (32 * 48)  # doctest: +SKIP
+    ((32, 48), True)
+    """
+    from ..core.grid import make_mask
+    from .masks import _check_seed, parse_size, rank_normalise
+
+    h, w = parse_size(tuple(shape) if not isinstance(shape, (int, np.integer)) else shape, name="shape")
+    seed = _check_seed(seed)
+    filt, entry = shipped_filter()
+    cfg = entry.get("grid")
+    if not cfg or "slab" not in cfg or "value_scale" not in cfg:
+        raise InputError(f"filter {entry['id']!r}: its manifest entry lacks the grid spacing (slab, value_scale)")
+    return rank_normalise(make_mask(filt, (h, w), seed, float(cfg["slab"]), float(cfg["value_scale"]),
+                                    int(cfg.get("passes", 1))))

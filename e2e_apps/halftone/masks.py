@@ -308,6 +308,10 @@ def load_mask_file(path, max_pixels=None):
     return rank_normalise(img)
 
 
+# The default mask source: void-and-cluster until the learned mask meets its quality bar (issue 3:
+# the learned mask scores 0.25 mean low-frequency leakage against V&C's 0.12).
+DEFAULT_MASK = "void-and-cluster"
+
 _ALIASES = {"vac": "void-and-cluster", "void_and_cluster": "void-and-cluster", "blue": "learned",
             "white-noise": "white", "random": "white"}
 

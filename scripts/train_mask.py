@@ -1,0 +1,273 @@
+#!/usr/bin/env python
+"""Train the learned dither-mask filter ``bluemask-d3.v1`` and write the shipped masks.
+
+    python scripts/train_mask.py                 # train (resumes runs/bluemask-d3.ckpt), evaluate, register
+    python scripts/train_mask.py --dry-run       # train and evaluate only; nothing written to filters/ or assets/
+    python scripts/train_mask.py --steps 20 --dry-run --no-eval   # smoke test
+
+The filter is a gridded 3-D pattern filter (``Filter(3, fixed=(0, 1))``: pixel centres fixed, one
+free value per pixel) trained with the sample program ``bn(threshold(grid(s, xy)))``: the soft
+threshold slices of the filtered mask, at 32 fresh levels per step (half of them in the shadows and
+highlights), must have no power below half their own blue-noise principal frequency (the
+benchmark's low-frequency band) and a flat spectrum above (an analytic step target). Training runs
+on small tiles (64² by default) through :func:`e2e_apps.core.grid.filter_grid` (the stencil form of
+the filter, exactly the generic ``Filter.forward`` on the pixel grid) with Adam and an
+exponentially decaying learning rate; inputs are fresh randomised-Bayer tiles every step, seeded by
+``(seed, step, i)``. Checkpoints every 25 steps (``runs/``), a tqdm bar, a JSON-lines loss log,
+and an evaluation with the benchmark's own measures (:func:`e2e_apps.halftone.metrics.mask_metrics`)
+on held-out seeds at 64², 128² and 256² at the end. It then registers the filter with its manifest
+entry (program, training time and steps, metrics, target provenance) and writes the masks at 64²,
+128², 256² (seed 0) as 16-bit PNG and ``.npy`` into ``assets/masks/``.
+"""
+import argparse
+import copy
+import json
+import os
+import platform
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm.auto import tqdm
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import e2e_apps  # noqa: E402
+from e2e_apps.core import grid  # noqa: E402
+from e2e_apps.core.files import register_filter  # noqa: E402
+from e2e_apps.core.filter import Filter  # noqa: E402
+from e2e_apps.core.program import Program  # noqa: E402
+from e2e_apps.halftone.masks import rank_normalise, void_and_cluster, white_noise  # noqa: E402
+from e2e_apps.halftone.metrics import mask_metrics  # noqa: E402
+
+FILTER_ID = "bluemask-d3.v1"
+TARGET_PROVENANCE = ("analytic: per threshold slice (minority density m), the normalised periodogram "
+                     "is pushed to 0 for |f| <= sqrt(m)/2 (the benchmark's low-frequency band) and, at "
+                     "weight 0.1, its radial mean towards a step (0 below 0.6 sqrt(m), 1 above); no "
+                     "external data")
+
+
+@dataclass
+class MaskConfig:
+    """Everything that determines a training run (stored in checkpoints and the manifest)."""
+
+    program: str = "bn(threshold(grid(s, xy)))"
+    tile: int = 64
+    batch: int = 8
+    iterations: int = 8
+    reach: list = field(default_factory=lambda: [2.0])
+    slab: float = 4.0
+    value_scale: float = 0.5
+    rbfs: int = 20
+    width: float = 0.35
+    steps: int = 400
+    lr: float = 2e-2
+    lr_final: float = 2e-3
+    seed: int = 0
+    passes: int = 1
+    dtype: str = "float32"
+
+
+def make_filter(cfg):
+    reach = cfg.reach * cfg.iterations if len(cfg.reach) == 1 else cfg.reach
+    return Filter(3, cfg.iterations, cfg.rbfs, reach, cfg.width, "rbf", fixed=(0, 1), init="randomised-bayer")
+
+
+def batch(cfg, step, dtype, device, filt=None):
+    """Fresh randomised-Bayer tiles seeded by ``(seed, step, i)``. With ``passes > 1``, tile ``i`` is
+    first refined ``i % passes`` times by the current filter (no gradient), so the filter learns to
+    improve its own output too: at use, :func:`e2e_apps.core.grid.make_mask` applies it ``passes``
+    times."""
+    tiles = []
+    frozen = copy.deepcopy(filt).to(device="cpu", dtype=torch.float64) if cfg.passes > 1 and filt is not None else None
+    for i in range(cfg.batch):
+        v = grid.randomised_bayer((cfg.tile, cfg.tile), seed=[cfg.seed, step, i])
+        if frozen is not None and i % cfg.passes:
+            v = grid.rank_levels(grid.refine(frozen, v, cfg.slab, cfg.value_scale, i % cfg.passes))
+        tiles.append(v)
+    return torch.as_tensor(np.stack(tiles), dtype=dtype, device=device)
+
+
+def save_checkpoint(path, filt, opt, sched, step, seconds, cfg):
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save({"filter": filt.state_dict(), "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
+                "step": step, "seconds": seconds, "config": json.dumps(asdict(cfg), sort_keys=True)}, tmp)
+    tmp.replace(path)
+
+
+def train(cfg, checkpoint=None, log=None, device="cpu", progress=True):
+    """Adam with exponential decay from ``lr`` to ``lr_final``; returns ``(filter, report)``."""
+    torch.manual_seed(cfg.seed)
+    dtype = getattr(torch, cfg.dtype)
+    program = Program(cfg.program, target="step")
+    if program.fixed != (0, 1):
+        raise SystemExit(f"program {cfg.program!r} must grid the pixel axes: grid(s, xy)")
+    filt = make_filter(cfg).to(device=device, dtype=dtype)
+    opt = torch.optim.Adam(filt.parameters(), lr=cfg.lr)
+    sched = torch.optim.lr_scheduler.ExponentialLR(opt, (cfg.lr_final / cfg.lr) ** (1.0 / cfg.steps))
+    spacing = grid.mask_spacing((cfg.tile, cfg.tile), cfg.slab, cfg.value_scale)
+    start, elapsed = 0, 0.0
+    if checkpoint and checkpoint.exists():
+        state = torch.load(checkpoint, weights_only=True)
+        if state["config"] != json.dumps(asdict(cfg), sort_keys=True):
+            raise SystemExit(f"checkpoint {checkpoint} was made with another configuration; delete it or change --run")
+        filt.load_state_dict(state["filter"])
+        opt.load_state_dict(state["optimizer"])
+        sched.load_state_dict(state["scheduler"])
+        start, elapsed = int(state["step"]), float(state["seconds"])
+    t0 = time.perf_counter() - elapsed
+    logf = open(log, "a") if log else None
+    bar = tqdm(range(start, cfg.steps), initial=start, total=cfg.steps, disable=not progress, desc="train mask",
+               unit="step")
+    loss = torch.tensor(float("nan"))
+    for step in bar:
+        v0 = batch(cfg, step, dtype, device, filt)
+        z = grid.filter_grid(filt, grid.to_pattern(v0, cfg.value_scale), spacing)
+        program.calls = step  # the threshold levels of this step: reproducible on resume
+        loss = program(grid.grid_points(grid.from_pattern(z, cfg.value_scale)))
+        if not torch.isfinite(loss):
+            raise SystemExit(f"training diverged at step {step} (loss {loss.item()}); lower --lr (now {cfg.lr})")
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        sched.step()
+        bar.set_postfix(loss=f"{loss.item():.4f}")
+        if logf:
+            logf.write(json.dumps({"step": step, "loss": loss.item(), "lr": sched.get_last_lr()[0]}) + "\n")
+            logf.flush()
+        if checkpoint and ((step + 1) % 25 == 0 or step + 1 == cfg.steps):
+            save_checkpoint(checkpoint, filt, opt, sched, step + 1, time.perf_counter() - t0, cfg)
+    if logf:
+        logf.close()
+    filt = filt.to(device="cpu", dtype=torch.float64)
+    return filt, {"seconds": round(time.perf_counter() - t0, 1), "final_loss": round(float(loss.item()), 5)}
+
+
+KEYS = ("leakage_mean", "leakage_extremes", "leakage_worst", "leakage_mid", "peak", "peak_worst", "anisotropy")
+
+
+def summary(ms):
+    """Mean of the scalar mask measures over masks (plus anisotropy relative to white noise)."""
+    out = {k: round(float(np.mean([m[k] for m in ms])), 4) for k in KEYS}
+    out["exact_uniform"] = bool(all(m["exact_uniform"] for m in ms))
+    return out
+
+
+def evaluate(filt, cfg, sizes=(64, 128, 256), realisations=(8, 4, 2), seed=10_000):
+    """Benchmark measures of learned masks on held-out seeds (never used in training), with white
+    noise and void-and-cluster (σ = 1.5) at 64² for context, and generation times."""
+    out = {}
+    for size, count in zip(sizes, realisations):
+        ms, times = [], []
+        for i in range(count):
+            t0 = time.perf_counter()
+            m = rank_normalise(grid.make_mask(filt, (size, size), seed + i, cfg.slab, cfg.value_scale, cfg.passes))
+            times.append(time.perf_counter() - t0)
+            ms.append(mask_metrics(m))
+        white = summary([mask_metrics(white_noise(size, seed=seed + 500 + i)) for i in range(count)])
+        res = summary(ms)
+        res["anisotropy_rel_white"] = round(res["anisotropy"] / white["anisotropy"], 4)
+        res["seconds_per_mask"] = round(float(np.median(times)), 4)
+        res["realisations"] = count
+        res["leakage_per_level"] = [round(float(v), 4) for v in np.mean([m["leakage_per_level"] for m in ms], 0)]
+        out[f"{size}x{size}"] = res
+    out["reference_64x64"] = {"white": summary([mask_metrics(white_noise(64, seed=seed + i)) for i in range(8)]),
+                              "void_and_cluster": summary([mask_metrics(void_and_cluster(64, seed=seed + i))
+                                                           for i in range(8)])}
+    return out
+
+
+def write_assets(filt, cfg, folder):
+    from e2e_apps.halftone.export import export_mask
+
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    for size in (64, 128, 256):
+        m = rank_normalise(grid.make_mask(filt, (size, size), 0, cfg.slab, cfg.value_scale, cfg.passes))
+        for ext in (".png", ".npy"):
+            written.append(export_mask(m, folder / f"bluemask-{size}{ext}"))
+    return written
+
+
+def main(argv=None):
+    defaults = MaskConfig()
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--steps", type=int, default=defaults.steps)
+    p.add_argument("--tile", type=int, default=defaults.tile, help="training tile side (pixels)")
+    p.add_argument("--batch", type=int, default=defaults.batch)
+    p.add_argument("--iterations", type=int, default=defaults.iterations)
+    p.add_argument("--reach", default=",".join(str(r) for r in defaults.reach),
+                   help="reach per iteration in mean spacings (one value, or one per iteration)")
+    p.add_argument("--slab", type=float, default=defaults.slab,
+                   help="b: spacing sqrt(b) px in x, y and a/b in the value axis")
+    p.add_argument("--value-scale", type=float, default=defaults.value_scale,
+                   help="a: mask values occupy [0, a) of the torus value axis (1/2: black and white never meet)")
+    p.add_argument("--rbfs", type=int, default=defaults.rbfs)
+    p.add_argument("--width", type=float, default=defaults.width)
+    p.add_argument("--lr", type=float, default=defaults.lr)
+    p.add_argument("--lr-final", type=float, default=defaults.lr_final)
+    p.add_argument("--seed", type=int, default=defaults.seed)
+    p.add_argument("--passes", type=int, default=defaults.passes,
+                   help="applications of the filter per mask (re-ranked in between); trained on its own output")
+    p.add_argument("--program", default=defaults.program)
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads (1: reproducible, polite on shared CPUs)")
+    p.add_argument("--run", default=str(ROOT / "runs"), help="folder for checkpoint and loss log")
+    p.add_argument("--dry-run", action="store_true", help="train and evaluate; write nothing to filters/ or assets/")
+    p.add_argument("--no-eval", action="store_true", help="skip the held-out evaluation")
+    p.add_argument("--no-progress", action="store_true")
+    args = p.parse_args(argv)
+    torch.set_num_threads(args.threads)
+    reach = [float(r) for r in args.reach.split(",") if r.strip()]
+    if len(reach) not in (1, args.iterations):
+        p.error(f"--reach needs 1 or {args.iterations} values, got {len(reach)}")
+    cfg = MaskConfig(program=args.program, tile=args.tile, batch=args.batch, iterations=args.iterations, reach=reach,
+                     slab=args.slab, value_scale=args.value_scale, rbfs=args.rbfs, width=args.width, steps=args.steps,
+                     lr=args.lr, lr_final=args.lr_final, seed=args.seed, passes=args.passes)
+    run = Path(args.run)
+    run.mkdir(parents=True, exist_ok=True)
+    stem = FILTER_ID.rsplit(".v", 1)[0]
+    filt, rep = train(cfg, checkpoint=run / f"{stem}.ckpt", log=run / f"{stem}.log.jsonl", device=args.device,
+                      progress=not args.no_progress)
+    print(f"trained {cfg.steps} steps in {rep['seconds']} s, final loss {rep['final_loss']}")
+    metrics = {} if args.no_eval else evaluate(filt, cfg)
+    for size, res in metrics.items():
+        if size.startswith("reference"):
+            continue
+        print(f"{size}: " + ", ".join(f"{k} {res[k]}" for k in KEYS + ("anisotropy_rel_white", "seconds_per_mask")))
+    if metrics:
+        for name, res in metrics["reference_64x64"].items():
+            print(f"64x64 {name}: " + ", ".join(f"{k} {res[k]}" for k in KEYS))
+    entry = {
+        "program": cfg.program,
+        "target": "step (per-slice, see target_provenance)",
+        "target_provenance": TARGET_PROVENANCE,
+        "licence": "BSD-3-Clause (this package)",
+        "N_train": cfg.tile * cfg.tile,
+        "dimensions": {"free": [2], "fixed": [0, 1], "meaning": "x = column, y = row (pixel centres), v = mask value"},
+        "grid": {"slab": cfg.slab, "value_scale": cfg.value_scale, "passes": cfg.passes, "init": "randomised-bayer",
+                 "spacing": "h_x = sqrt(slab)/W, h_y = sqrt(slab)/H, h_v = value_scale/slab (e2e_apps.core.grid.mask_spacing)",
+                 "use": "e2e_apps.core.grid.make_mask(filter, (H, W), seed, slab, value_scale, passes), then rank-normalise"},
+        "training": {**asdict(cfg), "seconds": rep["seconds"], "final_loss": rep["final_loss"], "device": args.device,
+                     "machine": f"{platform.machine()}, {torch.get_num_threads()} torch thread(s)",
+                     "script": "scripts/train_mask.py"},
+        "evaluation": {"seeds": "10000+ (held out; training used (seed, step, i))", "measures": "e2e_apps.halftone.metrics.mask_metrics",
+                       **metrics},
+        "package_version": e2e_apps.__version__,
+    }
+    if args.dry_run:
+        print(json.dumps({k: v for k, v in entry.items() if k != "evaluation"}, indent=1))
+        return 0
+    path = register_filter(filt, FILTER_ID, entry)
+    print(f"wrote {path}")
+    for f in write_assets(filt, cfg, ROOT / "assets" / "masks"):
+        print(f"wrote {f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

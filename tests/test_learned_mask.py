@@ -1,0 +1,242 @@
+"""The gridded filter path, the randomised Bayer initialisation, the soft threshold slices and the
+learned dither mask: the stencil path equals the generic filter, ranks are a permutation, same
+seed same mask, the torus wraps (tileable), low frequencies far below white noise."""
+import numpy as np
+import pytest
+import torch
+
+from e2e_apps.core import grid
+from e2e_apps.core.filter import Filter
+from e2e_apps.core.program import parse
+from e2e_apps.errors import InputError
+from e2e_apps.halftone.masks import rank_normalise
+from e2e_apps.halftone.metrics import mask_metrics, slice_periodogram
+
+
+def random_filter(kernel="rbf", iterations=3, reach=(2.0, 2.5, 1.5), scale=0.5, seed=0):
+    f = Filter(3, iterations=iterations, reach=list(reach)[:iterations], kernel=kernel, fixed=(0, 1))
+    with torch.no_grad():
+        f.weights.copy_(scale * torch.randn(f.weights.shape, generator=torch.Generator().manual_seed(seed),
+                                            dtype=torch.float64))
+    return f
+
+
+def torus_diff(a, b):
+    d = np.asarray(a) - np.asarray(b)
+    return np.abs(d - np.round(d)).max()
+
+
+# ---------------------------------------------------------------------------------------------
+# the stencil path is the generic filter
+# ---------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("kernel", ["rbf", "radial"])
+@pytest.mark.parametrize("shape, slab, scale", [((12, 16), 4.0, 1.0), ((15, 14), 2.0, 0.5)])
+def test_grid_path_equals_generic_filter(kernel, shape, slab, scale):
+    f = random_filter(kernel)
+    v = torch.as_tensor(np.stack([grid.randomised_bayer(shape, s) for s in range(2)])) * scale
+    spacing = grid.mask_spacing(shape, slab, scale)
+    fast = grid.filter_grid(f, v, spacing)
+    generic = f(grid.grid_points(v), spacing=spacing)[..., 2].reshape(v.shape)
+    assert torus_diff(fast.detach(), generic.detach()) < 1e-9
+    assert torus_diff(fast.detach(), v) > 0.05  # the filter did something
+
+
+def test_grid_path_is_differentiable_like_the_generic_one():
+    f = random_filter(iterations=2)
+    v = torch.as_tensor(grid.randomised_bayer((10, 12), 3))[None] * 0.5
+    sp = grid.mask_spacing((10, 12), 4.0, 0.5)
+    target = torch.linspace(0, 1, 120, dtype=torch.float64).reshape(1, 10, 12)
+    g1 = torch.autograd.grad((grid.filter_grid(f, v, sp) * target).sum(), f.weights)[0]
+    g2 = torch.autograd.grad((f(grid.grid_points(v), spacing=sp)[..., 2].reshape(1, 10, 12) * target).sum(),
+                             f.weights)[0]
+    assert torch.allclose(g1, g2, atol=1e-8, rtol=1e-6)
+
+
+def test_numpy_fast_path_equals_torch_path():
+    f = random_filter()
+    for shape in [(20, 24), (33, 17)]:
+        v = grid.randomised_bayer(shape, 1) * 0.5
+        sp = grid.mask_spacing(shape, 4.0, 0.5)
+        ref = grid.filter_grid(f, torch.as_tensor(v)[None], sp)[0].detach().numpy()
+        assert torus_diff(grid.apply_grid(f, v, sp, band_pixels=64), ref) < 2e-6  # float32, several bands
+
+
+def test_grid_filter_rejects_wrong_filters_and_shapes():
+    with pytest.raises(InputError):
+        grid.filter_grid(Filter(3, fixed=(0,)), torch.zeros(1, 4, 4), (0.1, 0.1, 0.1))
+    with pytest.raises(InputError):
+        grid.filter_grid(Filter(3, fixed=(0, 1)), torch.zeros(4, 4), (0.1, 0.1, 0.1))
+    with pytest.raises(InputError):
+        grid.mask_spacing((8, 8), 0)
+
+
+def test_value_axis_is_an_interval_at_scale_one_half():
+    """Mask values at a = 1/2 never meet through the wrap: black and white stay far apart."""
+    z = grid.to_pattern(np.array([0.0, 0.999]), 0.5)
+    d = z[1] - z[0]
+    assert abs(d - np.round(d)) == pytest.approx(0.4995)
+    assert np.allclose(grid.from_pattern(np.array([0.1, 0.6, 0.74, 0.76, 0.99]), 0.5), [0.2, 1.2, 1.48, -0.48, -0.02])
+
+
+# ---------------------------------------------------------------------------------------------
+# randomised Bayer
+# ---------------------------------------------------------------------------------------------
+def ranks(m):
+    return np.rint(m * m.size - 0.5).astype(np.int64)
+
+
+@pytest.mark.parametrize("shape", [(16, 16), (8, 32), (37, 100), (1, 1), (1, 7), (3, 5)])
+def test_randomised_bayer_is_a_permutation(shape):
+    m = grid.randomised_bayer(shape, 4)
+    assert m.shape == shape and np.array_equal(np.sort(ranks(m).ravel()), np.arange(m.size))
+    assert np.array_equal(m, grid.randomised_bayer(shape, 4))
+    if m.size > 8:
+        assert not np.array_equal(m, grid.randomised_bayer(shape, 5))
+
+
+def block_counts(r, level, side):
+    """Number of pixels with rank < level in each side x side block."""
+    n = r.shape[0] // side
+    return (r < level).reshape(n, side, r.shape[1] // side, side).sum((1, 3))
+
+
+def test_randomised_bayer_is_stratified_without_a_lattice():
+    m = ranks(grid.randomised_bayer((32, 32), 0))  # 1024 pixels
+    for dy in range(8):  # undo the random toroidal shift (the block origin)
+        for dx in range(8):
+            r = np.roll(m, (-dy, -dx), (0, 1))
+            if (block_counts(r, 16, 8) == 1).all():
+                break
+        else:
+            continue
+        break
+    else:
+        pytest.fail("no block origin with one level-1/64 dot per 8x8 block")
+    assert (block_counts(r, 64, 4) == 1).all()  # level 1/16: one dot per 4x4 block
+    assert (block_counts(r, 32, 8) == 2).all()  # level 1/32: two per 8x8
+    assert (block_counts(r, 256, 2) == 1).all()  # level 1/4: one per 2x2 cell
+    half = (r < 512).reshape(16, 2, 16, 2).transpose(0, 2, 1, 3).reshape(-1, 2, 2)
+    assert all(c[0, 0] == c[1, 1] != c[0, 1] for c in half)  # level 1/2: each cell's pair is diagonal
+    cells = (r < 64).reshape(8, 4, 8, 4).transpose(0, 2, 1, 3).reshape(-1, 16).argmax(1)
+    assert len(set(cells.tolist())) > 8  # the level-1/16 dot sits anywhere in its block: no lattice
+
+
+def test_randomised_bayer_closed_form_matches_proportional_merge(monkeypatch):
+    """Power-of-two sides use the closed form; the general proportional merge gives the same."""
+    a = grid.randomised_bayer((16, 32), 7)
+    monkeypatch.setattr(grid, "_is_power_of_two", lambda n: False)
+    assert np.array_equal(grid.randomised_bayer((16, 32), 7), a)
+
+
+# ---------------------------------------------------------------------------------------------
+# soft threshold slices
+# ---------------------------------------------------------------------------------------------
+def test_sharp_slices_equal_the_benchmark_periodogram():
+    m = grid.randomised_bayer((16, 24), 2)
+    t = np.array([0.1, 0.5, 0.8])
+    S, g = grid.slice_spectra(torch.as_tensor(m)[None], t, tau=1e-6)
+    for k, level in enumerate(t):
+        ref, g_ref = slice_periodogram(m, level)
+        assert float(g[0, k]) == pytest.approx(g_ref)
+        assert np.allclose(S[0, k].numpy(), ref, atol=1e-9)
+
+
+def test_threshold_loss_prefers_stratified_masks():
+    rng = np.random.default_rng(0)
+    levels = grid.slice_levels(16, rng)
+    white = torch.as_tensor(rng.permutation(64 * 64).reshape(1, 64, 64) / 4096.0)
+    bayer = torch.as_tensor(grid.randomised_bayer((64, 64), 0))[None]
+    lw, lb = (grid.threshold_loss(v, levels, 8 / 4096) for v in (white, bayer))
+    assert float(lb) < 0.6 * float(lw)
+    # quantile thresholds: a dot fraction is the same whatever the value histogram
+    assert float(grid.threshold_loss(0.5 * bayer + 0.2, levels, 4 / 4096)) == pytest.approx(float(lb), rel=1e-9)
+
+
+def test_lowpass_loss_is_one_for_white_noise_and_low_for_blue_noise():
+    from e2e_apps.halftone.masks import void_and_cluster
+
+    rng = np.random.default_rng(1)
+    levels = torch.as_tensor(grid.slice_levels(32, rng))
+    white = torch.as_tensor(np.stack([rng.permutation(4096).reshape(64, 64) / 4096.0 for _ in range(4)]))
+    vac = torch.as_tensor(void_and_cluster(64, seed=2))[None]
+    assert float(grid.lowpass_loss(white, levels, 1e-6)) == pytest.approx(1.0, abs=0.1)
+    assert float(grid.lowpass_loss(vac, levels, 1e-6)) < 0.3
+
+
+def test_uniformity_loss():
+    assert float(grid.uniformity_loss(torch.as_tensor((np.arange(100) + 0.5) / 100)[None])) < 1e-12
+    assert float(grid.uniformity_loss(torch.full((1, 100), 0.5, dtype=torch.float64))) == pytest.approx(1.0, rel=1e-3)
+
+
+def test_threshold_operator_in_sample_programs():
+    p = parse("bn(threshold(grid(s, xy))) + discrepancy(threshold(grid(s, xy))) + 0.1*uniform(grid(s, xy))")
+    assert p.fixed == (0, 1)
+    v = torch.as_tensor(np.stack([grid.randomised_bayer((32, 48), i) for i in range(2)]))
+    p.calls = 0
+    a = p(grid.grid_points(v))
+    p.calls = 0
+    assert torch.equal(a, p(grid.grid_points(v))) and torch.isfinite(a)
+    for bad in ["pcf(threshold(grid(s, xy)))", "bn(threshold(s))", "bn(threshold(grid(s, xy)), fmax=3)",
+                "discrepancy(threshold(grid(s, xy)), sigma_min=-1)"]:
+        with pytest.raises(InputError):
+            parse(bad)
+
+
+# ---------------------------------------------------------------------------------------------
+# the shipped learned mask
+# ---------------------------------------------------------------------------------------------
+def shipped():
+    from e2e_apps.halftone import learned
+
+    try:
+        return learned.shipped_filter()
+    except NotImplementedError:
+        return None
+
+
+needs_filter = pytest.mark.skipif(shipped() is None, reason="bluemask-d3 is not shipped (run scripts/train_mask.py)")
+
+
+@needs_filter
+@pytest.mark.parametrize("shape", [(64, 64), (40, 72), (5, 3)])
+def test_learned_mask_ranks_are_a_permutation(shape):
+    from e2e_apps.halftone.learned import learned_mask
+
+    m = learned_mask(shape, seed=3)
+    assert m.shape == shape and np.array_equal(np.sort(ranks(m).ravel()), np.arange(m.size))
+    assert np.allclose(np.sort(m.ravel()), (np.arange(m.size) + 0.5) / m.size, rtol=0, atol=1e-12)  # exact levels
+
+
+@needs_filter
+def test_learned_mask_is_deterministic_per_seed():
+    from e2e_apps.halftone.learned import learned_mask
+
+    a, b, c = learned_mask(48, 1), learned_mask(48, 1), learned_mask(48, 2)
+    assert np.array_equal(a, b) and not np.array_equal(a, c)
+
+
+@needs_filter
+def test_learned_filter_wraps_around_the_torus():
+    """Tileable: shifting the input toroidally shifts the output the same way (no seam anywhere),
+    so the mask's last column continues into its first."""
+    filt, entry = shipped()
+    g = entry["grid"]
+    v = grid.randomised_bayer((48, 40), 5)
+    args = (g["slab"], g["value_scale"], g.get("passes", 1))
+    out = grid.refine(filt, v, *args)
+    shifted = grid.refine(filt, np.roll(v, (17, -11), (0, 1)), *args)
+    assert np.abs(shifted - np.roll(out, (17, -11), (0, 1))).max() < 1e-6
+
+
+@needs_filter
+def test_learned_mask_low_frequencies_far_below_white_noise():
+    """Low-frequency leakage (the benchmark's measure; white noise = 1) of 64² learned masks at a
+    few levels: below 0.45 on average over 3 seeds at each of t = 1/8, 1/4, 1/2, 3/4, 7/8."""
+    from e2e_apps.halftone.learned import learned_mask
+
+    levels = (8 / 64, 16 / 64, 32 / 64, 48 / 64, 56 / 64)
+    leak = np.mean([mask_metrics(learned_mask(64, s), levels=levels)["leakage_per_level"] for s in (11, 12, 13)], 0)
+    assert np.all(leak < 0.45), leak
+    white = np.mean([mask_metrics(rank_normalise(np.random.default_rng(s).random((64, 64))), levels=levels)
+                     ["leakage_per_level"] for s in (11, 12, 13)], 0)
+    assert np.all(leak < 0.5 * white), (leak, white)
