@@ -108,8 +108,14 @@ class Filter(nn.Module):
         if kernel == "rbf" and dim in TABLE_SIZE:
             size = TABLE_SIZE[dim]
             axis = torch.linspace(-1.0, 1.0, size, dtype=torch.float64)
-            grid = torch.cartesian_prod(*[axis] * dim).reshape(-1, dim)  # axis 0 slowest
-            self.register_buffer("table_basis", self._basis(grid) * _window((grid * grid).sum(-1))[:, None])
+            # Gaussians factor over axes: one (size, m) factor per axis, multiplied on the grid
+            # (axis 0 slowest), instead of size^D * m exponentials.
+            factors = torch.exp(-((axis[:, None] - self.means.T[:, None, :]) ** 2) / (2.0 * self.width**2))  # (D, size, m)
+            basis = factors[0]
+            for f in factors[1:]:
+                basis = (basis[:, None, :] * f[None, :, :]).reshape(-1, rbfs)
+            grid = torch.cartesian_prod(*[axis] * dim).reshape(-1, dim)
+            self.register_buffer("table_basis", basis * _window((grid * grid).sum(-1))[:, None])
 
     @property
     def iterations(self):
