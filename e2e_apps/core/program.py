@@ -122,7 +122,8 @@ class Program:
         try:
             tree = ast.parse(self.text, mode="eval")
         except SyntaxError as exc:
-            raise ProgramError(f"program {self.text!r}: syntax error at col {exc.offset}: {exc.msg}") from None
+            col = exc.offset or len(self.text)  # unexpected end of input has no offset
+            raise ProgramError(f"program {self.text!r}: syntax error at col {col}: {exc.msg}") from None
         kind, self._fn = self._build(tree.body)
         if kind != "loss":
             raise ProgramError(f"program {self.text!r} must be a loss such as bn(s), got a {kind} expression")
