@@ -22,7 +22,6 @@ entry (program, training time and steps, metrics, target provenance) and writes 
 import argparse
 import copy
 import json
-import os
 import platform
 import sys
 import time
@@ -41,6 +40,7 @@ from e2e_apps.core import grid  # noqa: E402
 from e2e_apps.core.files import register_filter  # noqa: E402
 from e2e_apps.core.filter import Filter  # noqa: E402
 from e2e_apps.core.program import Program  # noqa: E402
+from e2e_apps.core.train import resume_checkpoint, save_checkpoint  # noqa: E402
 from e2e_apps.halftone.masks import rank_normalise, void_and_cluster, white_noise  # noqa: E402
 from e2e_apps.halftone.metrics import mask_metrics  # noqa: E402
 
@@ -92,13 +92,6 @@ def batch(cfg, step, dtype, device, filt=None):
     return torch.as_tensor(np.stack(tiles), dtype=dtype, device=device)
 
 
-def save_checkpoint(path, filt, opt, sched, step, seconds, cfg):
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save({"filter": filt.state_dict(), "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
-                "step": step, "seconds": seconds, "config": json.dumps(asdict(cfg), sort_keys=True)}, tmp)
-    tmp.replace(path)
-
-
 def train(cfg, checkpoint=None, log=None, device="cpu", progress=True):
     """Adam with exponential decay from ``lr`` to ``lr_final``; returns ``(filter, report)``."""
     torch.manual_seed(cfg.seed)
@@ -110,17 +103,9 @@ def train(cfg, checkpoint=None, log=None, device="cpu", progress=True):
     opt = torch.optim.Adam(filt.parameters(), lr=cfg.lr)
     sched = torch.optim.lr_scheduler.ExponentialLR(opt, (cfg.lr_final / cfg.lr) ** (1.0 / cfg.steps))
     spacing = grid.mask_spacing((cfg.tile, cfg.tile), cfg.slab, cfg.value_scale)
-    start, elapsed = 0, 0.0
-    if checkpoint and checkpoint.exists():
-        state = torch.load(checkpoint, weights_only=True)
-        if state["config"] != json.dumps(asdict(cfg), sort_keys=True):
-            raise SystemExit(f"checkpoint {checkpoint} was made with another configuration; delete it or change --run")
-        filt.load_state_dict(state["filter"])
-        opt.load_state_dict(state["optimizer"])
-        sched.load_state_dict(state["scheduler"])
-        start, elapsed = int(state["step"]), float(state["seconds"])
+    start, elapsed = resume_checkpoint(checkpoint, filt, opt, sched, cfg)
     t0 = time.perf_counter() - elapsed
-    logf = open(log, "a") if log else None
+    logf = open(log, "a", buffering=1) if log else None  # line-buffered: survives interruption
     bar = tqdm(range(start, cfg.steps), initial=start, total=cfg.steps, disable=not progress, desc="train mask",
                unit="step")
     loss = torch.tensor(float("nan"))

@@ -109,16 +109,8 @@ def train(program, *, checkpoint=None, device="cpu", progress=True, log=None, **
     opt = torch.optim.Adam(filt.parameters(), lr=cfg.lr)
     gamma = (cfg.lr_final / cfg.lr) ** (1.0 / max(1, cfg.steps))
     sched = torch.optim.lr_scheduler.ExponentialLR(opt, gamma)
-    start, elapsed = 0, 0.0
     ckpt = Path(checkpoint) if checkpoint else None
-    if ckpt and ckpt.exists():
-        state = torch.load(ckpt, weights_only=True)
-        if state["config"] != json.dumps(asdict(cfg), sort_keys=True):
-            raise InputError(f"checkpoint {str(ckpt)!r} was made with another configuration; delete it or change the path")
-        filt.load_state_dict(state["filter"])
-        opt.load_state_dict(state["optimizer"])
-        sched.load_state_dict(state["scheduler"])
-        start, elapsed = int(state["step"]), float(state["seconds"])
+    start, elapsed = resume_checkpoint(ckpt, filt, opt, sched, cfg)
     t0 = time.perf_counter() - elapsed
     logf = open(log, "a", buffering=1) if log else None  # line-buffered: survives interruption
     bar = tqdm(range(start, cfg.steps), initial=start, total=cfg.steps, disable=not progress, desc="train", unit="step")
@@ -136,7 +128,7 @@ def train(program, *, checkpoint=None, device="cpu", progress=True, log=None, **
         if logf:
             logf.write(json.dumps({"step": step, "loss": loss.item(), "lr": sched.get_last_lr()[0]}) + "\n")
         if ckpt and ((step + 1) % 25 == 0 or step + 1 == cfg.steps):
-            _save_checkpoint(ckpt, filt, opt, sched, step + 1, time.perf_counter() - t0, cfg)
+            save_checkpoint(ckpt, filt, opt, sched, step + 1, time.perf_counter() - t0, cfg)
     if logf:
         logf.close()
     seconds = time.perf_counter() - t0
@@ -144,11 +136,28 @@ def train(program, *, checkpoint=None, device="cpu", progress=True, log=None, **
     return filt, {"config": asdict(cfg), "seconds": round(seconds, 1), "final_loss": float(loss.item())}
 
 
-def _save_checkpoint(path, filt, opt, sched, step, seconds, cfg):
+def save_checkpoint(path, filt, opt, sched, step, seconds, cfg):
+    """Write weights, optimiser and scheduler state, step, seconds and the config (a dataclass)
+    atomically to ``path``."""
     tmp = path.with_name(path.name + ".tmp")
     torch.save({"filter": filt.state_dict(), "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
                 "step": step, "seconds": seconds, "config": json.dumps(asdict(cfg), sort_keys=True)}, tmp)
     tmp.replace(path)
+
+
+def resume_checkpoint(path, filt, opt, sched, cfg):
+    """Load ``path`` (if it exists) into ``filt``, ``opt`` and ``sched``; returns ``(step, seconds)``
+    to continue from, ``(0, 0.0)`` without a checkpoint. A checkpoint made with another config is
+    refused."""
+    if not path or not Path(path).exists():
+        return 0, 0.0
+    state = torch.load(path, weights_only=True)
+    if state["config"] != json.dumps(asdict(cfg), sort_keys=True):
+        raise InputError(f"checkpoint {str(path)!r} was made with another configuration; delete it or change the path")
+    filt.load_state_dict(state["filter"])
+    opt.load_state_dict(state["optimizer"])
+    sched.load_state_dict(state["scheduler"])
+    return int(state["step"]), float(state["seconds"])
 
 
 def evaluate(filt, program, n=1024, realisations=10, init="jitter", seed=10_000, target="bnot"):

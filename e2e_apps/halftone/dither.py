@@ -36,7 +36,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..io.images import linear_to_srgb, srgb_to_linear
-from .masks import DEFAULT_MASK, load_mask
+from .masks import DEFAULT_MASK, check_mask, load_mask
 
 __all__ = ["halftone", "floyd_steinberg", "channel_offsets", "tile_mask"]
 
@@ -124,13 +124,7 @@ def _resolve_mask(mask, size, seed):
     if isinstance(mask, np.ndarray):
         if size is not None:
             raise InputError("size applies to named masks only, not to a mask array")
-        m = mask
-        if m.ndim != 2 or m.size == 0 or not np.issubdtype(m.dtype, np.number):
-            raise InputError(f"mask must be a non-empty 2-D numeric array, got shape {m.shape} dtype {m.dtype}")
-        m = m.astype(np.float64)
-        if not np.isfinite(m).all() or m.min() < 0 or m.max() > 1:
-            raise InputError("mask values must be finite and in [0, 1]; use rank_normalise(mask)")
-        return m
+        return check_mask(mask)
     return load_mask(mask, size=size, seed=seed)
 
 

@@ -25,21 +25,12 @@ import numpy as np
 
 from ..errors import InputError
 from ..io.images import BatchWriter, check_output_path
+from .masks import check_mask
 
 __all__ = ["export_mask", "imagemagick_thresholds", "EXPORT_EXTENSIONS"]
 
 EXPORT_EXTENSIONS = (".png", ".tif", ".tiff", ".exr", ".npy", ".xml")
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.-]*$")
-
-
-def _check_mask(mask):
-    m = np.asarray(mask)
-    if m.ndim != 2 or m.size == 0 or not np.issubdtype(m.dtype, np.number):
-        raise InputError(f"mask must be a non-empty 2-D numeric array, got shape {m.shape}")
-    m = m.astype(np.float64)
-    if not np.isfinite(m).all() or m.min() < 0 or m.max() > 1:
-        raise InputError("mask values must be finite and in [0, 1]; use rank_normalise(mask)")
-    return m
 
 
 def imagemagick_thresholds(mask, name, description=None):
@@ -48,7 +39,7 @@ def imagemagick_thresholds(mask, name, description=None):
     >>> print(imagemagick_thresholds([[0.125, 0.625], [0.875, 0.375]], "demo2x2").splitlines()[-6])
         <levels width="2" height="2" divisor="5">
     """
-    m = _check_mask(mask)
+    m = check_mask(np.asarray(mask))
     if not isinstance(name, str) or not _NAME.match(name):
         raise InputError(f"threshold map name must be an XML name (letters, digits, _ . -; not starting "
                          f"with a digit), got {name!r} (e.g. 'bn64x64')")
@@ -89,7 +80,7 @@ def export_mask(mask, path, *, name=None, description=None, protect=(), overwrit
     replaced only with ``overwrite=True``. ``name``: the ImageMagick map name for ``.xml``
     (default ``bn{W}x{H}``). ``batch``: an open :class:`~e2e_apps.io.images.BatchWriter` to join
     (then the file appears when the batch commits)."""
-    m = _check_mask(mask)
+    m = check_mask(np.asarray(mask))
     p = os.fspath(path)
     ext = os.path.splitext(p)[1].lower()
     if ext not in EXPORT_EXTENSIONS:

@@ -59,6 +59,16 @@ def _check_seed(seed):
     return int(seed)
 
 
+def check_mask(m):
+    """A mask array as float64, or InputError unless it is non-empty, 2-D, numeric, finite, in [0, 1]."""
+    if m.ndim != 2 or m.size == 0 or not np.issubdtype(m.dtype, np.number):
+        raise InputError(f"mask must be a non-empty 2-D numeric array, got shape {m.shape} dtype {m.dtype}")
+    m = m.astype(np.float64)
+    if not np.isfinite(m).all() or m.min() < 0 or m.max() > 1:
+        raise InputError("mask values must be finite and in [0, 1]; use rank_normalise(mask)")
+    return m
+
+
 def rank_normalise(values):
     """Replace values by exact uniform levels ``(rank + 0.5) / N`` (ties broken in raster order).
 
