@@ -36,6 +36,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import e2e_apps  # noqa: E402
+from e2e_apps.errors import E2EError  # noqa: E402
 from e2e_apps.core import grid  # noqa: E402
 from e2e_apps.core.files import register_filter  # noqa: E402
 from e2e_apps.core.filter import Filter  # noqa: E402
@@ -216,8 +217,11 @@ def main(argv=None):
     run = Path(args.run)
     run.mkdir(parents=True, exist_ok=True)
     stem = FILTER_ID.rsplit(".v", 1)[0]
-    filt, rep = train(cfg, checkpoint=run / f"{stem}.ckpt", log=run / f"{stem}.log.jsonl", device=args.device,
-                      progress=not args.no_progress)
+    try:
+        filt, rep = train(cfg, checkpoint=run / f"{stem}.ckpt", log=run / f"{stem}.log.jsonl", device=args.device,
+                          progress=not args.no_progress)
+    except E2EError as exc:  # e.g. a checkpoint from another configuration
+        raise SystemExit(f"train_mask: error: {exc}") from None
     print(f"trained {cfg.steps} steps in {rep['seconds']} s, final loss {rep['final_loss']}")
     metrics = {} if args.no_eval else evaluate(filt, cfg)
     for size, res in metrics.items():
