@@ -1,19 +1,23 @@
 #!/usr/bin/env python
-"""Train the learned dither-mask filter ``bluemask-d3.v1`` and write the shipped masks.
+"""Train the learned dither-mask filter ``bluemask-d3.v2`` and write the shipped masks.
 
-    python scripts/train_mask.py                 # train (resumes runs/bluemask-d3.ckpt), evaluate, register
+    python scripts/train_mask.py                 # train (resumes runs/bluemask-d3.v2.ckpt), evaluate, register
     python scripts/train_mask.py --dry-run       # train and evaluate only; nothing written to filters/ or assets/
     python scripts/train_mask.py --steps 20 --dry-run --no-eval   # smoke test
 
 The filter is a gridded 3-D pattern filter (``Filter(3, fixed=(0, 1))``: pixel centres fixed, one
-free value per pixel) trained with the sample program ``bn(threshold(grid(s, xy)))``: the soft
-threshold slices of the filtered mask, at 32 fresh levels per step (half of them in the shadows and
-highlights), must have no power below half their own blue-noise principal frequency (the
-benchmark's low-frequency band) and a flat spectrum above (an analytic step target). Training runs
-on small tiles (64² by default) through :func:`e2e_apps.core.grid.filter_grid` (the stencil form of
-the filter, exactly the generic ``Filter.forward`` on the pixel grid) with Adam and an
-exponentially decaying learning rate; inputs are fresh randomised-Bayer tiles every step, seeded by
-``(seed, step, i)``. Checkpoints every 25 steps (``runs/``), a tqdm bar, a JSON-lines loss log,
+free value per pixel) with the value-adaptive reach of :mod:`e2e_apps.core.grid` (a pixel of value
+``v`` filters in the frame of the slab ``b ≈ 1/min(v, 1 - v)``, quantised to the bands
+``--slabs``), trained with the sample program ``bn(threshold(grid(s, xy), 0.25))``: the soft
+threshold slices of the filtered mask, at 32 fresh levels per step (a quarter of them in the
+shadows and highlights, about as the benchmark weights them), must have no power below half their
+own blue-noise principal frequency (the benchmark's low-frequency band) and a flat spectrum above
+(an analytic step target). Training runs on small tiles (64² by default) through
+:func:`e2e_apps.core.grid.filter_grid` with Adam and an exponentially decaying learning rate;
+inputs are fresh randomised-Bayer tiles every step, seeded by ``(seed, step, i)``. ``--start``
+warm-starts from a shipped mask filter (default ``bluemask-d3.v1``, the fixed-slab filter): its
+kernels are refitted by least squares on the new RBF basis, extra iterations start as the
+identity. Checkpoints every 25 steps (``runs/``), a tqdm bar, a JSON-lines loss log,
 and an evaluation with the benchmark's own measures (:func:`e2e_apps.halftoning.metrics.mask_metrics`)
 on held-out seeds at 64², 128² and 256² at the end. It then registers the filter with its manifest
 entry (program, training time and steps, metrics, target provenance) and writes the masks at 64²,
@@ -45,7 +49,7 @@ from e2e_apps.core.train import resume_checkpoint, save_checkpoint  # noqa: E402
 from e2e_apps.halftoning.masks import rank_normalise, void_and_cluster, white_noise  # noqa: E402
 from e2e_apps.halftoning.metrics import mask_metrics  # noqa: E402
 
-FILTER_ID = "bluemask-d3.v1"
+FILTER_ID = "bluemask-d3.v2"
 TARGET_PROVENANCE = ("analytic: per threshold slice (minority density m), the normalised periodogram "
                      "is pushed to 0 for |f| <= sqrt(m)/2 (the benchmark's low-frequency band) and, at "
                      "weight 0.1, its radial mean towards a step (0 below 0.6 sqrt(m), 1 above); no "
@@ -56,26 +60,45 @@ TARGET_PROVENANCE = ("analytic: per threshold slice (minority density m), the no
 class MaskConfig:
     """Everything that determines a training run (stored in checkpoints and the manifest)."""
 
-    program: str = "bn(threshold(grid(s, xy)))"
+    program: str = "bn(threshold(grid(s, xy), 0.25))"
     tile: int = 64
-    batch: int = 8
-    iterations: int = 8
+    batch: int = 4
+    iterations: int = 6
     reach: list = field(default_factory=lambda: [2.0])
-    slab: float = 4.0
-    value_scale: float = 0.5
-    rbfs: int = 20
-    width: float = 0.35
+    slabs: list = field(default_factory=lambda: [2.0, 64.0, 2.0])  # b_min, b_max, factor (grid.slab_bands)
+    rbfs: int = 64
+    width: float = 0.25
     steps: int = 400
-    lr: float = 2e-2
-    lr_final: float = 2e-3
+    lr: float = 1e-2
+    lr_final: float = 1e-3
     seed: int = 0
-    passes: int = 1
+    passes: int = 2
+    start: str = "bluemask-d3.v1"
     dtype: str = "float32"
+
+    @property
+    def bands(self):
+        return grid.slab_bands(*self.slabs)
 
 
 def make_filter(cfg):
+    """A fresh filter of the configuration, warm-started from ``cfg.start`` if given: the start's
+    kernel tables are refitted by least squares on this basis (exact when the bases agree), and
+    iterations beyond the start's begin as the identity (zero weights)."""
     reach = cfg.reach * cfg.iterations if len(cfg.reach) == 1 else cfg.reach
-    return Filter(3, cfg.iterations, cfg.rbfs, reach, cfg.width, "rbf", fixed=(0, 1), init="randomised-bayer")
+    filt = Filter(3, cfg.iterations, cfg.rbfs, reach, cfg.width, "rbf", fixed=(0, 1), init="randomised-bayer")
+    if cfg.start:
+        from e2e_apps.core.files import load_filter
+
+        old = load_filter(cfg.start)
+        if old.dim != 3 or tuple(old.fixed) != (0, 1) or old.iterations > cfg.iterations:
+            raise SystemExit(f"train_mask: --start {cfg.start!r} is not a mask filter with at most {cfg.iterations} iterations")
+        basis = filt.table_basis
+        with torch.no_grad():
+            tables = torch.stack([old.kernel_table(l).reshape(-1) for l in range(old.iterations)], 1)
+            gram = basis.T @ basis + 1e-8 * torch.eye(basis.shape[1], dtype=basis.dtype)
+            filt.weights[: old.iterations] = torch.linalg.solve(gram, basis.T @ tables).T
+    return filt
 
 
 def batch(cfg, step, dtype, device, filt=None):
@@ -88,7 +111,7 @@ def batch(cfg, step, dtype, device, filt=None):
     for i in range(cfg.batch):
         v = grid.randomised_bayer((cfg.tile, cfg.tile), seed=[cfg.seed, step, i])
         if frozen is not None and i % cfg.passes:
-            v = grid.rank_levels(grid.refine(frozen, v, cfg.slab, cfg.value_scale, i % cfg.passes))
+            v = grid.rank_levels(grid.refine(frozen, v, cfg.bands, i % cfg.passes))
         tiles.append(v)
     return torch.as_tensor(np.stack(tiles), dtype=dtype, device=device)
 
@@ -103,7 +126,6 @@ def train(cfg, checkpoint=None, log=None, device="cpu", progress=True):
     filt = make_filter(cfg).to(device=device, dtype=dtype)
     opt = torch.optim.Adam(filt.parameters(), lr=cfg.lr)
     sched = torch.optim.lr_scheduler.ExponentialLR(opt, (cfg.lr_final / cfg.lr) ** (1.0 / cfg.steps))
-    spacing = grid.mask_spacing((cfg.tile, cfg.tile), cfg.slab, cfg.value_scale)
     start, elapsed = resume_checkpoint(checkpoint, filt, opt, sched, cfg)
     t0 = time.perf_counter() - elapsed
     logf = open(log, "a", buffering=1) if log else None  # line-buffered: survives interruption
@@ -112,9 +134,9 @@ def train(cfg, checkpoint=None, log=None, device="cpu", progress=True):
     loss = torch.tensor(float("nan"))
     for step in bar:
         v0 = batch(cfg, step, dtype, device, filt)
-        z = grid.filter_grid(filt, grid.to_pattern(v0, cfg.value_scale), spacing)
+        z = grid.filter_grid(filt, v0, cfg.bands)
         program.calls = step  # the threshold levels of this step: reproducible on resume
-        loss = program(grid.grid_points(grid.from_pattern(z, cfg.value_scale)))
+        loss = program(grid.grid_points(z))
         if not torch.isfinite(loss):
             raise SystemExit(f"training diverged at step {step} (loss {loss.item()}); lower --lr (now {cfg.lr})")
         opt.zero_grad()
@@ -151,7 +173,7 @@ def evaluate(filt, cfg, sizes=(64, 128, 256), realisations=(8, 4, 2), seed=10_00
         ms, times = [], []
         for i in range(count):
             t0 = time.perf_counter()
-            m = rank_normalise(grid.make_mask(filt, (size, size), seed + i, cfg.slab, cfg.value_scale, cfg.passes))
+            m = rank_normalise(grid.make_mask(filt, (size, size), seed + i, cfg.bands, cfg.passes))
             times.append(time.perf_counter() - t0)
             ms.append(mask_metrics(m))
         white = summary([mask_metrics(white_noise(size, seed=seed + 500 + i)) for i in range(count)])
@@ -173,7 +195,7 @@ def write_assets(filt, cfg, folder):
     folder.mkdir(parents=True, exist_ok=True)
     written = []
     for size in (64, 128, 256):
-        m = rank_normalise(grid.make_mask(filt, (size, size), 0, cfg.slab, cfg.value_scale, cfg.passes))
+        m = rank_normalise(grid.make_mask(filt, (size, size), 0, cfg.bands, cfg.passes))
         for ext in (".png", ".npy"):
             written.append(export_mask(m, folder / f"bluemask-{size}{ext}"))
     return written
@@ -188,10 +210,9 @@ def main(argv=None):
     p.add_argument("--iterations", type=int, default=defaults.iterations)
     p.add_argument("--reach", default=",".join(str(r) for r in defaults.reach),
                    help="reach per iteration in mean spacings (one value, or one per iteration)")
-    p.add_argument("--slab", type=float, default=defaults.slab,
-                   help="b: spacing sqrt(b) px in x, y and a/b in the value axis")
-    p.add_argument("--value-scale", type=float, default=defaults.value_scale,
-                   help="a: mask values occupy [0, a) of the torus value axis (1/2: black and white never meet)")
+    p.add_argument("--slabs", default=",".join(str(b) for b in defaults.slabs),
+                   help="b_min,b_max,factor of the value-adaptive slab bands (slab b: spacing sqrt(b) px, 1/b in value)")
+    p.add_argument("--start", default=defaults.start, help="warm-start from this shipped mask filter ('' for none)")
     p.add_argument("--rbfs", type=int, default=defaults.rbfs)
     p.add_argument("--width", type=float, default=defaults.width)
     p.add_argument("--lr", type=float, default=defaults.lr)
@@ -209,14 +230,17 @@ def main(argv=None):
     args = p.parse_args(argv)
     torch.set_num_threads(args.threads)
     reach = [float(r) for r in args.reach.split(",") if r.strip()]
+    slabs = [float(b) for b in args.slabs.split(",") if b.strip()]
+    if len(slabs) != 3:
+        p.error(f"--slabs needs b_min,b_max,factor, got {args.slabs!r}")
     if len(reach) not in (1, args.iterations):
         p.error(f"--reach needs 1 or {args.iterations} values, got {len(reach)}")
     cfg = MaskConfig(program=args.program, tile=args.tile, batch=args.batch, iterations=args.iterations, reach=reach,
-                     slab=args.slab, value_scale=args.value_scale, rbfs=args.rbfs, width=args.width, steps=args.steps,
+                     slabs=slabs, start=args.start, rbfs=args.rbfs, width=args.width, steps=args.steps,
                      lr=args.lr, lr_final=args.lr_final, seed=args.seed, passes=args.passes)
     run = Path(args.run)
     run.mkdir(parents=True, exist_ok=True)
-    stem = FILTER_ID.rsplit(".v", 1)[0]
+    stem = FILTER_ID
     try:
         filt, rep = train(cfg, checkpoint=run / f"{stem}.ckpt", log=run / f"{stem}.log.jsonl", device=args.device,
                           progress=not args.no_progress)
@@ -238,9 +262,10 @@ def main(argv=None):
         "licence": "BSD-3-Clause (this package)",
         "N_train": cfg.tile * cfg.tile,
         "dimensions": {"free": [2], "fixed": [0, 1], "meaning": "x = column, y = row (pixel centres), v = mask value"},
-        "grid": {"slab": cfg.slab, "value_scale": cfg.value_scale, "passes": cfg.passes, "init": "randomised-bayer",
-                 "spacing": "h_x = sqrt(slab)/W, h_y = sqrt(slab)/H, h_v = value_scale/slab (e2e_apps.core.grid.mask_spacing)",
-                 "use": "e2e_apps.core.grid.make_mask(filter, (H, W), seed, slab, value_scale, passes), then rank-normalise"},
+        "grid": {"bands": list(cfg.bands), "passes": cfg.passes, "init": "randomised-bayer",
+                 "spacing": "a pixel of value v uses the band slab b nearest 1/min(v, 1-v): sqrt(b) px in x, y and 1/b in value "
+                            "(e2e_apps.core.grid.band_index)",
+                 "use": "e2e_apps.core.grid.make_mask(filter, (H, W), seed, bands, passes), then rank-normalise"},
         "training": {**asdict(cfg), "seconds": rep["seconds"], "final_loss": rep["final_loss"], "device": args.device,
                      "machine": f"{platform.machine()}, {torch.get_num_threads()} torch thread(s)",
                      "script": "scripts/train_mask.py"},

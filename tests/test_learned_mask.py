@@ -30,52 +30,77 @@ def torus_diff(a, b):
 # the stencil path is the generic filter
 # ---------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("kernel", ["rbf", "radial"])
-@pytest.mark.parametrize("shape, slab, scale", [((12, 16), 4.0, 1.0), ((15, 14), 2.0, 0.5)])
-def test_grid_path_equals_generic_filter(kernel, shape, slab, scale):
+@pytest.mark.parametrize("shape, slab, scale", [((12, 16), 4.0, 0.5), ((15, 14), 2.0, 0.25)])
+def test_one_band_is_the_generic_filter(kernel, shape, slab, scale):
+    """With one slab ``b`` the grid path is ``Filter.forward`` on the pixel grid with the values
+    scaled by ``a`` on the torus axis and spacing ``(sqrt(b)/W, sqrt(b)/H, a/b)``."""
     f = random_filter(kernel)
-    v = torch.as_tensor(np.stack([grid.randomised_bayer(shape, s) for s in range(2)])) * scale
-    spacing = grid.mask_spacing(shape, slab, scale)
-    fast = grid.filter_grid(f, v, spacing)
-    generic = f(grid.grid_points(v), spacing=spacing)[..., 2].reshape(v.shape)
-    assert torus_diff(fast.detach(), generic.detach()) < 1e-9
-    assert torus_diff(fast.detach(), v) > 0.05  # the filter did something
+    v = torch.as_tensor(np.stack([grid.randomised_bayer(shape, s) for s in range(2)]))
+    fast = grid.filter_grid(f, v, (slab,))
+    h, w = shape
+    spacing = (np.sqrt(slab) / w, np.sqrt(slab) / h, scale / slab)
+    generic = f(grid.grid_points(v * scale), spacing=spacing)[..., 2].reshape(v.shape)
+    assert torus_diff(scale * fast.detach(), generic.detach()) < 1e-9
+    assert np.abs((fast - v).detach().numpy()).max() > 0.05  # the filter did something
 
 
 def test_grid_path_is_differentiable_like_the_generic_one():
     f = random_filter(iterations=2)
-    v = torch.as_tensor(grid.randomised_bayer((10, 12), 3))[None] * 0.5
-    sp = grid.mask_spacing((10, 12), 4.0, 0.5)
+    v = torch.as_tensor(grid.randomised_bayer((10, 12), 3))[None]
+    sp = (2.0 / 12, 2.0 / 10, 0.5 / 4.0)
     target = torch.linspace(0, 1, 120, dtype=torch.float64).reshape(1, 10, 12)
-    g1 = torch.autograd.grad((grid.filter_grid(f, v, sp) * target).sum(), f.weights)[0]
-    g2 = torch.autograd.grad((f(grid.grid_points(v), spacing=sp)[..., 2].reshape(1, 10, 12) * target).sum(),
+    g1 = torch.autograd.grad((grid.filter_grid(f, v, (4.0,)) * target).sum(), f.weights)[0]
+    g2 = torch.autograd.grad((f(grid.grid_points(0.5 * v), spacing=sp)[..., 2].reshape(1, 10, 12) * target).sum() / 0.5,
                              f.weights)[0]
     assert torch.allclose(g1, g2, atol=1e-8, rtol=1e-6)
 
 
 def test_numpy_fast_path_equals_torch_path():
     f = random_filter()
+    bands = grid.slab_bands(2, 32, 2)
     for shape in [(20, 24), (33, 17)]:
-        v = grid.randomised_bayer(shape, 1) * 0.5
-        sp = grid.mask_spacing(shape, 4.0, 0.5)
-        ref = grid.filter_grid(f, torch.as_tensor(v)[None], sp)[0].detach().numpy()
-        assert torus_diff(grid.apply_grid(f, v, sp, band_pixels=64), ref) < 2e-6  # float32, several bands
+        v = grid.randomised_bayer(shape, 1)
+        ref = grid.filter_grid(f, torch.as_tensor(v)[None], bands)[0].detach().numpy()
+        assert np.abs(grid.apply_grid(f, v, bands) - ref).max() < 2e-6  # float32
 
 
 def test_grid_filter_rejects_wrong_filters_and_shapes():
     with pytest.raises(InputError):
-        grid.filter_grid(Filter(3, fixed=(0,)), torch.zeros(1, 4, 4), (0.1, 0.1, 0.1))
+        grid.filter_grid(Filter(3, fixed=(0,)), torch.zeros(1, 4, 4), (4.0,))
     with pytest.raises(InputError):
-        grid.filter_grid(Filter(3, fixed=(0, 1)), torch.zeros(4, 4), (0.1, 0.1, 0.1))
+        grid.filter_grid(Filter(3, fixed=(0, 1)), torch.zeros(4, 4), (4.0,))
     with pytest.raises(InputError):
-        grid.mask_spacing((8, 8), 0)
+        grid.slab_bands(0, 8)
+    with pytest.raises(InputError):
+        grid.slab_bands(8, 4)
 
 
-def test_value_axis_is_an_interval_at_scale_one_half():
-    """Mask values at a = 1/2 never meet through the wrap: black and white stay far apart."""
-    z = grid.to_pattern(np.array([0.0, 0.999]), 0.5)
-    d = z[1] - z[0]
-    assert abs(d - np.round(d)) == pytest.approx(0.4995)
-    assert np.allclose(grid.from_pattern(np.array([0.1, 0.6, 0.74, 0.76, 0.99]), 0.5), [0.2, 1.2, 1.48, -0.48, -0.02])
+def test_slab_bands_and_band_index():
+    assert grid.slab_bands(2, 64, 2) == (2.0, 4.0, 8.0, 16.0, 32.0, 64.0)
+    assert grid.slab_bands(4, 4) == (4.0,)
+    bands = grid.slab_bands(2, 64, 2)
+    v = np.array([0.5, 0.3, 0.75, 0.1, 0.9, 1 / 64, 63 / 64, 1e-4, 0.0, 1.0])
+    # b(v) = 1/min(v, 1 - v): 2, 3.3, 4, 10, 10, 64, 64, then clamped to the last band
+    assert grid.band_index(v, bands).tolist() == [0, 1, 1, 2, 2, 5, 5, 5, 5, 5]
+    assert grid.band_index(torch.as_tensor(v), bands).tolist() == grid.band_index(v, bands).tolist()
+    assert grid.band_index(v, (4.0,)).tolist() == [0] * len(v)
+
+
+def test_extreme_values_reach_far_only_with_far_bands():
+    """Two shadow pixels 6 px apart see each other through the band of their slab (b = 64: reach
+    2·8 px), not through the mid-tone slab alone (b = 2: reach 2·1.4 px)."""
+    f = random_filter(iterations=1, reach=(2.0,))
+    v = np.full((24, 24), 0.5)
+    v[12, 9], v[12, 15] = 0.015, 0.016
+    alone = v.copy()
+    alone[12, 15] = 0.5
+
+    def moved(bands, img):
+        return grid.apply_grid(f, img, bands)[12, 9] - img[12, 9]
+
+    near, far = (2.0,), grid.slab_bands(2, 64, 2)
+    assert moved(near, v) == pytest.approx(moved(near, alone), abs=1e-9)
+    assert abs(moved(far, v) - moved(far, alone)) > 1e-4
 
 
 # ---------------------------------------------------------------------------------------------
@@ -219,10 +244,11 @@ def test_learned_mask_is_deterministic_per_seed():
 def test_learned_filter_wraps_around_the_torus():
     """Tileable: shifting the input toroidally shifts the output the same way (no seam anywhere),
     so the mask's last column continues into its first."""
+    from e2e_apps.halftoning.learned import mask_settings
+
     filt, entry = shipped()
-    g = entry["grid"]
     v = grid.randomised_bayer((48, 40), 5)
-    args = (g["slab"], g["value_scale"], g.get("passes", 1))
+    args = mask_settings(entry)
     out = grid.refine(filt, v, *args)
     shifted = grid.refine(filt, np.roll(v, (17, -11), (0, 1)), *args)
     assert np.abs(shifted - np.roll(out, (17, -11), (0, 1))).max() < 1e-6

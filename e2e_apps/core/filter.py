@@ -154,14 +154,22 @@ class Filter(nn.Module):
         w_lo, w_hi = w.index_select(0, lo), w.index_select(0, lo + 1)
         return _window(rho2) * (w_lo + (w_hi - w_lo) * t)
 
-    def kernel_values(self, u, level):
-        """``k_l(u)`` for kernel coordinates ``u`` ``(E, D)`` → ``(E,)`` (tabulated where available)."""
+    def kernel_table(self, level, dtype=None):
+        """The tabulated kernel of iteration ``level``: ``(S,) * D`` values on the regular grid over
+        ``[-1, 1]^D`` (axis 0 = ``u_0``), differentiable in the weights (``rbf``, ``D <= 3`` only)."""
+        size = TABLE_SIZE[self.dim]
+        table = (self.table_basis @ self.weights[level].to(self.table_basis.dtype)).reshape((size,) * self.dim)
+        return table if dtype is None else table.to(dtype)
+
+    def kernel_values(self, u, level, table=None):
+        """``k_l(u)`` for kernel coordinates ``u`` ``(E, D)`` → ``(E,)`` (tabulated where available;
+        pass ``table = kernel_table(level)`` to reuse one across calls)."""
         if self.kernel == "radial":
             return self._radial_values(sum(u[:, c] * u[:, c] for c in range(u.shape[1])), level)
         if not hasattr(self, "table_basis"):
             return self.kernel_direct(u, level)
-        dim, size = self.dim, TABLE_SIZE[self.dim]
-        table = (self.table_basis.to(u.dtype) @ self.weights[level].to(u.dtype)).reshape((size,) * dim)
+        dim = self.dim
+        table = self.kernel_table(level, u.dtype) if table is None else table.to(u.dtype)
         table = table.permute(*reversed(range(dim)))  # grid_sample reads the last axis as u_0
         if dim == 1:
             table, u = table[None], torch.cat([u, torch.zeros_like(u)], -1)

@@ -1,29 +1,28 @@
-"""Gridded patterns on a full pixel grid: the filter as a stencil, randomised Bayer, threshold slices.
+"""Gridded patterns on a full pixel grid: the filter as a stencil with a value-adaptive reach,
+randomised Bayer, threshold slices.
 
 A dither mask is a *gridded* 3-D pattern: pixel centres ``x = (c + 1/2)/W``, ``y = (r + 1/2)/H``
 are fixed (``Filter(3, fixed=(0, 1))``, ``grid(s, xy)`` in a sample program) and one value per
 pixel is free. Because the fixed axes form a full regular grid, the neighbours of a pixel are a
-fixed *stencil* of pixel offsets, so no neighbour search is needed. :func:`filter_grid` applies the
-*same* :class:`~.filter.Filter` — same kernels (``Filter.kernel_values``), same guarded update
-``v += Σ k(u) d_v / (1 + Σ |k|)``, same toroidal wrap of every axis — to value images ``(B, H, W)``,
-one shifted copy of the image per stencil offset (O(H W) memory at any size, differentiable for
-training). It equals ``Filter.forward`` on :func:`grid_points` to float rounding (tests).
-:func:`apply_grid` is the same computation in float32 numpy, banded to stay in cache: the fast path
-for making masks.
+fixed *stencil* of pixel offsets, so no neighbour search is needed. :func:`filter_grid` applies
+the :class:`~.filter.Filter` — same kernels (``Filter.kernel_values``), same guarded update
+``v += Σ k(u) d_v / (1 + Σ |k|)`` — to value images ``(B, H, W)`` by gathering each pixel's
+stencil (differentiable, for training); :func:`apply_grid` is the same computation compiled with
+numba, the fast path for making masks.
 
-Kernel evaluation: an offset fixes ``(u_x, u_y)``, and trilinear interpolation of the tabulated RBF
-kernel is linear interpolation in ``u_v`` of its bilinear values at the table's ``u_v`` nodes. So
-each offset gets a 1-D table (``kernel_values`` at ``(u_x, u_y, node)``, differentiable in the
-weights) and a neighbour costs one 1-D lookup instead of a 3-D one — the same numbers. The stencil
-holds every offset where the interpolated kernel can be non-zero (one table cell beyond the unit
-ball, as in the generic path). Other kernel families call ``kernel_values`` per offset.
-
-Mask geometry: :func:`mask_spacing` ``(shape, slab b, value_scale a)`` gives ``h_x = sqrt(b)/W``,
-``h_y = sqrt(b)/H``, ``h_v = a/b``: a value slab of thickness ``1/b`` holds ``N/b`` pixels about
-``sqrt(b)`` px apart, so one mean spacing is the same on the three scaled axes. :func:`to_pattern`
-puts the mask values on ``[0, a)`` of the torus axis; with ``a = 1/2`` two values never meet
-through the wrap, so black and white are far apart (the value axis behaves as an interval) while
-the filter is still the torus filter. :func:`from_pattern` undoes it after filtering.
+Value-adaptive reach. A pixel of value ``v`` matters most to the threshold levels near ``v``, whose
+minority dots (fraction ``m = min(v, 1 - v)``) are ``1/sqrt(m)`` px apart. So each pixel filters in
+the frame of a *slab* ``b ≈ 1/m`` (:func:`band_index`): spacing ``sqrt(b)`` px in x and y and
+``1/b`` in value, i.e. a kernel reach of ``reach·sqrt(b)`` px and ``±reach/b`` in value. Shadow and
+highlight pixels see far but only their few peers; mid-tone pixels see near and a wide value
+range; every pixel has about ``2π reach³`` neighbours in its window, so the cost stays linear in
+the pixel count. Slabs are quantised to bands ``b_min·factor^k`` (:func:`slab_bands`): within a
+band the stencil and the kernel coordinates of every offset are fixed, and trilinear
+interpolation of the tabulated RBF kernel is linear interpolation in ``u_v`` of its bilinear values
+at the table's ``u_v`` nodes, so each offset gets a 1-D table (``kernel_values`` at
+``(u_x, u_y, node)``, differentiable in the weights) and a neighbour costs one 1-D lookup. The
+value axis is an interval (black and white never meet). With a single band the update is exactly
+``Filter.forward`` on :func:`grid_points` with the per-axis spacing of the slab (tests).
 
 Initialisation (:func:`randomised_bayer`): the Bayer recursion with a random symmetry of the 2×2
 cell in every block at every level — every threshold level is stratified (jittered), no level is a
@@ -36,49 +35,39 @@ levels (:func:`threshold_loss`), the benchmark's low-frequency band and a flat s
 ``threshold(grid(s, xy))`` uses them. :func:`make_mask` is the whole mask pipeline.
 """
 import math
-import os
-from concurrent.futures import ThreadPoolExecutor
-
+import numba
 import numpy as np
 import torch
 
 from ..errors import InputError
 from .filter import TABLE_SIZE
 
-__all__ = ["mask_spacing", "to_pattern", "from_pattern", "make_mask", "refine", "rank_levels", "grid_points", "stencil", "filter_grid", "apply_grid", "randomised_bayer", "slice_spectra",
+__all__ = ["slab_bands", "band_index", "make_mask", "refine", "rank_levels", "grid_points", "stencil", "filter_grid", "grid_tables", "apply_grid", "randomised_bayer", "slice_spectra",
            "slice_levels", "leakage_loss", "lowpass_loss", "quantile_levels", "uniformity_loss", "threshold_loss", "radial_index"]
 
 
 # ----------------------------------------------------------------------------- geometry
 
-def mask_spacing(shape, slab, value_scale=1.0):
-    """Per-axis spacing ``(h_x, h_y, h_v)`` of an ``(H, W)`` mask for slab parameter ``b``:
-    ``(sqrt(b)/W, sqrt(b)/H, a/b)`` with ``a`` the ``value_scale`` of :func:`to_pattern` (the value
-    axis of the pattern is ``a`` times the mask value, so its spacing is too)."""
-    h, w = shape
-    if not slab > 0:
-        raise InputError(f"slab must be > 0, got {slab!r} (e.g. slab=4)")
-    if not 0 < value_scale <= 1:
-        raise InputError(f"value_scale must be in (0, 1], got {value_scale!r} (e.g. value_scale=0.5)")
-    return (math.sqrt(slab) / w, math.sqrt(slab) / h, value_scale / slab)
+def slab_bands(b_min=2.0, b_max=128.0, factor=2.0):
+    """The slabs ``(b_min, b_min·factor, …)`` up to ``b_max`` of the value-adaptive reach (a single
+    slab ``(b,)`` when ``b_min == b_max``)."""
+    if not (0 < b_min <= b_max) or not factor > 1:
+        raise InputError(f"slab bands need 0 < b_min <= b_max and factor > 1, got {b_min!r}, {b_max!r}, {factor!r} "
+                         f"(e.g. 2, 128, 2)")
+    count = int(math.floor(math.log(b_max / b_min) / math.log(factor) + 1e-9)) + 1
+    return tuple(float(b_min * factor ** k) for k in range(count))
 
 
-def to_pattern(values, value_scale=0.5):
-    """Mask values in ``[0, 1)`` → the free coordinate of the pattern, ``a · v`` in ``[0, a)``.
-
-    With ``a = 1/2`` the values fill half of the torus axis: the toroidal difference of two mask
-    values is then their plain difference (it never wraps), so the filter treats black and white
-    as far apart — an interval, not a ring — while it is still the torus filter of the design."""
-    return values * value_scale
-
-
-def from_pattern(z, value_scale=0.5):
-    """Inverse of :func:`to_pattern` after filtering: values pushed below 0 wrapped to the top of the
-    torus; coordinates at or above ``(1 + a)/2`` (the middle of the unused part) are unwrapped by
-    ``-1``. Returns ``z / a`` (monotone in the mask order; rank-normalise for the final mask)."""
-    if isinstance(z, torch.Tensor):
-        return torch.where(z >= 0.5 * (1 + value_scale), z - 1.0, z) / value_scale
-    return np.where(z >= 0.5 * (1 + value_scale), z - 1.0, z) / value_scale
+def band_index(values, bands):
+    """Band of each pixel: the slab of ``bands`` nearest (in ``log b``) to ``b(v) = 1/min(v, 1 - v)``,
+    clamped to the first and last. ``values`` numpy or torch (not differentiated)."""
+    b0 = bands[0]
+    step = math.log(bands[1] / b0) if len(bands) > 1 else 1.0
+    if isinstance(values, torch.Tensor):
+        m = torch.minimum(values, 1 - values).clamp(min=1e-9)
+        return torch.round(torch.log(1.0 / (m * b0)) / step).clamp(0, len(bands) - 1).long()
+    m = np.maximum(np.minimum(values, 1 - values), 1e-9)
+    return np.clip(np.rint(np.log(1.0 / (m * b0)) / step), 0, len(bands) - 1).astype(np.int64)
 
 
 def grid_points(values):
@@ -116,28 +105,47 @@ def _support(filt):
         return 1.0 + 2.0 * math.sqrt(2.0) / (TABLE_SIZE[3] - 1)
     return 1.0
 
-def _offset_tables(filt, level, ux, uy, dtype, device):
-    """1-D kernel tables ``(O, S)`` over the ``u_v`` nodes for offsets with kernel coords (ux, uy)."""
+
+def _offset_tables(filt, level, ux, uy, dtype, device, table=None):
+    """1-D kernel tables ``(O, S)`` over the ``u_v`` nodes for offsets with kernel coords (ux, uy)
+    (``table``: the level's ``Filter.kernel_table``, to share it among bands)."""
     size = TABLE_SIZE[3]
     nodes = torch.linspace(-1.0, 1.0, size, dtype=torch.float64)
     u = torch.stack([torch.as_tensor(ux, dtype=torch.float64)[:, None].expand(-1, size),
                      torch.as_tensor(uy, dtype=torch.float64)[:, None].expand(-1, size),
                      nodes[None, :].expand(len(ux), -1)], -1).reshape(-1, 3)
-    k = filt.kernel_values(u.to(device=device, dtype=dtype), level)
+    k = filt.kernel_values(u.to(device=device, dtype=dtype), level, table)
     return k.reshape(len(ux), size)
 
 
-def filter_grid(filt, values, spacing, iterations=None, return_all=False):
-    """Apply a gridded 3-D filter (``fixed=(0, 1)``) to value images.
+def _band_stencil(filt, level, shape, slab):
+    """Stencil of slab ``b`` at iteration ``level``: offsets ``(oy, ox)`` within the kernel's support
+    of radius ``reach·sqrt(b)`` px and their kernel coordinates ``(u_x, u_y)``."""
+    radius = _support(filt) * float(filt.reach[level]) * math.sqrt(slab)
+    oy, ox, uy, ux = stencil(shape, radius, radius)
+    return oy, ox, ux * _support(filt), uy * _support(filt)
+
+
+def _check_grid(filt, values, ndim):
+    if filt.dim != 3 or tuple(filt.fixed) != (0, 1):
+        raise InputError(f"a gridded mask filter must be 3-D with fixed=(0, 1) (x, y gridded), got dim={filt.dim}, "
+                         f"fixed={tuple(filt.fixed)}")
+    if values.ndim != ndim:
+        raise InputError(f"values must have shape {'(B, H, W)' if ndim == 3 else '(H, W)'}, got {tuple(values.shape)}")
+
+
+def filter_grid(filt, values, bands, iterations=None, return_all=False):
+    """Apply a gridded 3-D filter (``fixed=(0, 1)``) to value images with the value-adaptive reach.
 
     Parameters
     ----------
     filt : Filter
         ``dim=3``, ``fixed=(0, 1)`` (axes x, y gridded; v free).
-    values : Tensor ``(B, H, W)`` in ``[0, 1)``
-        One value per pixel; ``x`` = column, ``y`` = row.
-    spacing : sequence of 3 floats
-        ``(h_x, h_y, h_v)`` in torus units (e.g. :func:`mask_spacing`).
+    values : Tensor ``(B, H, W)``
+        One value per pixel in ``[0, 1)``; ``x`` = column, ``y`` = row.
+    bands : sequence of slabs ``b`` (:func:`slab_bands`)
+        A pixel of value ``v`` uses the slab of :func:`band_index`: spacing ``sqrt(b)`` px in x and
+        y and ``1/b`` in value, so its kernel reaches ``reach·sqrt(b)`` px and ``±reach/b`` in value.
     iterations : int or None
         Apply only the first ``iterations`` levels (default all).
     return_all : bool
@@ -145,160 +153,127 @@ def filter_grid(filt, values, spacing, iterations=None, return_all=False):
 
     Returns
     -------
-    Tensor ``(B, H, W)`` in ``[0, 1)``, differentiable in the filter weights and in ``values``:
-    exactly ``Filter.forward(grid_points(values), spacing)[..., 2]`` up to float rounding (for even
-    sides, an offset of exactly half the tile is not used; see :func:`stencil`).
+    Tensor ``(B, H, W)``, differentiable in the filter weights and in ``values``. The value axis is
+    an interval (no wrap; values may leave ``[0, 1)`` slightly — rank-normalise). With one band this
+    is ``Filter.forward`` on ``grid_points(a·v)`` with spacing ``(sqrt(b)/W, sqrt(b)/H, a/b)``,
+    divided by ``a`` (any ``a`` with no wrap), up to float rounding.
     """
-    if filt.dim != 3 or tuple(filt.fixed) != (0, 1):
-        raise InputError(f"filter_grid needs a 3-D filter with fixed=(0, 1) (x, y gridded), got dim={filt.dim}, "
-                         f"fixed={tuple(filt.fixed)}")
-    if values.dim() != 3:
-        raise InputError(f"values must have shape (B, H, W), got {tuple(values.shape)}")
-    hx, hy, hv = (float(s) for s in np.broadcast_to(np.asarray(spacing, dtype=np.float64), (3,)))
-    if not min(hx, hy, hv) > 0:
-        raise InputError(f"spacing must be 3 positive numbers (h_x, h_y, h_v), got {spacing!r}")
+    _check_grid(filt, values, 3)
     bsz, h, w = values.shape
-    levels = filt.iterations if iterations is None else int(iterations)
-    tabulated = filt.kernel == "rbf" and hasattr(filt, "table_basis")
-    v = values
-    outputs = []
+    hw = h * w
     size = TABLE_SIZE[3]
     half = 0.5 * (size - 1)
-    for level in range(levels):
+    tabulated = filt.kernel == "rbf" and hasattr(filt, "table_basis")
+    v = values.reshape(-1)
+    pixels = torch.arange(bsz * hw, device=v.device)
+    outputs = []
+    for level in range(filt.iterations if iterations is None else int(iterations)):
         reach = float(filt.reach[level])
-        margin = _support(filt)
-        oy, ox, uy, ux = stencil((h, w), margin * reach * hx * w, margin * reach * hy * h)
-        ux, uy = ux * margin, uy * margin  # kernel coordinates (the stencil was built on the wider radius)
-        if len(oy) == 0:
-            outputs.append(v)
-            continue
-        inv_rv = 1.0 / (reach * hv)
-        num = torch.zeros_like(v)
-        den = torch.ones_like(v)
-        if tabulated:
-            tables = _offset_tables(filt, level, ux, uy, v.dtype, v.device)
-            slopes = torch.cat([tables[:, 1:] - tables[:, :-1], torch.zeros_like(tables[:, :1])], 1)
-        for o in range(len(oy)):
-            nb = torch.roll(v, shifts=(-int(oy[o]), -int(ox[o])), dims=(1, 2))  # nb[r, c] = v[r + oy, c + ox]
-            d = nb - v
-            d = d - torch.round(d)
-            u = d * inv_rv
-            if tabulated:  # the table's end nodes are 0 (outside the ball), so clamping is exact
+        band = band_index(v.detach(), bands)
+        delta = torch.zeros_like(v)
+        table = filt.kernel_table(level, v.dtype) if tabulated else None
+        for k, slab in enumerate(bands):
+            p = pixels[band == k]
+            oy, ox, ux, uy = _band_stencil(filt, level, (h, w), slab)
+            if len(p) == 0 or len(oy) == 0:
+                continue
+            img, rc = p // hw, p % hw
+            r, c = rc // w, rc % w
+            oy_t, ox_t = torch.as_tensor(oy, device=v.device), torch.as_tensor(ox, device=v.device)
+            nb = img[:, None] * hw + ((r[:, None] + oy_t) % h) * w + (c[:, None] + ox_t) % w  # (P, O)
+            d = v[nb] - v[p][:, None]
+            u = d * (slab / reach)
+            if tabulated:  # linear interpolation of the offset's 1-D table; its end nodes are 0
+                tables = _offset_tables(filt, level, ux, uy, v.dtype, v.device, table)
+                slopes = torch.cat([tables[:, 1:] - tables[:, :-1], torch.zeros_like(tables[:, :1])], 1)
                 pos = ((u + 1.0) * half).clamp(0.0, size - 1.0)
                 lo = pos.detach().floor().clamp(max=size - 2)
-                t = pos - lo
-                idx = lo.long()
-                k = torch.take(tables[o], idx) + t * torch.take(slopes[o], idx)
-                du = d
+                idx = lo.long() + torch.arange(len(oy), device=v.device)[None, :] * size
+                kv = torch.take(tables, idx) + (pos - lo) * torch.take(slopes, idx)
             else:  # windowed exactly: zero for |u| >= 1
-                uu = torch.stack([torch.full_like(u, float(ux[o])), torch.full_like(u, float(uy[o])), u], -1)
-                k = filt.kernel_values(uu.reshape(-1, 3), level).reshape(u.shape)
-                du = d
-                if filt.kernel == "radial":
-                    du = d / torch.sqrt(float(ux[o] ** 2 + uy[o] ** 2) + u * u + 1e-12)
-            num = num + k * du
-            den = den + k.abs()
-        v = v + num / den
-        v = v - torch.floor(v)
-        outputs.append(v)
-    return outputs if return_all else v
+                uu = torch.stack([torch.as_tensor(ux, dtype=v.dtype, device=v.device).expand_as(u),
+                                  torch.as_tensor(uy, dtype=v.dtype, device=v.device).expand_as(u), u], -1)
+                kv = filt.kernel_values(uu.reshape(-1, 3), level).reshape(u.shape)
+                if filt.kernel == "radial":  # moves along unit directions
+                    d = d / torch.sqrt((uu * uu).sum(-1) + 1e-12)
+            delta = delta.index_put((p,), (kv * d).sum(1) / (1.0 + kv.abs().sum(1)))
+        v = v + delta
+        outputs.append(v.reshape(bsz, h, w))
+    return outputs if return_all else (outputs[-1] if outputs else values)
 
 
-def _stencil_rows(vp, v, num, den, r0, r1, my, mx, oy, ox, tables, slopes, scale, shift, rows):
-    """Accumulate numerator and denominator of the update for image rows ``r0:r1``, band by band
-    (``rows`` rows at a time: the working set stays in cache), every stencil offset per band."""
-    w = v.shape[1]
-    buf = [np.empty((rows, w), np.float32) for _ in range(4)]
-    ibuf = np.empty((rows, w), np.int32)
-    for b0 in range(r0, r1, rows):
-        b1 = min(r1, b0 + rows)
-        n = b1 - b0
-        d, t, pos, k = (b[:n] for b in buf)
-        idx = ibuf[:n]
-        vb, nu, de = v[b0:b1], num[b0:b1], den[b0:b1]
-        for o in range(len(oy)):
-            y0, x0 = b0 + my + int(oy[o]), mx + int(ox[o])
-            np.subtract(vp[y0:y0 + n, x0:x0 + w], vb, out=d)
-            np.rint(d, out=t)
-            d -= t  # toroidal difference in [-1/2, 1/2]
-            np.multiply(d, scale, out=pos)
-            pos += shift  # table position, >= 0
-            np.floor(pos, out=t)
-            idx[...] = t
-            pos -= t  # fraction within the table cell
-            np.multiply(pos, slopes[o].take(idx), out=k)
-            k += tables[o].take(idx)  # k = linear interpolation of the offset's 1-D table
-            np.multiply(k, d, out=t)
-            nu += t
-            np.abs(k, out=t)
-            de += t
+@numba.njit(parallel=True, fastmath=True, cache=True)
+def _grid_iteration(v, shape, band, starts, oy, ox, windows, tables, slopes, out):  # pragma: no cover (compiled)
+    """One iteration of :func:`apply_grid`: for every pixel, ``out = v + Σ k d / (1 + Σ |k|)`` over
+    the stencil of its band (``band[p]``: offsets ``starts[k]:starts[k+1]`` of ``oy, ox``, the value
+    window ``windows[k]``, 1-D tables ``tables[o]``). Neighbours outside the value window are
+    skipped (their kernel is 0). Rows are shared among threads."""
+    h, w = shape
+    size = tables.shape[1]
+    half = 0.5 * (size - 1)
+    for r in numba.prange(h):
+        for c in range(w):
+            p = r * w + c
+            k = band[p]
+            win = windows[k]
+            scale = half / win
+            vi = v[p]
+            num, den = 0.0, 1.0
+            for o in range(starts[k], starts[k + 1]):
+                rr, cc = r + oy[o], c + ox[o]
+                rr = rr + h if rr < 0 else (rr - h if rr >= h else rr)
+                cc = cc + w if cc < 0 else (cc - w if cc >= w else cc)
+                d = v[rr * w + cc] - vi
+                if -win < d < win:
+                    pos = (d + win) * scale
+                    lo = min(int(pos), size - 2)
+                    kv = tables[o, lo] + (pos - lo) * slopes[o, lo]
+                    num += kv * d
+                    den += abs(kv)
+            out[p] = vi + num / den
 
 
-def apply_grid(filt, values, spacing, iterations=None, band_pixels=1 << 16, workers=None):
-    """:func:`filter_grid` without gradients, numpy in, numpy out (float32 arithmetic): the fast path
-    for making masks.
+def grid_tables(filt, shape, bands):
+    """What :func:`apply_grid` needs per iteration, for an ``(H, W)`` grid: the bands' stencils
+    concatenated (``starts``, ``oy``, ``ox``), their value windows ``reach/b`` and the offsets' 1-D
+    kernel tables and slopes (float32). Computed once per mask, shared by its passes."""
+    out = []
+    with torch.no_grad():
+        for level in range(filt.iterations):
+            kernel = filt.kernel_table(level)
+            parts = [_band_stencil(filt, level, shape, slab) for slab in bands]
+            tables = torch.cat([_offset_tables(filt, level, ux, uy, torch.float64, "cpu", kernel)
+                                for _, _, ux, uy in parts]).numpy().astype(np.float32)
+            slopes = np.zeros_like(tables)
+            slopes[:, :-1] = tables[:, 1:] - tables[:, :-1]
+            out.append((np.cumsum([0] + [len(p[0]) for p in parts]).astype(np.int64),
+                        np.concatenate([p[0] for p in parts]).astype(np.int64),
+                        np.concatenate([p[1] for p in parts]).astype(np.int64),
+                        np.array([float(filt.reach[level]) / slab for slab in bands], np.float32), tables, slopes))
+    return out
 
-    ``values`` ``(H, W)`` in ``[0, 1)``; returns float64 ``(H, W)`` in ``[0, 1)``, equal to
-    :func:`filter_grid` to float32 rounding. Same stencil, same 1-D offset tables, same guarded
-    update; neighbours are read from a toroidally padded copy (no per-offset copies of the image),
-    in bands of about ``band_pixels`` pixels so the working set stays in cache at any size, and the
-    bands are shared among ``workers`` threads (default: the CPU count, at most 4; numpy releases
-    the GIL in its loops). The result does not depend on ``workers``."""
-    if filt.dim != 3 or tuple(filt.fixed) != (0, 1):
-        raise InputError(f"apply_grid needs a 3-D filter with fixed=(0, 1), got dim={filt.dim}, fixed={tuple(filt.fixed)}")
-    v = np.asarray(values, dtype=np.float32)
-    if v.ndim != 2:
-        raise InputError(f"values must have shape (H, W), got {v.shape}")
+
+def apply_grid(filt, values, bands, iterations=None, tables=None):
+    """:func:`filter_grid` without gradients, numpy in, numpy out: the fast path for making masks.
+
+    ``values`` ``(H, W)``; returns float64 ``(H, W)``, equal to :func:`filter_grid` to float32
+    rounding (values float32, sums float64). One compiled pass over the pixels per iteration
+    (numba, threads over rows; the result does not depend on their number): each pixel scans its
+    band's stencil and evaluates only the neighbours inside its value window ``|d| < reach/b``.
+    ``tables``: :func:`grid_tables` of this filter, shape and bands, if already made."""
+    arr = np.asarray(values)
+    _check_grid(filt, arr, 2)
     if not (filt.kernel == "rbf" and hasattr(filt, "table_basis")):  # other families: the torch path
         with torch.no_grad():
-            out = filter_grid(filt, torch.as_tensor(v, dtype=torch.float32)[None], spacing, iterations)[0]
-        return out.double().numpy()
-    hx, hy, hv = (float(s) for s in np.broadcast_to(np.asarray(spacing, dtype=np.float64), (3,)))
-    h, w = v.shape
-    size = TABLE_SIZE[3]
-    half = 0.5 * (size - 1)
-    levels = filt.iterations if iterations is None else int(iterations)
-    rows = max(1, min(h, band_pixels // w))
-    workers = min(4, os.cpu_count() or 1) if workers is None else max(1, int(workers))
-    chunks = max(1, min(workers, h // rows))
-    bounds = [round(h * c / chunks) for c in range(chunks + 1)]
-    pool = ThreadPoolExecutor(chunks) if chunks > 1 else None
-    try:
-        for level in range(levels):
-            reach = float(filt.reach[level])
-            margin = _support(filt)
-            oy, ox, uy, ux = stencil((h, w), margin * reach * hx * w, margin * reach * hy * h)
-            ux, uy = ux * margin, uy * margin
-            if len(oy) == 0:
-                continue
-            with torch.no_grad():
-                tab = _offset_tables(filt, level, ux, uy, torch.float64, "cpu").numpy()
-            rv = reach * hv
-            scale = half / rv  # table positions per unit of value difference
-            ext = max(0, int(math.ceil(0.5 * scale - half)) + 1)  # |d| <= 1/2 always lands in the table
-            tables = np.zeros((len(oy), size + 2 * ext), np.float32)
-            slopes = np.zeros_like(tables)
-            tables[:, ext:ext + size] = tab
-            slopes[:, ext:ext + size - 1] = tab[:, 1:] - tab[:, :-1]
-            my, mx = int(np.abs(oy).max()), int(np.abs(ox).max())
-            vp = np.pad(v, ((my, my), (mx, mx)), mode="wrap")
-            num = np.zeros_like(v)
-            den = np.ones_like(v)
-            args = (vp, v, num, den)
-            rest = (my, mx, oy, ox, tables, slopes, np.float32(scale), np.float32(half + ext), rows)
-            if pool is None:
-                _stencil_rows(*args, 0, h, *rest)
-            else:
-                jobs = [pool.submit(_stencil_rows, *args, bounds[c], bounds[c + 1], *rest) for c in range(chunks)]
-                for job in jobs:
-                    job.result()
-            v = v + num / den
-            v -= np.floor(v)
-            v[v >= 1.0] = 0.0
-    finally:
-        if pool is not None:
-            pool.shutdown()
-    return v.astype(np.float64)
+            out = filter_grid(filt, torch.as_tensor(arr, dtype=torch.float32)[None], bands, iterations)
+        return out[0].double().numpy()
+    tables = grid_tables(filt, arr.shape, bands) if tables is None else tables
+    v = np.ascontiguousarray(arr, dtype=np.float32).ravel()
+    for level in range(filt.iterations if iterations is None else int(iterations)):
+        out = np.empty_like(v)
+        _grid_iteration(v, arr.shape, band_index(v, bands), *tables[level], out)
+        v = out
+    return v.reshape(arr.shape).astype(np.float64)
 
 
 # ----------------------------------------------------------------------------- initialisation
@@ -549,25 +524,24 @@ def rank_levels(values):
     return ((ranks + 0.5) / flat.size).reshape(np.shape(values))
 
 
-def refine(filt, values, slab=4.0, value_scale=0.5, passes=1):
-    """``passes`` times: :func:`to_pattern`, :func:`apply_grid` with :func:`mask_spacing`,
-    :func:`from_pattern`, and (between passes) back to exact uniform levels. Returns the last
-    pass's values before rank normalisation."""
+def refine(filt, values, bands, passes=1):
+    """``passes`` times :func:`apply_grid` with ``bands``, back to exact uniform levels
+    (:func:`rank_levels`) before each pass. Returns the last pass's values before rank
+    normalisation."""
     v = np.asarray(values, dtype=np.float64)
-    spacing = mask_spacing(v.shape, slab, value_scale)
+    tables = grid_tables(filt, v.shape, bands) if filt.kernel == "rbf" and hasattr(filt, "table_basis") else None
     for p in range(passes):
-        if p:
-            v = rank_levels(v)
-        v = from_pattern(apply_grid(filt, to_pattern(v, value_scale), spacing), value_scale)
+        v = apply_grid(filt, rank_levels(v) if p else v, bands, tables=tables)
     return v
 
 
-def make_mask(filt, shape, seed=0, slab=4.0, value_scale=0.5, passes=1):
+def make_mask(filt, shape, seed=0, bands=(4.0,), passes=1):
     """A dither mask from a gridded filter: :func:`randomised_bayer` ``(H, W)`` for ``seed``, then
-    :func:`refine` (``passes`` applications of the filter, re-ranked in between).
+    :func:`refine` (``passes`` applications of the filter with the slab ``bands``, re-ranked in
+    between).
 
     Returns float64 ``(H, W)`` *before* rank normalisation (ranks are what a mask means; use
     ``e2e_apps.halftoning.masks.rank_normalise``). Toroidal (the filter wraps), deterministic per
     seed."""
     h, w = int(shape[0]), int(shape[1])
-    return refine(filt, randomised_bayer((h, w), seed), slab, value_scale, passes)
+    return refine(filt, randomised_bayer((h, w), seed), bands, passes)

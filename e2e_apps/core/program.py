@@ -18,7 +18,9 @@ Grammar
   ``grid(s, xy)`` declares the named axes gridded (fixed during filtering);
   ``radial(s)`` the first two axes mapped onto the disk of radius 1/2 (Shirley–Chiu);
   ``threshold(grid(s, xy))`` the soft threshold slices of a gridded pattern on a full pixel grid
-  (a dither mask: x, y pixel centres in raster order, the free axis the value), for ``bn`` /
+  (a dither mask: x, y pixel centres in raster order, the free axis the value; 32 fresh levels per
+  evaluation, half of them in the shadows and highlights, or the fraction given as
+  ``threshold(grid(s, xy), 0.25)`` — 0.25 weights the levels about as the benchmark does), for ``bn`` /
   ``spectrum`` (the blue-noise slice loss of :func:`e2e_apps.core.grid.threshold_loss`,
   ``target="step"`` by default; ``fmax`` and ``norm`` do not apply) and ``discrepancy`` (the
   Gaussian low-pass power of the slices, :func:`e2e_apps.core.grid.lowpass_loss`; ``sigma_min`` /
@@ -293,11 +295,14 @@ class Program:
             return fam.loss(p, [20191, self.calls], int(count))
         return loss
 
-    def _slice_loss(self, target, sets, sigmas=None):
+    def _slice_loss(self, target, slices, sigmas=None):
         """Loss on the soft threshold slices of gridded patterns: each set ``(B, H·W, D)`` in raster
-        order (two gridded axes, one free value axis) becomes value images ``(B, H, W)``; the
-        levels are drawn fresh on every call (stratified, half of them in the shadows and
-        highlights) from a generator seeded by the call count, so training is reproducible."""
+        order (two gridded axes, one free value axis) becomes value images ``(B, H, W)``; 32 levels
+        are drawn fresh on every call (stratified, the operator's fraction of them in the shadows
+        and highlights, t <= 1/8 or >= 7/8) from a generator seeded by the call count, so training is
+        reproducible."""
+        sets, extremes = slices
+
         def loss(x):
             self.calls += 1
             rng = np.random.default_rng([20190, self.calls])
@@ -315,7 +320,7 @@ class Program:
                     raise ProgramError(f"program {self.text!r}: threshold() needs the pixel grid in raster order "
                                        f"(e2e_apps.core.grid.grid_points)")
                 values = p[..., free[0]].reshape(p.shape[0], n // w, w)
-                levels = grid.slice_levels(32, rng)
+                levels = grid.slice_levels(32, rng, extremes)
                 if sigmas is None:
                     out.append(grid.threshold_loss(values, levels, 8.0 / n, target=target))
                 else:
@@ -353,12 +358,15 @@ class Program:
             self._error(first, f"{name}() takes a point set such as s, got a {kind}")
         extra = [self._build(a) for a in node.args[1:]]
         if name == "threshold":
-            if extra:
-                self._error(node, "threshold() takes only a gridded point set, e.g. threshold(grid(s, xy))")
+            if len(extra) > 1 or any(k != "number" or not 0 <= v <= 1 for k, v in extra):
+                self._error(node, "threshold() takes a gridded point set and optionally the fraction of levels in "
+                                  "the shadows and highlights (0..1), e.g. threshold(grid(s, xy)) or "
+                                  "threshold(grid(s, xy), 0.25)")
             if len(self.fixed) != 2:
                 self._error(node, "threshold() needs a pattern with two gridded axes (the pixel grid), "
                                   "e.g. threshold(grid(s, xy))")
-            return "slices", sets
+            extremes = float(extra[0][1]) if extra else 0.5
+            return "slices", (sets, extremes)
         if name == "proj":
             return "set", self._proj(node, sets, extra)
         if name == "prog":

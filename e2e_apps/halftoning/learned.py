@@ -7,13 +7,14 @@ filter ``bluemask-d3`` (trained by ``scripts/train_mask.py`` with the sample pro
 1. a *randomised Bayer* array of the requested ``(H, W)`` for ``seed``
    (:func:`e2e_apps.core.grid.randomised_bayer`: every level stratified, no lattice, any size,
    tileable at its own size);
-2. the filter, applied on the torus as a fixed stencil of pixel offsets
-   (:func:`e2e_apps.core.grid.apply_grid`; the spacing and the number of passes come from the
-   filter's manifest entry; between passes the values are re-ranked);
+2. the filter, applied on the torus as a stencil of pixel offsets with the value-adaptive reach
+   (:func:`e2e_apps.core.grid.apply_grid`: shadow and highlight pixels see far, mid-tones near; the
+   slab bands and the number of passes come from the filter's manifest entry; between passes the
+   values are re-ranked);
 3. rank normalisation to the exact uniform levels ``(rank + 1/2)/N``.
 
 Every step is toroidal, so the mask tiles seamlessly; the same seed gives the same mask. The cost
-is linear in the pixel count (a 256² mask in a fraction of a second, 1024² in seconds).
+is linear in the pixel count (a 256² mask in about a second, 1024² in seconds).
 
 Contract used by :func:`e2e_apps.halftoning.masks.load_mask` (``"learned"``): ``learned_mask(shape,
 seed)`` returns floats of exactly ``shape`` in ``(0, 1)``. Without the shipped filter (a checkout
@@ -59,8 +60,14 @@ def learned_mask(shape, seed=0):
     h, w = parse_size(tuple(shape) if not isinstance(shape, (int, np.integer)) else shape, name="shape")
     seed = _check_seed(seed)
     filt, entry = shipped_filter()
-    cfg = entry.get("grid")
-    if not cfg or "slab" not in cfg or "value_scale" not in cfg:
-        raise InputError(f"filter {entry['id']!r}: its manifest entry lacks the grid spacing (slab, value_scale)")
-    return rank_normalise(make_mask(filt, (h, w), seed, float(cfg["slab"]), float(cfg["value_scale"]),
-                                    int(cfg.get("passes", 1))))
+    return rank_normalise(make_mask(filt, (h, w), seed, *mask_settings(entry)))
+
+
+def mask_settings(entry):
+    """``(bands, passes)`` of a mask filter's manifest entry: its slab bands (a fixed-slab filter,
+    ``bluemask-d3.v1``, has one) and the number of passes."""
+    cfg = entry.get("grid") or {}
+    bands = cfg.get("bands") or ([cfg["slab"]] if "slab" in cfg else None)
+    if not bands:
+        raise InputError(f"filter {entry['id']!r}: its manifest entry lacks the grid slabs (grid.bands)")
+    return tuple(float(b) for b in bands), int(cfg.get("passes", 1))
