@@ -1,23 +1,34 @@
 #!/usr/bin/env python
-"""Train the learned dither-mask filter ``bluemask-d3.v2`` and write the shipped masks.
+"""Train the learned dither-mask filter ``bluemask-d3.v3`` and write the shipped masks.
 
-    python scripts/train_mask.py                 # train (resumes runs/bluemask-d3.v2.ckpt), evaluate, register
+    python scripts/train_mask.py                 # train (resumes runs/bluemask-d3.v3.ckpt), evaluate, register
     python scripts/train_mask.py --dry-run       # train and evaluate only; nothing written to filters/ or assets/
     python scripts/train_mask.py --steps 20 --dry-run --no-eval   # smoke test
 
 The filter is a gridded 3-D pattern filter (``Filter(3, fixed=(0, 1))``: pixel centres fixed, one
 free value per pixel) with the value-adaptive reach of :mod:`e2e_apps.core.grid` (a pixel of value
 ``v`` filters in the frame of the slab ``b ≈ 1/min(v, 1 - v)``, quantised to the bands
-``--slabs``), trained with the sample program ``bn(threshold(grid(s, xy), 0.25))``: the soft
-threshold slices of the filtered mask, at 32 fresh levels per step (a quarter of them in the
-shadows and highlights, about as the benchmark weights them), must have no power below half their
-own blue-noise principal frequency (the benchmark's low-frequency band) and a flat spectrum above
-(an analytic step target). Training runs on small tiles (64² by default) through
-:func:`e2e_apps.core.grid.filter_grid` with Adam and an exponentially decaying learning rate;
-inputs are fresh randomised-Bayer tiles every step, seeded by ``(seed, step, i)``. ``--start``
-warm-starts from a shipped mask filter (default ``bluemask-d3.v1``, the fixed-slab filter): its
-kernels are refitted by least squares on the new RBF basis, extra iterations start as the
-identity. Checkpoints every 25 steps (``runs/``), a tqdm bar, a JSON-lines loss log,
+``--slabs``). The default program ``bn(threshold(grid(s, xy), 0.25)) + 4*discrepancy(...)``
+scores the soft threshold slices of the filtered mask at 32 fresh levels per step (a quarter of
+them in the shadows and highlights, about as the benchmark weights them): ``bn`` wants no power
+below half a slice's own blue-noise principal frequency (the benchmark's low-frequency band) and a
+flat spectrum above (an analytic step target); ``discrepancy`` is the slice power that survives a
+1–3 px Gaussian blur, what a halftone's viewer (and its blurred PSNR) sees. Training runs on small
+tiles (64² by default) through :func:`e2e_apps.core.grid.filter_grid` with Adam and an
+exponentially decaying learning rate; inputs are fresh randomised-Bayer tiles every step, seeded by
+``(seed, step, i)``. ``--start`` warm-starts from a shipped mask filter: its kernels are refitted
+by least squares on the new RBF basis, extra iterations start as the identity.
+
+The shipped chain (each manifest entry records its full configuration):
+
+* ``bluemask-d3.v1``: fixed slab 4, 20 RBFs, from scratch (``--slabs 4,4,2 --rbfs 20 --width 0.35
+  --iterations 6 --batch 8 --steps 400 --lr 0.02 --lr-final 0.002 --start '' --program
+  'bn(threshold(grid(s, xy)))'``; trained before the adaptive reach, with value_scale 0.5);
+* ``bluemask-d3.v2``: adaptive slabs 2..64 from v1 (``--slabs 2,64,2 --steps 400 --lr 0.01
+  --lr-final 0.001 --start bluemask-d3.v1 --program 'bn(threshold(grid(s, xy), 0.25))'``);
+* ``bluemask-d3.v3`` (the defaults): slabs 4..64 and the blur term, from v2.
+
+Checkpoints every 25 steps (``runs/``), a tqdm bar, a JSON-lines loss log,
 and an evaluation with the benchmark's own measures (:func:`e2e_apps.halftoning.metrics.mask_metrics`)
 on held-out seeds at 64², 128² and 256² at the end. It then registers the filter with its manifest
 entry (program, training time and steps, metrics, target provenance) and writes the masks at 64²,
@@ -49,7 +60,7 @@ from e2e_apps.core.train import resume_checkpoint, save_checkpoint  # noqa: E402
 from e2e_apps.halftoning.masks import rank_normalise, void_and_cluster, white_noise  # noqa: E402
 from e2e_apps.halftoning.metrics import mask_metrics  # noqa: E402
 
-FILTER_ID = "bluemask-d3.v2"
+FILTER_ID = "bluemask-d3.v3"
 TARGET_PROVENANCE = ("analytic: per threshold slice (minority density m), the normalised periodogram "
                      "is pushed to 0 for |f| <= sqrt(m)/2 (the benchmark's low-frequency band) and, at "
                      "weight 0.1, its radial mean towards a step (0 below 0.6 sqrt(m), 1 above); no "
@@ -60,20 +71,20 @@ TARGET_PROVENANCE = ("analytic: per threshold slice (minority density m), the no
 class MaskConfig:
     """Everything that determines a training run (stored in checkpoints and the manifest)."""
 
-    program: str = "bn(threshold(grid(s, xy), 0.25))"
+    program: str = "bn(threshold(grid(s, xy), 0.25)) + 4*discrepancy(threshold(grid(s, xy), 0.25))"
     tile: int = 64
     batch: int = 4
     iterations: int = 6
     reach: list = field(default_factory=lambda: [2.0])
-    slabs: list = field(default_factory=lambda: [2.0, 64.0, 2.0])  # b_min, b_max, factor (grid.slab_bands)
+    slabs: list = field(default_factory=lambda: [4.0, 64.0, 2.0])  # b_min, b_max, factor (grid.slab_bands)
     rbfs: int = 64
     width: float = 0.25
-    steps: int = 400
-    lr: float = 1e-2
-    lr_final: float = 1e-3
+    steps: int = 150
+    lr: float = 5e-3
+    lr_final: float = 5e-4
     seed: int = 0
     passes: int = 2
-    start: str = "bluemask-d3.v1"
+    start: str = "bluemask-d3.v2"
     dtype: str = "float32"
 
     @property
@@ -151,6 +162,9 @@ def train(cfg, checkpoint=None, log=None, device="cpu", progress=True):
             save_checkpoint(checkpoint, filt, opt, sched, step + 1, time.perf_counter() - t0, cfg)
     if logf:
         logf.close()
+    if start >= cfg.steps and log and Path(log).exists():  # resumed a finished run: its last logged loss
+        lines = Path(log).read_text().split("\n")
+        loss = torch.tensor(json.loads([ln for ln in lines if ln.strip()][-1])["loss"])
     filt = filt.to(device="cpu", dtype=torch.float64)
     return filt, {"seconds": round(time.perf_counter() - t0, 1), "final_loss": round(float(loss.item()), 5)}
 
