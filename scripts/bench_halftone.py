@@ -140,6 +140,8 @@ def main(argv=None):
     ap.add_argument("--size", type=int, default=256, help="mask size (square) for every mask")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--speed-size", type=int, default=4096, help="image side for the halftoning timing")
+    ap.add_argument("--no-vac-512", dest="vac_512", action="store_false",
+                    help="skip timing void-and-cluster at 512^2 (its scaling against the learned mask's)")
     ap.add_argument("--repeat", type=int, default=3, help="timing repetitions (best is reported)")
     ap.add_argument("--out", default=os.path.join("build", "bench_halftone"), help="folder for JSON and PNGs")
     ap.add_argument("--no-plots", action="store_true")
@@ -172,8 +174,11 @@ def main(argv=None):
         vac_time = best_of(lambda: load_mask("void-and-cluster", size=256, seed=args.seed + 1), 1)[0]
     extra_times = {}
     if "learned" in masks:
-        for s in (256, 1024):
+        for s in (256, 512, 1024):
             extra_times[f"learned_{s}"] = best_of(lambda s=s: load_mask("learned", size=s, seed=args.seed + 7), 1)[0]
+        if args.vac_512:  # how the two scale: V&C is superlinear in the pixel count, the filter linear
+            extra_times["void-and-cluster_512"] = best_of(lambda: load_mask("void-and-cluster", size=512,
+                                                                            seed=args.seed + 7), 1)[0]
     print()
 
     # ---- mask metrics -----------------------------------------------------------------------
@@ -263,7 +268,10 @@ def main(argv=None):
     if fs_time is not None:
         print(f"Floyd-Steinberg on camera 512x512 (pure Python loop): {fs_time:.2f} s")
     for k, v in extra_times.items():
-        print(f"{k.replace('_', ' ')}^2 mask: {v:.2f} s ({vac_time / v:.1f}x faster than V&C 256^2)")
+        print(f"{k.replace('_', ' ')}^2 mask: {v:.2f} s")
+    print(f"learned vs V&C at 256^2: {vac_time / extra_times['learned_256']:.1f}x faster" if "learned_256" in extra_times else "",
+          f"; at 512^2: {extra_times['void-and-cluster_512'] / extra_times['learned_512']:.1f}x faster"
+          if "void-and-cluster_512" in extra_times else "")
     print(f"bar: halftoning {args.speed_size}^2 <= {BARS['halftone_4096_s']} s: "
           + ", ".join(f"{LABEL[n]} {mark(t <= BARS['halftone_4096_s'])}" for n, t in ht_time.items()))
     if "learned" in extra_times or "learned_256" in extra_times:
