@@ -188,6 +188,21 @@ def test_lowpass_loss_is_one_for_white_noise_and_low_for_blue_noise():
     assert float(grid.lowpass_loss(vac, levels, 1e-6)) < 0.3
 
 
+def test_threshold_fraction_sets_the_shadow_and_highlight_levels():
+    """``threshold(grid(s, xy), f)``: the loss sees the levels of ``slice_levels(32, rng, f)``; f = 0
+    and f = 1 give different losses on the same mask, the default equals f = 0.5."""
+    v = torch.as_tensor(np.stack([grid.randomised_bayer((32, 32), i) for i in range(2)]))
+    losses = {}
+    for text in ("bn(threshold(grid(s, xy)))", "bn(threshold(grid(s, xy), 0.5))", "bn(threshold(grid(s, xy), 0))",
+                 "bn(threshold(grid(s, xy), 1))"):
+        p = parse(text)
+        losses[text] = float(p(grid.grid_points(v)))
+    values = list(losses.values())
+    assert values[0] == values[1] and values[2] != values[3]
+    levels = grid.slice_levels(32, np.random.default_rng(0), 0.25)
+    assert np.sum((levels <= 1 / 8) | (levels >= 7 / 8)) == 8
+
+
 def test_uniformity_loss():
     assert float(grid.uniformity_loss(torch.as_tensor((np.arange(100) + 0.5) / 100)[None])) < 1e-12
     assert float(grid.uniformity_loss(torch.full((1, 100), 0.5, dtype=torch.float64))) == pytest.approx(1.0, rel=1e-3)
@@ -202,7 +217,8 @@ def test_threshold_operator_in_sample_programs():
     p.calls = 0
     assert torch.equal(a, p(grid.grid_points(v))) and torch.isfinite(a)
     for bad in ["pcf(threshold(grid(s, xy)))", "bn(threshold(s))", "bn(threshold(grid(s, xy)), fmax=3)",
-                "discrepancy(threshold(grid(s, xy)), sigma_min=-1)"]:
+                "discrepancy(threshold(grid(s, xy)), sigma_min=-1)", "bn(threshold(grid(s, xy), 1.5))",
+                "bn(threshold(grid(s, xy), 0.25, 0.5))", "bn(threshold(grid(s, xy), xy))"]:
         with pytest.raises(InputError):
             parse(bad)
 

@@ -96,12 +96,18 @@ def stencil(shape, radius_x, radius_y):
 
 # ----------------------------------------------------------------------------- the filter on a grid
 
+def _tabulated(filt):
+    """Whether ``filt`` has a tabulated RBF kernel (what the 1-D offset tables and the compiled path
+    need; other families run through the torch path)."""
+    return filt.kernel == "rbf" and hasattr(filt, "table_basis")
+
+
 def _support(filt):
     """Radius (in kernel coordinates) beyond which the kernel is exactly zero. The tabulated RBF
     kernel is read by multilinear interpolation of a table whose nodes are windowed, so it reaches
     one cell diagonal beyond the unit ball (values ~1e-3 of the peak there); the generic path
     includes those pairs too, so the stencil does."""
-    if filt.kernel == "rbf" and hasattr(filt, "table_basis"):
+    if _tabulated(filt):
         return 1.0 + 2.0 * math.sqrt(2.0) / (TABLE_SIZE[3] - 1)
     return 1.0
 
@@ -163,7 +169,7 @@ def filter_grid(filt, values, bands, iterations=None, return_all=False):
     hw = h * w
     size = TABLE_SIZE[3]
     half = 0.5 * (size - 1)
-    tabulated = filt.kernel == "rbf" and hasattr(filt, "table_basis")
+    tabulated = _tabulated(filt)
     v = values.reshape(-1)
     pixels = torch.arange(bsz * hw, device=v.device)
     outputs = []
@@ -263,7 +269,7 @@ def apply_grid(filt, values, bands, iterations=None, tables=None):
     ``tables``: :func:`grid_tables` of this filter, shape and bands, if already made."""
     arr = np.asarray(values)
     _check_grid(filt, arr, 2)
-    if not (filt.kernel == "rbf" and hasattr(filt, "table_basis")):  # other families: the torch path
+    if not _tabulated(filt):  # other families: the torch path
         with torch.no_grad():
             out = filter_grid(filt, torch.as_tensor(arr, dtype=torch.float32)[None], bands, iterations)
         return out[0].double().numpy()
@@ -525,11 +531,11 @@ def rank_levels(values):
 
 
 def refine(filt, values, bands, passes=1):
-    """``passes`` times :func:`apply_grid` with ``bands``, back to exact uniform levels
-    (:func:`rank_levels`) before each pass. Returns the last pass's values before rank
-    normalisation."""
+    """``passes`` times :func:`apply_grid` with ``bands``, re-ranked to exact uniform levels
+    (:func:`rank_levels`) between passes; the kernel tables are made once. Returns the last pass's
+    values before rank normalisation."""
     v = np.asarray(values, dtype=np.float64)
-    tables = grid_tables(filt, v.shape, bands) if filt.kernel == "rbf" and hasattr(filt, "table_basis") else None
+    tables = grid_tables(filt, v.shape, bands) if _tabulated(filt) else None
     for p in range(passes):
         v = apply_grid(filt, rank_levels(v) if p else v, bands, tables=tables)
     return v
