@@ -28,8 +28,8 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 
 from e2e_apps.core.files import atomic_write  # noqa: E402
 from e2e_apps.halftoning import floyd_steinberg, halftone, load_mask  # noqa: E402
-from e2e_apps.halftoning.metrics import (LEVELS, blurred_psnr_ssim, mask_metrics, radial_power,  # noqa: E402
-                                       ramp_drift, slice_periodogram)
+from e2e_apps.halftoning.metrics import (LEVELS, benchmark_images, blurred_psnr_ssim, mask_metrics,  # noqa: E402
+                                       radial_power, ramp_drift, slice_periodogram)
 from e2e_apps.halftoning.masks import rank_normalise, white_noise  # noqa: E402
 
 IMAGES = ("camera", "astronaut", "coffee", "moon", "chelsea", "brick")
@@ -46,18 +46,6 @@ def best_of(fn, repeat):
         out = fn()
         best = min(best, time.perf_counter() - t0)
     return best, out
-
-
-def load_images():
-    from skimage import data
-    from skimage.color import rgb2gray
-
-    out = {}
-    for name in IMAGES:
-        a = getattr(data, name)()
-        a = rgb2gray(a) if a.ndim == 3 else a / 255.0
-        out[name] = np.clip(a, 0, 1).astype(np.float32)
-    return out
 
 
 def make_mask(name, size, seed):
@@ -209,7 +197,7 @@ def main(argv=None):
     print()
 
     # ---- halftone quality -------------------------------------------------------------------
-    images = load_images()
+    images = benchmark_images(IMAGES)
     methods = list(masks) + ["floyd-steinberg"]
     quality, halftones, fs_time = {}, {}, None
     for meth in methods:

@@ -39,23 +39,11 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 from e2e_apps import analysis  # noqa: E402
-from e2e_apps.halftoning.metrics import blurred_psnr_ssim  # noqa: E402
+from e2e_apps.halftoning.metrics import benchmark_images, blurred_psnr_ssim  # noqa: E402
 from e2e_apps.stippling import darkness, render_dots, stipple, tone_radii  # noqa: E402
 
 IMAGES = ("camera", "astronaut", "coffee")
 BARS = {"ssim_margin": 0.02, "speed_ratio": 10.0, "seconds_100k_2048": 60.0}
-
-
-def load_images(names):
-    from skimage import data
-    from skimage.color import rgb2gray
-
-    out = {}
-    for name in names:
-        a = getattr(data, name)()
-        a = rgb2gray(a) if a.ndim == 3 else a / 255.0
-        out[name] = np.clip(a, 0, 1).astype(np.float64)
-    return out
 
 
 def white_stipple(density, n, seed=0):
@@ -235,7 +223,7 @@ def main(argv=None):
     os.makedirs(args.out, exist_ok=True)
     names = [s for s in args.images.split(",") if s]
     sizes = [int(s) for s in args.sizes.split(",") if s]
-    images = load_images(names)
+    images = benchmark_images(names, np.float64)
 
     results, renders = [], {name: {} for name in names}
     gallery_n = min(sizes)
@@ -272,7 +260,7 @@ def main(argv=None):
     if args.speed_n:
         from skimage.transform import resize
 
-        cam = resize(load_images(["camera"])["camera"], (args.speed_size, args.speed_size), order=1)
+        cam = resize(benchmark_images(["camera"], np.float64)["camera"], (args.speed_size, args.speed_size), order=1)
         t_big, _ = timed(lambda: stipple(cam, n=args.speed_n, seed=args.seed))
         big = {"n": args.speed_n, "size": args.speed_size, "seconds": t_big}
         print(f"{args.speed_n} stipples of a {args.speed_size}x{args.speed_size} image (camera, upsampled): "

@@ -30,7 +30,8 @@ import numpy as np
 from ..errors import InputError
 from .masks import rank_normalise
 
-__all__ = ["LEVELS", "slice_periodogram", "mask_metrics", "blurred_psnr_ssim", "ramp_drift", "radial_power"]
+__all__ = ["LEVELS", "slice_periodogram", "mask_metrics", "blurred_psnr_ssim", "ramp_drift", "radial_power",
+           "benchmark_images"]
 
 LEVELS = tuple(k / 64 for k in range(1, 64))
 EULER_GAMMA = 0.5772156649015329
@@ -160,3 +161,17 @@ def ramp_drift(dither, width=1024, height=128, sigma=1.5):
     a = _blur(out, sigma).mean(axis=0)
     b = _blur(ramp, sigma).mean(axis=0)
     return float(np.sqrt(np.mean((a - b) ** 2)))
+
+
+def benchmark_images(names, dtype=np.float32):
+    """scikit-image's bundled images by name (e.g. ``camera``, ``astronaut``), as grey in ``[0, 1]``
+    (RGB through ``rgb2gray``, 8-bit grey divided by 255): ``{name: (H, W) array}``."""
+    from skimage import data
+    from skimage.color import rgb2gray
+
+    out = {}
+    for name in names:
+        a = getattr(data, name)()
+        a = rgb2gray(a) if a.ndim == 3 else a / 255.0
+        out[name] = np.clip(a, 0, 1).astype(dtype)
+    return out
