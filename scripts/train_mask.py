@@ -60,7 +60,7 @@ from e2e_apps.core.train import resume_checkpoint, save_checkpoint  # noqa: E402
 from e2e_apps.halftoning.masks import rank_normalise, void_and_cluster, white_noise  # noqa: E402
 from e2e_apps.halftoning.metrics import mask_metrics  # noqa: E402
 
-FILTER_ID = "bluemask-d3.v3"
+FILTER_ID = "bluemask-d3.v4"
 TARGET_PROVENANCE = ("analytic: per threshold slice (minority density m), the normalised periodogram "
                      "is pushed to 0 for |f| <= sqrt(m)/2 (the benchmark's low-frequency band) and, at "
                      "weight 0.1, its radial mean towards a step (0 below 0.6 sqrt(m), 1 above); no "
@@ -84,7 +84,8 @@ class MaskConfig:
     lr_final: float = 5e-4
     seed: int = 0
     passes: int = 2
-    start: str = "bluemask-d3.v2"
+    start: str = "bluemask-d3.v3"
+    unit: bool = True
     dtype: str = "float32"
 
     @property
@@ -94,10 +95,12 @@ class MaskConfig:
 
 def make_filter(cfg):
     """A fresh filter of the configuration, warm-started from ``cfg.start`` if given: the start's
-    kernel tables are refitted by least squares on this basis (exact when the bases agree), and
-    iterations beyond the start's begin as the identity (zero weights)."""
+    kernel tables (each channel) are refitted by least squares on this basis (exact when the bases
+    agree); iterations beyond the start's, and a unit channel the start lacks, begin as zero (the
+    identity)."""
     reach = cfg.reach * cfg.iterations if len(cfg.reach) == 1 else cfg.reach
-    filt = Filter(3, cfg.iterations, cfg.rbfs, reach, cfg.width, "rbf", fixed=(0, 1), init="randomised-bayer")
+    filt = Filter(3, cfg.iterations, cfg.rbfs, reach, cfg.width, "rbf", fixed=(0, 1), init="randomised-bayer",
+                  unit=cfg.unit)
     if cfg.start:
         from e2e_apps.core.files import load_filter
 
@@ -105,10 +108,12 @@ def make_filter(cfg):
         if old.dim != 3 or tuple(old.fixed) != (0, 1) or old.iterations > cfg.iterations:
             raise SystemExit(f"train_mask: --start {cfg.start!r} is not a mask filter with at most {cfg.iterations} iterations")
         basis = filt.table_basis
+        gram = basis.T @ basis + 1e-8 * torch.eye(basis.shape[1], dtype=basis.dtype)
         with torch.no_grad():
-            tables = torch.stack([old.kernel_table(l).reshape(-1) for l in range(old.iterations)], 1)
-            gram = basis.T @ basis + 1e-8 * torch.eye(basis.shape[1], dtype=basis.dtype)
-            filt.weights[: old.iterations] = torch.linalg.solve(gram, basis.T @ tables).T
+            for channel in range(2 if old.unit and filt.unit else 1):
+                tables = torch.stack([old.kernel_table(l, channel=channel).reshape(-1) for l in range(old.iterations)], 1)
+                cols = slice(channel * filt.rbfs, (channel + 1) * filt.rbfs)
+                filt.weights[: old.iterations, cols] = torch.linalg.solve(gram, basis.T @ tables).T
     return filt
 
 
@@ -227,6 +232,8 @@ def main(argv=None):
     p.add_argument("--slabs", default=",".join(str(b) for b in defaults.slabs),
                    help="b_min,b_max,factor of the value-adaptive slab bands (slab b: spacing sqrt(b) px, 1/b in value)")
     p.add_argument("--start", default=defaults.start, help="warm-start from this shipped mask filter ('' for none)")
+    p.add_argument("--unit", action=argparse.BooleanOptionalAction, default=defaults.unit,
+                   help="give the filter a unit channel (steps at d = 0: it can order nearly equal values)")
     p.add_argument("--rbfs", type=int, default=defaults.rbfs)
     p.add_argument("--width", type=float, default=defaults.width)
     p.add_argument("--lr", type=float, default=defaults.lr)
@@ -250,7 +257,7 @@ def main(argv=None):
     if len(reach) not in (1, args.iterations):
         p.error(f"--reach needs 1 or {args.iterations} values, got {len(reach)}")
     cfg = MaskConfig(program=args.program, tile=args.tile, batch=args.batch, iterations=args.iterations, reach=reach,
-                     slabs=slabs, start=args.start, rbfs=args.rbfs, width=args.width, steps=args.steps,
+                     slabs=slabs, start=args.start, unit=args.unit, rbfs=args.rbfs, width=args.width, steps=args.steps,
                      lr=args.lr, lr_final=args.lr_final, seed=args.seed, passes=args.passes)
     run = Path(args.run)
     run.mkdir(parents=True, exist_ok=True)

@@ -14,7 +14,9 @@ from e2e_apps.halftoning.metrics import mask_metrics, slice_periodogram
 
 
 def random_filter(kernel="rbf", iterations=3, reach=(2.0, 2.5, 1.5), scale=0.5, seed=0):
-    f = Filter(3, iterations=iterations, reach=list(reach)[:iterations], kernel=kernel, fixed=(0, 1))
+    """A random gridded filter; ``kernel="unit"``: rbf with the unit channel."""
+    f = Filter(3, iterations=iterations, reach=list(reach)[:iterations], kernel="rbf" if kernel == "unit" else kernel,
+               fixed=(0, 1), unit=kernel == "unit")
     with torch.no_grad():
         f.weights.copy_(scale * torch.randn(f.weights.shape, generator=torch.Generator().manual_seed(seed),
                                             dtype=torch.float64))
@@ -29,7 +31,7 @@ def torus_diff(a, b):
 # ---------------------------------------------------------------------------------------------
 # the stencil path is the generic filter
 # ---------------------------------------------------------------------------------------------
-@pytest.mark.parametrize("kernel", ["rbf", "radial"])
+@pytest.mark.parametrize("kernel", ["rbf", "radial", "unit"])
 @pytest.mark.parametrize("shape, slab, scale", [((12, 16), 4.0, 0.5), ((15, 14), 2.0, 0.25)])
 def test_one_band_is_the_generic_filter(kernel, shape, slab, scale):
     """With one slab ``b`` the grid path is ``Filter.forward`` on the pixel grid with the values
@@ -44,8 +46,9 @@ def test_one_band_is_the_generic_filter(kernel, shape, slab, scale):
     assert np.abs((fast - v).detach().numpy()).max() > 0.05  # the filter did something
 
 
-def test_grid_path_is_differentiable_like_the_generic_one():
-    f = random_filter(iterations=2)
+@pytest.mark.parametrize("kernel", ["rbf", "unit"])
+def test_grid_path_is_differentiable_like_the_generic_one(kernel):
+    f = random_filter(kernel, iterations=2)
     v = torch.as_tensor(grid.randomised_bayer((10, 12), 3))[None]
     sp = (2.0 / 12, 2.0 / 10, 0.5 / 4.0)
     target = torch.linspace(0, 1, 120, dtype=torch.float64).reshape(1, 10, 12)
@@ -55,13 +58,28 @@ def test_grid_path_is_differentiable_like_the_generic_one():
     assert torch.allclose(g1, g2, atol=1e-8, rtol=1e-6)
 
 
-def test_numpy_fast_path_equals_torch_path():
-    f = random_filter()
+@pytest.mark.parametrize("kernel", ["rbf", "unit"])
+def test_numpy_fast_path_equals_torch_path(kernel):
+    f = random_filter(kernel)
     bands = grid.slab_bands(2, 32, 2)
     for shape in [(20, 24), (33, 17)]:
         v = grid.randomised_bayer(shape, 1)
         ref = grid.filter_grid(f, torch.as_tensor(v)[None], bands)[0].detach().numpy()
         assert np.abs(grid.apply_grid(f, v, bands) - ref).max() < 2e-6  # float32
+
+
+def test_unit_channel_orders_nearly_equal_values():
+    """Two neighbours whose values nearly coincide: offset moves (``k d``) barely part them, the
+    unit channel moves each by a step of the kernel's size whatever their difference."""
+    v = np.full((9, 9), 0.9)
+    v[4, 4], v[4, 5] = 0.5, 0.5 + 1e-6
+    plain, unit = Filter(3, 1, 8, 2.0, fixed=(0, 1)), Filter(3, 1, 8, 2.0, fixed=(0, 1), unit=True)
+    with torch.no_grad():
+        plain.weights.fill_(-1.0)
+        unit.weights[:, 8:] = -1.0  # the unit kernel only
+    gap = [np.diff(grid.apply_grid(f, v, (8.0,))[4, 4:6])[0] for f in (plain, unit)]  # window ±0.25: the pair only
+    assert abs(gap[0]) < 1e-5 and abs(gap[1]) > 1e-2
+    assert gap[1] > 0  # negative kernel: they repel, the order is kept
 
 
 def test_grid_filter_rejects_wrong_filters_and_shapes():

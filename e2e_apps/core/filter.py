@@ -8,6 +8,16 @@ axis for gridded patterns), iteration ``l`` computes, over the neighbours ``j`` 
     k_l(u) = ω(|u|) Σ_k w_lk φ_k(u)                m basis functions, window ω(ρ) = (1 - ρ²)²
     x_i ← wrap(x_i + Σ_j k_l(u_ij) d_ij / (1 + Σ_j |k_l(u_ij)|))
 
+Unit channel (``unit=True``, ``rbf`` only): a second kernel ``k'_l`` (its own ``m`` weights) whose
+pairs move along the unit direction of the free axes, ``r d̂`` with ``d̂ = u_free/|u_free|`` (for one
+free axis ``r sign(d)``)::
+
+    x_i ← wrap(x_i + (Σ_j k_l(u_ij) d_ij + Σ_j k'_l(u_ij) r_ij d̂_ij) / (1 + Σ_j |k_l| + Σ_j |k'_l|))
+
+An offset move ``k d`` vanishes as ``d → 0``, so values that nearly coincide are barely told apart;
+a unit move is a step at ``d = 0``, which is what ordering them needs (a local *rank*: the gridded
+mask filter counts the neighbours below and above a pixel's value). ``k' = 0`` is the plain filter.
+
 Basis families: ``"rbf"`` (reference): Gaussians ``exp(-|u - μ_k|² / 2s²)`` with means ``μ_k`` on a
 Hammersley set in ``[-1, 1]^D`` and a shared width ``s``; ``"radial"``: hat functions over ``|u|``
 (a piecewise-linear table over distance, isotropic by construction), which — like the 2019 code —
@@ -86,12 +96,18 @@ class Filter(nn.Module):
         Gridded dimensions: they enter the kernel but are never updated.
     init : str
         The initialisation the filter was trained on (what :func:`sample` feeds it).
+    unit : bool
+        Add the unit channel (module docstring): ``weights`` is then ``(L, 2m)``, the offset
+        kernel's ``m`` weights first (``rbf`` only).
     """
 
-    def __init__(self, dim, iterations=12, rbfs=20, reach=3.0, width=0.35, kernel="rbf", fixed=(), init="jitter"):
+    def __init__(self, dim, iterations=12, rbfs=20, reach=3.0, width=0.35, kernel="rbf", fixed=(), init="jitter",
+                 unit=False):
         super().__init__()
         if kernel not in KERNELS:
             raise InputError(f"kernel must be one of {KERNELS}, got {kernel!r} (e.g. kernel='rbf')")
+        if unit and kernel != "rbf":
+            raise InputError(f"the unit channel needs kernel='rbf', got kernel={kernel!r}")
         reach = np.broadcast_to(np.asarray(reach, dtype=np.float64), (iterations,)).copy()
         if not np.all(reach > 0):
             raise InputError(f"reach must be > 0 mean spacings, got {reach.tolist()} (e.g. reach=3.0)")
@@ -99,8 +115,8 @@ class Filter(nn.Module):
         if any(f < 0 or f >= dim for f in fixed) or len(fixed) >= dim:
             raise InputError(f"fixed dims must be distinct axes in 0..{dim - 1} leaving one free, got {fixed}")
         self.dim, self.kernel, self.width, self.fixed, self.init = int(dim), kernel, float(width), fixed, str(init)
-        self.reach = reach
-        self.weights = nn.Parameter(torch.zeros(iterations, rbfs, dtype=torch.float64))
+        self.reach, self.rbfs, self.unit = reach, int(rbfs), bool(unit)
+        self.weights = nn.Parameter(torch.zeros(iterations, rbfs * (2 if unit else 1), dtype=torch.float64))
         means = 2.0 * hammersley(rbfs, dim) - 1.0 if kernel == "rbf" else np.zeros((rbfs, dim))
         self.register_buffer("means", torch.as_tensor(means, dtype=torch.float64))
         free = torch.ones(dim, dtype=torch.float64)
@@ -124,13 +140,17 @@ class Filter(nn.Module):
 
     def config(self):
         """Hyper-parameters as plain values (what a filter file stores besides the weights)."""
-        return dict(dim=self.dim, iterations=self.iterations, rbfs=self.weights.shape[1],
+        return dict(dim=self.dim, iterations=self.iterations, rbfs=self.rbfs,
                     reach=self.reach.tolist(), width=self.width, kernel=self.kernel, fixed=list(self.fixed),
-                    init=self.init)
+                    init=self.init, unit=self.unit)
+
+    def channel_weights(self, level, channel=0):
+        """The ``m`` weights of iteration ``level``'s offset kernel (channel 0) or unit kernel (1)."""
+        return self.weights[level, channel * self.rbfs:(channel + 1) * self.rbfs]
 
     def _basis(self, u):
         """Basis functions ``φ_k(u)`` for ``u`` ``(E, D)``; returns ``(E, m)`` (no window)."""
-        m = self.weights.shape[1]
+        m = self.rbfs
         if self.kernel == "radial":
             rho = torch.sqrt((u * u).sum(-1, keepdim=True) + 1e-18)
             return torch.clamp(1.0 - torch.abs(rho * (m - 1) - torch.arange(m, dtype=u.dtype, device=u.device)), min=0.0)
@@ -138,38 +158,40 @@ class Filter(nn.Module):
         sq = (u * u).sum(-1, keepdim=True) - 2.0 * (u @ mu.T) + (mu * mu).sum(-1)
         return torch.exp(sq * (-0.5 / self.width**2))
 
-    def kernel_direct(self, u, level):
-        """Reference evaluation of ``k_l(u)``: ``u`` ``(E, D)`` → ``(E,)``."""
-        w = self.weights[level].to(u.dtype)
+    def kernel_direct(self, u, level, channel=0):
+        """Reference evaluation of ``k_l(u)`` (``channel`` 1: ``k'_l``): ``u`` ``(E, D)`` → ``(E,)``."""
+        w = self.channel_weights(level, channel).to(u.dtype)
         return _window((u * u).sum(-1)) * (self._basis(u) @ w)
 
     def _radial_values(self, rho2, level):
         """Radial family from squared distances ``rho2`` ``(E,)``: hat functions are a linear
         interpolation in the weight table."""
-        m = self.weights.shape[1]
+        m = self.rbfs
         pos = torch.sqrt(rho2 + 1e-18).clamp(max=1.0) * (m - 1)
         lo = pos.detach().to(torch.int64).clamp(max=m - 2)  # floor, as pos >= 0
         t = pos - lo
-        w = self.weights[level].to(rho2.dtype)
+        w = self.channel_weights(level).to(rho2.dtype)
         w_lo, w_hi = w.index_select(0, lo), w.index_select(0, lo + 1)
         return _window(rho2) * (w_lo + (w_hi - w_lo) * t)
 
-    def kernel_table(self, level, dtype=None):
-        """The tabulated kernel of iteration ``level``: ``(S,) * D`` values on the regular grid over
-        ``[-1, 1]^D`` (axis 0 = ``u_0``), differentiable in the weights (``rbf``, ``D <= 3`` only)."""
+    def kernel_table(self, level, dtype=None, channel=0):
+        """The tabulated kernel of iteration ``level`` (``channel`` 1: the unit kernel): ``(S,) * D``
+        values on the regular grid over ``[-1, 1]^D`` (axis 0 = ``u_0``), differentiable in the
+        weights (``rbf``, ``D <= 3`` only)."""
         size = TABLE_SIZE[self.dim]
-        table = (self.table_basis @ self.weights[level].to(self.table_basis.dtype)).reshape((size,) * self.dim)
+        w = self.channel_weights(level, channel).to(self.table_basis.dtype)
+        table = (self.table_basis @ w).reshape((size,) * self.dim)
         return table if dtype is None else table.to(dtype)
 
-    def kernel_values(self, u, level, table=None):
-        """``k_l(u)`` for kernel coordinates ``u`` ``(E, D)`` → ``(E,)`` (tabulated where available;
-        pass ``table = kernel_table(level)`` to reuse one across calls)."""
+    def kernel_values(self, u, level, table=None, channel=0):
+        """``k_l(u)`` (``channel`` 1: ``k'_l``) for kernel coordinates ``u`` ``(E, D)`` → ``(E,)``
+        (tabulated where available; pass ``table = kernel_table(level, channel=…)`` to reuse one)."""
         if self.kernel == "radial":
             return self._radial_values(sum(u[:, c] * u[:, c] for c in range(u.shape[1])), level)
         if not hasattr(self, "table_basis"):
-            return self.kernel_direct(u, level)
+            return self.kernel_direct(u, level, channel)
         dim = self.dim
-        table = self.kernel_table(level, u.dtype) if table is None else table.to(u.dtype)
+        table = self.kernel_table(level, u.dtype, channel) if table is None else table.to(u.dtype)
         table = table.permute(*reversed(range(dim)))  # grid_sample reads the last axis as u_0
         if dim == 1:
             table, u = table[None], torch.cat([u, torch.zeros_like(u)], -1)
@@ -204,6 +226,13 @@ class Filter(nn.Module):
         for nm, dc in zip(num, d):
             if nm is not None:
                 nm.index_add_(0, I, k_ij * dc).index_add_(0, J, -k_ji * dc)
+        if self.unit:  # moves r d̂ along the unit direction of the free axes: d / |u_free|
+            q_ij, q_ji = self.kernel_values(uu, level, channel=1), self.kernel_values(-uu, level, channel=1)
+            inv_free = torch.rsqrt(sum(uc * uc for uc, nm in zip(u, num) if nm is not None) + 1e-30)
+            den.index_add_(0, I, q_ij.abs()).index_add_(0, J, q_ji.abs())
+            for nm, dc in zip(num, d):
+                if nm is not None:
+                    nm.index_add_(0, I, q_ij * dc * inv_free).index_add_(0, J, -q_ji * dc * inv_free)
 
     def forward(self, x, spacing=None, density=None):
         """Apply all iterations.

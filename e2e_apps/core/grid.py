@@ -6,9 +6,10 @@ are fixed (``Filter(3, fixed=(0, 1))``, ``grid(s, xy)`` in a sample program) and
 pixel is free. Because the fixed axes form a full regular grid, the neighbours of a pixel are a
 fixed *stencil* of pixel offsets, so no neighbour search is needed. :func:`filter_grid` applies
 the :class:`~.filter.Filter` — same kernels (``Filter.kernel_values``), same guarded update
-``v += Σ k(u) d_v / (1 + Σ |k|)`` — to value images ``(B, H, W)`` by gathering each pixel's
-stencil (differentiable, for training); :func:`apply_grid` is the same computation compiled with
-numba, the fast path for making masks.
+``v += Σ k(u) d_v / (1 + Σ |k|)`` (and the unit channel's steps ``±reach/b``, if the filter has
+one) — to value images ``(B, H, W)`` by gathering each pixel's stencil (differentiable, for
+training); :func:`apply_grid` is the same computation compiled with numba, the fast path for
+making masks.
 
 Value-adaptive reach. A pixel of value ``v`` matters most to the threshold levels near ``v``, whose
 minority dots (fraction ``m = min(v, 1 - v)``) are ``1/sqrt(m)`` px apart. So each pixel filters in
@@ -140,6 +141,13 @@ def _check_grid(filt, values, ndim):
         raise InputError(f"values must have shape {'(B, H, W)' if ndim == 3 else '(H, W)'}, got {tuple(values.shape)}")
 
 
+def _lookup(tables, idx, frac):
+    """Linear interpolation in 1-D offset tables ``(O, S)`` at node ``idx`` (flat, ``(P, O)``) plus
+    ``frac``; the tables' end nodes are 0."""
+    slopes = torch.cat([tables[:, 1:] - tables[:, :-1], torch.zeros_like(tables[:, :1])], 1)
+    return torch.take(tables, idx) + frac * torch.take(slopes, idx)
+
+
 def filter_grid(filt, values, bands, iterations=None, return_all=False):
     """Apply a gridded 3-D filter (``fixed=(0, 1)``) to value images with the value-adaptive reach.
 
@@ -178,6 +186,7 @@ def filter_grid(filt, values, bands, iterations=None, return_all=False):
         band = band_index(v.detach(), bands)
         delta = torch.zeros_like(v)
         table = filt.kernel_table(level, v.dtype) if tabulated else None
+        unit_table = filt.kernel_table(level, v.dtype, channel=1) if filt.unit else None
         for k, slab in enumerate(bands):
             p = pixels[band == k]
             oy, ox, ux, uy = _band_stencil(filt, level, (h, w), slab)
@@ -190,33 +199,39 @@ def filter_grid(filt, values, bands, iterations=None, return_all=False):
             d = v[nb] - v[p][:, None]
             u = d * (slab / reach)
             if tabulated:  # linear interpolation of the offset's 1-D table; its end nodes are 0
-                tables = _offset_tables(filt, level, ux, uy, v.dtype, v.device, table)
-                slopes = torch.cat([tables[:, 1:] - tables[:, :-1], torch.zeros_like(tables[:, :1])], 1)
                 pos = ((u + 1.0) * half).clamp(0.0, size - 1.0)
                 lo = pos.detach().floor().clamp(max=size - 2)
                 idx = lo.long() + torch.arange(len(oy), device=v.device)[None, :] * size
-                kv = torch.take(tables, idx) + (pos - lo) * torch.take(slopes, idx)
+                kv = _lookup(_offset_tables(filt, level, ux, uy, v.dtype, v.device, table), idx, pos - lo)
             else:  # windowed exactly: zero for |u| >= 1
                 uu = torch.stack([torch.as_tensor(ux, dtype=v.dtype, device=v.device).expand_as(u),
                                   torch.as_tensor(uy, dtype=v.dtype, device=v.device).expand_as(u), u], -1)
                 kv = filt.kernel_values(uu.reshape(-1, 3), level).reshape(u.shape)
                 if filt.kernel == "radial":  # moves along unit directions
                     d = d / torch.sqrt((uu * uu).sum(-1) + 1e-12)
-            delta = delta.index_put((p,), (kv * d).sum(1) / (1.0 + kv.abs().sum(1)))
+            num, den = (kv * d).sum(1), 1.0 + kv.abs().sum(1)
+            if filt.unit:  # the unit channel: moves ±reach/b (the value window), a step at d = 0
+                kq = _lookup(_offset_tables(filt, level, ux, uy, v.dtype, v.device, unit_table), idx, pos - lo)
+                num = num + (kq * torch.sign(d)).sum(1) * (reach / slab)
+                den = den + kq.abs().sum(1)
+            delta = delta.index_put((p,), num / den)
         v = v + delta
         outputs.append(v.reshape(bsz, h, w))
     return outputs if return_all else (outputs[-1] if outputs else values)
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
-def _grid_iteration(v, shape, band, starts, oy, ox, windows, tables, slopes, out):  # pragma: no cover (compiled)
-    """One iteration of :func:`apply_grid`: for every pixel, ``out = v + Σ k d / (1 + Σ |k|)`` over
-    the stencil of its band (``band[p]``: offsets ``starts[k]:starts[k+1]`` of ``oy, ox``, the value
-    window ``windows[k]``, 1-D tables ``tables[o]``). Neighbours outside the value window are
-    skipped (their kernel is 0). Rows are shared among threads."""
+def _grid_iteration(v, shape, band, starts, oy, ox, windows, tables, slopes, unit_tables, unit_slopes, out):  # pragma: no cover (compiled)
+    """One iteration of :func:`apply_grid`: for every pixel, ``out = v + (Σ k d + Σ k' w sign(d)) /
+    (1 + Σ |k| + Σ |k'|)`` over the stencil of its band (``band[p]``: offsets
+    ``starts[k]:starts[k+1]`` of ``oy, ox``, the value window ``w = windows[k]``, 1-D tables
+    ``tables[o]`` and, for a filter with a unit channel, ``unit_tables[o]``; else that array has no
+    rows). Neighbours outside the value window are skipped (their kernels are 0). Rows are shared
+    among threads."""
     h, w = shape
     size = tables.shape[1]
     half = 0.5 * (size - 1)
+    unit = unit_tables.shape[0] > 0
     for r in numba.prange(h):
         for c in range(w):
             p = r * w + c
@@ -236,26 +251,38 @@ def _grid_iteration(v, shape, band, starts, oy, ox, windows, tables, slopes, out
                     kv = tables[o, lo] + (pos - lo) * slopes[o, lo]
                     num += kv * d
                     den += abs(kv)
+                    if unit:
+                        kq = unit_tables[o, lo] + (pos - lo) * unit_slopes[o, lo]
+                        num += kq * (win if d > 0 else (-win if d < 0 else 0.0))
+                        den += abs(kq)
             out[p] = vi + num / den
+
+
+def _tables_and_slopes(filt, level, parts, channel):
+    """1-D kernel tables of the stencil ``parts`` of one iteration and their slopes (float32)."""
+    kernel = filt.kernel_table(level, channel=channel)
+    tables = torch.cat([_offset_tables(filt, level, ux, uy, torch.float64, "cpu", kernel)
+                        for _, _, ux, uy in parts]).numpy().astype(np.float32)
+    slopes = np.zeros_like(tables)
+    slopes[:, :-1] = tables[:, 1:] - tables[:, :-1]
+    return tables, slopes
 
 
 def grid_tables(filt, shape, bands):
     """What :func:`apply_grid` needs per iteration, for an ``(H, W)`` grid: the bands' stencils
     concatenated (``starts``, ``oy``, ``ox``), their value windows ``reach/b`` and the offsets' 1-D
-    kernel tables and slopes (float32). Computed once per mask, shared by its passes."""
+    kernel tables and slopes (float32; those of the unit channel, or empty). Computed once per
+    mask, shared by its passes."""
     out = []
     with torch.no_grad():
         for level in range(filt.iterations):
-            kernel = filt.kernel_table(level)
             parts = [_band_stencil(filt, level, shape, slab) for slab in bands]
-            tables = torch.cat([_offset_tables(filt, level, ux, uy, torch.float64, "cpu", kernel)
-                                for _, _, ux, uy in parts]).numpy().astype(np.float32)
-            slopes = np.zeros_like(tables)
-            slopes[:, :-1] = tables[:, 1:] - tables[:, :-1]
+            tables, slopes = _tables_and_slopes(filt, level, parts, 0)
+            unit = _tables_and_slopes(filt, level, parts, 1) if filt.unit else (np.zeros((0, tables.shape[1]), np.float32),) * 2
             out.append((np.cumsum([0] + [len(p[0]) for p in parts]).astype(np.int64),
                         np.concatenate([p[0] for p in parts]).astype(np.int64),
                         np.concatenate([p[1] for p in parts]).astype(np.int64),
-                        np.array([float(filt.reach[level]) / slab for slab in bands], np.float32), tables, slopes))
+                        np.array([float(filt.reach[level]) / slab for slab in bands], np.float32), tables, slopes, *unit))
     return out
 
 
