@@ -1,14 +1,16 @@
 #!/usr/bin/env python
-"""Train the learned dither-mask filter ``bluemask-d3.v3`` and write the shipped masks.
+"""Train the learned dither-mask filter ``bluemask-d3.v4`` and write the shipped masks.
 
-    python scripts/train_mask.py                 # train (resumes runs/bluemask-d3.v3.ckpt), evaluate, register
+    python scripts/train_mask.py                 # train (resumes runs/bluemask-d3.v4.ckpt), evaluate, register
     python scripts/train_mask.py --dry-run       # train and evaluate only; nothing written to filters/ or assets/
     python scripts/train_mask.py --steps 20 --dry-run --no-eval   # smoke test
 
 The filter is a gridded 3-D pattern filter (``Filter(3, fixed=(0, 1))``: pixel centres fixed, one
 free value per pixel) with the value-adaptive reach of :mod:`e2e_apps.core.grid` (a pixel of value
 ``v`` filters in the frame of the slab ``b ≈ 1/min(v, 1 - v)``, quantised to the bands
-``--slabs``). The default program ``bn(threshold(grid(s, xy), 0.25)) + 4*discrepancy(...)``
+``--slabs``). With ``--unit`` (the default) it also has the core's *unit channel*: a second kernel
+whose moves are steps ``±reach/b`` in value, so it can order values that nearly coincide (an offset
+move ``k d`` cannot). The default program ``bn(threshold(grid(s, xy), 0.25)) + 4*discrepancy(...)``
 scores the soft threshold slices of the filtered mask at 32 fresh levels per step (a quarter of
 them in the shadows and highlights, about as the benchmark weights them): ``bn`` wants no power
 below half a slice's own blue-noise principal frequency (the benchmark's low-frequency band) and a
@@ -17,16 +19,18 @@ flat spectrum above (an analytic step target); ``discrepancy`` is the slice powe
 tiles (64² by default) through :func:`e2e_apps.core.grid.filter_grid` with Adam and an
 exponentially decaying learning rate; inputs are fresh randomised-Bayer tiles every step, seeded by
 ``(seed, step, i)``. ``--start`` warm-starts from a shipped mask filter: its kernels are refitted
-by least squares on the new RBF basis, extra iterations start as the identity.
+by least squares on the new RBF basis, extra iterations and a new unit channel start as zero.
 
 The shipped chain (each manifest entry records its full configuration):
 
 * ``bluemask-d3.v1``: fixed slab 4, 20 RBFs, from scratch (``--slabs 4,4,2 --rbfs 20 --width 0.35
-  --iterations 6 --batch 8 --steps 400 --lr 0.02 --lr-final 0.002 --start '' --program
+  --iterations 6 --batch 8 --steps 400 --lr 0.02 --lr-final 0.002 --start '' --no-unit --program
   'bn(threshold(grid(s, xy)))'``; trained before the adaptive reach, with value_scale 0.5);
 * ``bluemask-d3.v2``: adaptive slabs 2..64 from v1 (``--slabs 2,64,2 --steps 400 --lr 0.01
-  --lr-final 0.001 --start bluemask-d3.v1 --program 'bn(threshold(grid(s, xy), 0.25))'``);
-* ``bluemask-d3.v3`` (the defaults): slabs 4..64 and the blur term, from v2.
+  --lr-final 0.001 --start bluemask-d3.v1 --no-unit --program 'bn(threshold(grid(s, xy), 0.25))'``);
+* ``bluemask-d3.v3``: slabs 4..64 and the blur term, from v2 (``--slabs 4,64,2 --steps 150 --lr
+  0.005 --lr-final 0.0005 --start bluemask-d3.v2 --no-unit``, the program below);
+* ``bluemask-d3.v4`` (the defaults): the unit channel, from v3.
 
 Checkpoints every 25 steps (``runs/``), a tqdm bar, a JSON-lines loss log,
 and an evaluation with the benchmark's own measures (:func:`e2e_apps.halftoning.metrics.mask_metrics`)
@@ -86,6 +90,7 @@ class MaskConfig:
     passes: int = 2
     start: str = "bluemask-d3.v3"
     unit: bool = True
+    rerank: bool = True
     dtype: str = "float32"
 
     @property
@@ -127,7 +132,7 @@ def batch(cfg, step, dtype, device, filt=None):
     for i in range(cfg.batch):
         v = grid.randomised_bayer((cfg.tile, cfg.tile), seed=[cfg.seed, step, i])
         if frozen is not None and i % cfg.passes:
-            v = grid.rank_levels(grid.refine(frozen, v, cfg.bands, i % cfg.passes))
+            v = grid.rank_levels(grid.refine(frozen, v, cfg.bands, i % cfg.passes, cfg.rerank))
         tiles.append(v)
     return torch.as_tensor(np.stack(tiles), dtype=dtype, device=device)
 
@@ -150,7 +155,7 @@ def train(cfg, checkpoint=None, log=None, device="cpu", progress=True):
     loss = torch.tensor(float("nan"))
     for step in bar:
         v0 = batch(cfg, step, dtype, device, filt)
-        z = grid.filter_grid(filt, v0, cfg.bands)
+        z = grid.filter_grid(filt, v0, cfg.bands, rerank=cfg.rerank)
         program.calls = step  # the threshold levels of this step: reproducible on resume
         loss = program(grid.grid_points(z))
         if not torch.isfinite(loss):
@@ -192,7 +197,7 @@ def evaluate(filt, cfg, sizes=(64, 128, 256), realisations=(8, 4, 2), seed=10_00
         ms, times = [], []
         for i in range(count):
             t0 = time.perf_counter()
-            m = rank_normalise(grid.make_mask(filt, (size, size), seed + i, cfg.bands, cfg.passes))
+            m = rank_normalise(grid.make_mask(filt, (size, size), seed + i, cfg.bands, cfg.passes, cfg.rerank))
             times.append(time.perf_counter() - t0)
             ms.append(mask_metrics(m))
         white = summary([mask_metrics(white_noise(size, seed=seed + 500 + i)) for i in range(count)])
@@ -214,7 +219,7 @@ def write_assets(filt, cfg, folder):
     folder.mkdir(parents=True, exist_ok=True)
     written = []
     for size in (64, 128, 256):
-        m = rank_normalise(grid.make_mask(filt, (size, size), 0, cfg.bands, cfg.passes))
+        m = rank_normalise(grid.make_mask(filt, (size, size), 0, cfg.bands, cfg.passes, cfg.rerank))
         for ext in (".png", ".npy"):
             written.append(export_mask(m, folder / f"bluemask-{size}{ext}"))
     return written
@@ -234,6 +239,8 @@ def main(argv=None):
     p.add_argument("--start", default=defaults.start, help="warm-start from this shipped mask filter ('' for none)")
     p.add_argument("--unit", action=argparse.BooleanOptionalAction, default=defaults.unit,
                    help="give the filter a unit channel (steps at d = 0: it can order nearly equal values)")
+    p.add_argument("--rerank", action=argparse.BooleanOptionalAction, default=defaults.rerank,
+                   help="re-rank the values before every iteration (bands and windows then follow threshold levels)")
     p.add_argument("--rbfs", type=int, default=defaults.rbfs)
     p.add_argument("--width", type=float, default=defaults.width)
     p.add_argument("--lr", type=float, default=defaults.lr)
@@ -257,7 +264,7 @@ def main(argv=None):
     if len(reach) not in (1, args.iterations):
         p.error(f"--reach needs 1 or {args.iterations} values, got {len(reach)}")
     cfg = MaskConfig(program=args.program, tile=args.tile, batch=args.batch, iterations=args.iterations, reach=reach,
-                     slabs=slabs, start=args.start, unit=args.unit, rbfs=args.rbfs, width=args.width, steps=args.steps,
+                     slabs=slabs, start=args.start, unit=args.unit, rerank=args.rerank, rbfs=args.rbfs, width=args.width, steps=args.steps,
                      lr=args.lr, lr_final=args.lr_final, seed=args.seed, passes=args.passes)
     run = Path(args.run)
     run.mkdir(parents=True, exist_ok=True)
@@ -283,10 +290,10 @@ def main(argv=None):
         "licence": "BSD-3-Clause (this package)",
         "N_train": cfg.tile * cfg.tile,
         "dimensions": {"free": [2], "fixed": [0, 1], "meaning": "x = column, y = row (pixel centres), v = mask value"},
-        "grid": {"bands": list(cfg.bands), "passes": cfg.passes, "init": "randomised-bayer",
+        "grid": {"bands": list(cfg.bands), "passes": cfg.passes, "rerank": cfg.rerank, "init": "randomised-bayer",
                  "spacing": "a pixel of value v uses the band slab b nearest 1/min(v, 1-v): sqrt(b) px in x, y and 1/b in value "
                             "(e2e_apps.core.grid.band_index)",
-                 "use": "e2e_apps.core.grid.make_mask(filter, (H, W), seed, bands, passes), then rank-normalise"},
+                 "use": "e2e_apps.core.grid.make_mask(filter, (H, W), seed, bands, passes, rerank), then rank-normalise"},
         "training": {**asdict(cfg), "seconds": rep["seconds"], "final_loss": rep["final_loss"], "device": args.device,
                      "machine": f"{platform.machine()}, {torch.get_num_threads()} torch thread(s)",
                      "script": "scripts/train_mask.py"},

@@ -25,6 +25,20 @@ def test_round_trip(tmp_path):
     assert g.config() == f.config() and torch.equal(g.weights, f.weights)
 
 
+def test_round_trip_with_a_unit_channel_and_files_without_one(tmp_path):
+    f = Filter(3, iterations=2, rbfs=6, fixed=(0, 1), unit=True)
+    with torch.no_grad():
+        f.weights.normal_(0, 0.2)
+    assert f.weights.shape == (2, 12)
+    g = files.read_filter(tmp_path / "u.npz", files.save_filter(f, tmp_path / "u.npz"))
+    assert g.unit and g.config() == f.config() and torch.equal(g.weights, f.weights)
+    old = {k: v for k, v in Filter(2, iterations=2, rbfs=6).config().items() if k != "unit"}  # a file from before
+    np.savez(tmp_path / "old.npz", weights=np.zeros((2, 6)), config=np.array(json.dumps({"format": files.FORMAT, **old})))
+    assert not files.read_filter(tmp_path / "old.npz").unit
+    with pytest.raises(InputError, match="unit channel"):
+        Filter(2, kernel="radial", unit=True)
+
+
 def test_hash_mismatch_is_refused(tmp_path):
     f, path = make(tmp_path)
     digest = files.save_filter(f, path)

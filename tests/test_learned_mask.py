@@ -58,14 +58,31 @@ def test_grid_path_is_differentiable_like_the_generic_one(kernel):
     assert torch.allclose(g1, g2, atol=1e-8, rtol=1e-6)
 
 
-@pytest.mark.parametrize("kernel", ["rbf", "unit"])
-def test_numpy_fast_path_equals_torch_path(kernel):
+@pytest.mark.parametrize("kernel, rerank", [("rbf", False), ("unit", False), ("unit", True)])
+def test_numpy_fast_path_equals_torch_path(kernel, rerank):
     f = random_filter(kernel)
     bands = grid.slab_bands(2, 32, 2)
     for shape in [(20, 24), (33, 17)]:
         v = grid.randomised_bayer(shape, 1)
-        ref = grid.filter_grid(f, torch.as_tensor(v)[None], bands)[0].detach().numpy()
-        assert np.abs(grid.apply_grid(f, v, bands) - ref).max() < 2e-6  # float32
+        ref = grid.filter_grid(f, torch.as_tensor(v, dtype=torch.float32)[None], bands, rerank=rerank)[0]
+        assert np.abs(grid.apply_grid(f, v, bands, rerank=rerank) - ref.detach().numpy()).max() < 2e-6  # float32
+
+
+def test_rerank_gives_exact_levels_before_each_iteration_and_passes_gradients_straight_through():
+    v = torch.tensor([[0.3, -0.1, 0.9, 0.35]], dtype=torch.float64, requires_grad=True)
+    r = grid._ranked(v.reshape(-1), 1)
+    assert torch.equal(r.detach(), torch.tensor([0.375, 0.125, 0.875, 0.625], dtype=torch.float64))
+    r.backward(torch.arange(4.0, dtype=torch.float64))
+    assert torch.equal(v.grad, torch.arange(4.0, dtype=torch.float64)[None])
+    f = random_filter("unit", iterations=2)
+    second = Filter(3, 1, f.rbfs, [f.reach[1]], f.width, fixed=(0, 1), unit=True)
+    with torch.no_grad():
+        second.weights.copy_(f.weights[1:])
+    x = grid.randomised_bayer((16, 16), 2)
+    first = grid.apply_grid(f, x, (4.0,), iterations=1)
+    expect = grid.apply_grid(second, grid.rank_levels(first), (4.0,))
+    assert np.array_equal(grid.apply_grid(f, x, (4.0,), rerank=True), expect)
+    assert not np.allclose(grid.apply_grid(f, x, (4.0,)), expect, atol=1e-3)
 
 
 def test_unit_channel_orders_nearly_equal_values():

@@ -148,7 +148,18 @@ def _lookup(tables, idx, frac):
     return torch.take(tables, idx) + frac * torch.take(slopes, idx)
 
 
-def filter_grid(filt, values, bands, iterations=None, return_all=False):
+def _ranked(v, bsz):
+    """Straight-through re-ranking of flat values ``(B·H·W,)``: forward, each image's exact uniform
+    levels ``(rank + 1/2)/N``; backward, the identity (re-ranking is monotone and, for the nearly
+    uniform values between iterations, close to it)."""
+    flat = v.detach().reshape(bsz, -1)
+    n = flat.shape[1]
+    ranks = torch.empty_like(flat)
+    ranks.scatter_(1, torch.argsort(flat, dim=1, stable=True), (torch.arange(n, dtype=v.dtype, device=v.device) + 0.5).expand(bsz, -1) / n)
+    return v + (ranks.reshape(-1) - v).detach()
+
+
+def filter_grid(filt, values, bands, iterations=None, return_all=False, rerank=False):
     """Apply a gridded 3-D filter (``fixed=(0, 1)``) to value images with the value-adaptive reach.
 
     Parameters
@@ -164,6 +175,11 @@ def filter_grid(filt, values, bands, iterations=None, return_all=False):
         Apply only the first ``iterations`` levels (default all).
     return_all : bool
         Return the list of the outputs of every iteration instead (for losses on intermediates).
+    rerank : bool
+        Re-rank the values to exact uniform levels before every iteration after the first
+        (straight-through: gradients pass as through the identity), so that bands and value
+        windows always refer to threshold levels; the values drift otherwise (a pixel's band follows
+        its value, not its level).
 
     Returns
     -------
@@ -183,6 +199,8 @@ def filter_grid(filt, values, bands, iterations=None, return_all=False):
     outputs = []
     for level in range(filt.iterations if iterations is None else int(iterations)):
         reach = float(filt.reach[level])
+        if rerank and level:
+            v = _ranked(v, bsz)
         band = band_index(v.detach(), bands)
         delta = torch.zeros_like(v)
         table = filt.kernel_table(level, v.dtype) if tabulated else None
@@ -286,7 +304,7 @@ def grid_tables(filt, shape, bands):
     return out
 
 
-def apply_grid(filt, values, bands, iterations=None, tables=None):
+def apply_grid(filt, values, bands, iterations=None, tables=None, rerank=False):
     """:func:`filter_grid` without gradients, numpy in, numpy out: the fast path for making masks.
 
     ``values`` ``(H, W)``; returns float64 ``(H, W)``, equal to :func:`filter_grid` to float32
@@ -298,11 +316,13 @@ def apply_grid(filt, values, bands, iterations=None, tables=None):
     _check_grid(filt, arr, 2)
     if not _tabulated(filt):  # other families: the torch path
         with torch.no_grad():
-            out = filter_grid(filt, torch.as_tensor(arr, dtype=torch.float32)[None], bands, iterations)
+            out = filter_grid(filt, torch.as_tensor(arr, dtype=torch.float32)[None], bands, iterations, rerank=rerank)
         return out[0].double().numpy()
     tables = grid_tables(filt, arr.shape, bands) if tables is None else tables
     v = np.ascontiguousarray(arr, dtype=np.float32).ravel()
     for level in range(filt.iterations if iterations is None else int(iterations)):
+        if rerank and level:
+            v = rank_levels(v).astype(np.float32)
         out = np.empty_like(v)
         _grid_iteration(v, arr.shape, band_index(v, bands), *tables[level], out)
         v = out
@@ -557,18 +577,18 @@ def rank_levels(values):
     return ((ranks + 0.5) / flat.size).reshape(np.shape(values))
 
 
-def refine(filt, values, bands, passes=1):
+def refine(filt, values, bands, passes=1, rerank=False):
     """``passes`` times :func:`apply_grid` with ``bands``, re-ranked to exact uniform levels
     (:func:`rank_levels`) between passes; the kernel tables are made once. Returns the last pass's
     values before rank normalisation."""
     v = np.asarray(values, dtype=np.float64)
     tables = grid_tables(filt, v.shape, bands) if _tabulated(filt) else None
     for p in range(passes):
-        v = apply_grid(filt, rank_levels(v) if p else v, bands, tables=tables)
+        v = apply_grid(filt, rank_levels(v) if p else v, bands, tables=tables, rerank=rerank)
     return v
 
 
-def make_mask(filt, shape, seed=0, bands=(4.0,), passes=1):
+def make_mask(filt, shape, seed=0, bands=(4.0,), passes=1, rerank=False):
     """A dither mask from a gridded filter: :func:`randomised_bayer` ``(H, W)`` for ``seed``, then
     :func:`refine` (``passes`` applications of the filter with the slab ``bands``, re-ranked in
     between).
@@ -577,4 +597,4 @@ def make_mask(filt, shape, seed=0, bands=(4.0,), passes=1):
     ``e2e_apps.halftoning.masks.rank_normalise``). Toroidal (the filter wraps), deterministic per
     seed."""
     h, w = int(shape[0]), int(shape[1])
-    return refine(filt, randomised_bayer((h, w), seed), bands, passes)
+    return refine(filt, randomised_bayer((h, w), seed), bands, passes, rerank)

@@ -64,10 +64,11 @@ def learned_mask(shape, seed=0):
 
 
 def mask_settings(entry):
-    """``(bands, passes)`` of a mask filter's manifest entry: its slab bands (a fixed-slab filter,
-    ``bluemask-d3.v1``, has one) and the number of passes."""
+    """``(bands, passes, rerank)`` of a mask filter's manifest entry: its slab bands (a fixed-slab
+    filter, ``bluemask-d3.v1``, has one), the number of passes and whether it re-ranks between
+    iterations (filters before ``bluemask-d3.v4`` do not)."""
     cfg = entry.get("grid") or {}
     bands = cfg.get("bands") or ([cfg["slab"]] if "slab" in cfg else None)
     if not bands:
         raise InputError(f"filter {entry['id']!r}: its manifest entry lacks the grid slabs (grid.bands)")
-    return tuple(float(b) for b in bands), int(cfg.get("passes", 1))
+    return tuple(float(b) for b in bands), int(cfg.get("passes", 1)), bool(cfg.get("rerank", False))
