@@ -207,9 +207,13 @@ def point_sheet(entry, path, n, r, seed):
 def mask_sheet(entry, path, size, r, seed):
     from matplotlib.figure import Figure
 
-    from e2e_apps.halftoning.learned import learned_mask
+    from e2e_apps.core.files import load_filter
+    from e2e_apps.core.grid import make_mask
+    from e2e_apps.halftoning.learned import mask_settings
+    from e2e_apps.halftoning.masks import rank_normalise
 
-    masks = np.stack([learned_mask((size, size), seed=seed + i) for i in range(r)])
+    filt, settings = load_filter(entry["id"]), mask_settings(entry)  # this entry's filter, not the latest
+    masks = np.stack([rank_normalise(make_mask(filt, (size, size), seed + i, *settings)) for i in range(r)])
     pix = (np.stack(np.meshgrid(np.arange(size), np.arange(size), indexing="xy"), -1) + 0.5) / size  # x = col, y = row
 
     def slice_points(level):
@@ -289,7 +293,7 @@ def filters_markdown(entries, sheets, errors):
         lines += ["- **program**: " + " then ".join(f"`{p}`" for p in programs),
                   f"- **target**: {cell(e.get('target'))}" + (f" — {e['target_provenance']}" if e.get("target_provenance") else ""),
                   f"- **dimensions**: {e.get('dim', '?')}D, free axes {dims.get('free', '?')}, fixed axes {dims.get('fixed', [])}",
-                  f"- **filter**: {e.get('iterations', '?')} iterations, {e.get('rbfs', '?')} RBFs, `{e.get('kernel', '?')}` kernel, "
+                  f"- **filter**: {e.get('iterations', '?')} iterations, {e.get('rbfs', '?')} RBFs, `{e.get('kernel', '?')}` kernel{' with a unit channel' if e.get('unit') else ''}, "
                   f"reach {cell(sorted(set(e['reach'])) if isinstance(e.get('reach'), list) else e.get('reach'))} mean spacings, "
                   f"initialisation `{e.get('init', '?')}`",
                   f"- **training**: N = {cell(e.get('N_train'))}, {steps or '?'} steps, {duration(seconds)}"

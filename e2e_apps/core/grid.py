@@ -25,6 +25,14 @@ at the table's ``u_v`` nodes, so each offset gets a 1-D table (``kernel_values``
 value axis is an interval (black and white never meet). With a single band the update is exactly
 ``Filter.forward`` on :func:`grid_points` with the per-axis spacing of the slab (tests).
 
+Ordering, not only spacing. What a mask needs is a local *rank*: a pixel of value ``v`` should have
+about a fraction ``v`` of its neighbours below it. The offset move ``k d`` vanishes as ``d → 0`` and
+cannot part nearly equal values; the filter's unit channel (``Filter(unit=True)``) moves by steps
+``±reach/b`` whatever ``|d|``, so a constant ``k'`` is exactly a local-rank update. With ``rerank``
+the values are re-ranked to exact uniform levels before every iteration (straight-through in
+training), so a pixel's band and value window follow its threshold level rather than its drifting
+value (without it, ~15 % instead of 4 % of the pixels end in the widest band after 6 iterations).
+
 Initialisation (:func:`randomised_bayer`): the Bayer recursion with a random symmetry of the 2×2
 cell in every block at every level — every threshold level is stratified (jittered), no level is a
 lattice — for any ``H×W``, tileable at its own size. (A white-noise start cannot be fixed by a
@@ -239,17 +247,17 @@ def filter_grid(filt, values, bands, iterations=None, return_all=False, rerank=F
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
-def _grid_iteration(v, shape, band, starts, oy, ox, windows, tables, slopes, unit_tables, unit_slopes, out):  # pragma: no cover (compiled)
+def _grid_iteration(v, shape, band, starts, oy, ox, windows, tables, out):  # pragma: no cover (compiled)
     """One iteration of :func:`apply_grid`: for every pixel, ``out = v + (Σ k d + Σ k' w sign(d)) /
     (1 + Σ |k| + Σ |k'|)`` over the stencil of its band (``band[p]``: offsets
-    ``starts[k]:starts[k+1]`` of ``oy, ox``, the value window ``w = windows[k]``, 1-D tables
-    ``tables[o]`` and, for a filter with a unit channel, ``unit_tables[o]``; else that array has no
-    rows). Neighbours outside the value window are skipped (their kernels are 0). Rows are shared
-    among threads."""
+    ``starts[k]:starts[k+1]`` of ``oy, ox``, the value window ``w = windows[k]``; ``tables[o, :, 0]``
+    the offset's 1-D kernel table and, for a filter with a unit channel, ``tables[o, :, 1]`` that of
+    ``k'``: interleaved, one cache line per lookup). Neighbours outside the value window are skipped
+    (their kernels are 0). Rows are shared among threads."""
     h, w = shape
     size = tables.shape[1]
     half = 0.5 * (size - 1)
-    unit = unit_tables.shape[0] > 0
+    unit = tables.shape[2] > 1
     for r in numba.prange(h):
         for c in range(w):
             p = r * w + c
@@ -266,41 +274,35 @@ def _grid_iteration(v, shape, band, starts, oy, ox, windows, tables, slopes, uni
                 if -win < d < win:
                     pos = (d + win) * scale
                     lo = min(int(pos), size - 2)
-                    kv = tables[o, lo] + (pos - lo) * slopes[o, lo]
+                    frac = pos - lo
+                    t0 = tables[o, lo, 0]
+                    kv = t0 + frac * (tables[o, lo + 1, 0] - t0)
                     num += kv * d
                     den += abs(kv)
                     if unit:
-                        kq = unit_tables[o, lo] + (pos - lo) * unit_slopes[o, lo]
-                        num += kq * (win if d > 0 else (-win if d < 0 else 0.0))
+                        q0 = tables[o, lo, 1]
+                        kq = q0 + frac * (tables[o, lo + 1, 1] - q0)
+                        num += kq * (win if d > 0 else -win)
                         den += abs(kq)
             out[p] = vi + num / den
-
-
-def _tables_and_slopes(filt, level, parts, channel):
-    """1-D kernel tables of the stencil ``parts`` of one iteration and their slopes (float32)."""
-    kernel = filt.kernel_table(level, channel=channel)
-    tables = torch.cat([_offset_tables(filt, level, ux, uy, torch.float64, "cpu", kernel)
-                        for _, _, ux, uy in parts]).numpy().astype(np.float32)
-    slopes = np.zeros_like(tables)
-    slopes[:, :-1] = tables[:, 1:] - tables[:, :-1]
-    return tables, slopes
 
 
 def grid_tables(filt, shape, bands):
     """What :func:`apply_grid` needs per iteration, for an ``(H, W)`` grid: the bands' stencils
     concatenated (``starts``, ``oy``, ``ox``), their value windows ``reach/b`` and the offsets' 1-D
-    kernel tables and slopes (float32; those of the unit channel, or empty). Computed once per
-    mask, shared by its passes."""
+    kernel tables ``(O, S, C)`` float32 (channel 1: the unit kernel, if the filter has one).
+    Computed once per mask, shared by its passes."""
     out = []
     with torch.no_grad():
         for level in range(filt.iterations):
             parts = [_band_stencil(filt, level, shape, slab) for slab in bands]
-            tables, slopes = _tables_and_slopes(filt, level, parts, 0)
-            unit = _tables_and_slopes(filt, level, parts, 1) if filt.unit else (np.zeros((0, tables.shape[1]), np.float32),) * 2
+            tables = [torch.cat([_offset_tables(filt, level, ux, uy, torch.float64, "cpu", kernel) for _, _, ux, uy in parts])
+                      for kernel in [filt.kernel_table(level, channel=ch) for ch in range(2 if filt.unit else 1)]]
             out.append((np.cumsum([0] + [len(p[0]) for p in parts]).astype(np.int64),
                         np.concatenate([p[0] for p in parts]).astype(np.int64),
                         np.concatenate([p[1] for p in parts]).astype(np.int64),
-                        np.array([float(filt.reach[level]) / slab for slab in bands], np.float32), tables, slopes, *unit))
+                        np.array([float(filt.reach[level]) / slab for slab in bands], np.float32),
+                        np.ascontiguousarray(torch.stack(tables, -1).numpy(), dtype=np.float32)))
     return out
 
 

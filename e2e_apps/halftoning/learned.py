@@ -8,9 +8,10 @@ filter ``bluemask-d3`` (trained by ``scripts/train_mask.py`` with the sample pro
    (:func:`e2e_apps.core.grid.randomised_bayer`: every level stratified, no lattice, any size,
    tileable at its own size);
 2. the filter, applied on the torus as a stencil of pixel offsets with the value-adaptive reach
-   (:func:`e2e_apps.core.grid.apply_grid`: shadow and highlight pixels see far, mid-tones near; the
-   slab bands and the number of passes come from the filter's manifest entry; between passes the
-   values are re-ranked);
+   (:func:`e2e_apps.core.grid.apply_grid`: shadow and highlight pixels see far, mid-tones near; its
+   unit channel orders nearly equal values by local rank; the slab bands, the number of passes
+   and the re-ranking between iterations come from the filter's manifest entry; between passes
+   the values are re-ranked too);
 3. rank normalisation to the exact uniform levels ``(rank + 1/2)/N``.
 
 Every step is toroidal, so the mask tiles seamlessly; the same seed gives the same mask. The cost
