@@ -317,3 +317,15 @@ def test_learned_mask_low_frequencies_far_below_white_noise():
     white = np.mean([mask_metrics(rank_normalise(np.random.default_rng(s).random((64, 64))), levels=levels)
                      ["leakage_per_level"] for s in (11, 12, 13)], 0)
     assert np.all(leak < 0.5 * white), (leak, white)
+
+
+@pytest.mark.parametrize("make", [lambda r: r.random(5000), lambda r: np.round(r.random(3000), 2),  # many ties
+                                  lambda r: r.normal(size=(40, 50)).astype(np.float32), lambda r: np.zeros(7),
+                                  lambda r: np.r_[r.random(2000), 1e12],  # skewed: the argsort fallback
+                                  lambda r: np.array([0.5])])
+def test_rank_levels_is_the_stable_argsort_rank(make):
+    x = make(np.random.default_rng(4))
+    order = np.argsort(x.ravel(), kind="stable")
+    ranks = np.empty(x.size, np.int64)
+    ranks[order] = np.arange(x.size)
+    assert np.array_equal(grid.rank_levels(x), ((ranks + 0.5) / x.size).reshape(x.shape))

@@ -27,6 +27,7 @@ import os
 
 import numpy as np
 
+from ..core.grid import rank_levels
 from ..errors import ImageError, InputError
 
 __all__ = ["rank_normalise", "bayer_matrix", "bayer", "white_noise", "void_and_cluster", "load_mask_file",
@@ -83,11 +84,7 @@ def rank_normalise(values):
         raise InputError(f"values must not be empty, got shape {v.shape}")
     if not np.issubdtype(v.dtype, np.number) or not np.isfinite(v).all():
         raise InputError("values must be finite numbers (no NaN/Inf)")
-    flat = v.ravel()
-    order = np.argsort(flat, kind="stable")
-    ranks = np.empty(flat.size, dtype=np.int64)
-    ranks[order] = np.arange(flat.size)
-    return ((ranks + 0.5) / flat.size).reshape(v.shape)
+    return rank_levels(v if v.dtype in (np.float32, np.float64) else v.astype(np.float64))
 
 
 # --------------------------------------------------------------------------------------------
