@@ -15,7 +15,7 @@ filter ``bluemask-d3`` (trained by ``scripts/train_mask.py`` with the sample pro
 3. rank normalisation to the exact uniform levels ``(rank + 1/2)/N``.
 
 Every step is toroidal, so the mask tiles seamlessly; the same seed gives the same mask. The cost
-is linear in the pixel count (a 256² mask in about 0.4 s, 1024² in about 6 s, on 2 cores).
+is linear in the pixel count (a 256² mask in about 0.35 s, 1024² in about 5.5 s, on 2 cores).
 
 Contract used by :func:`e2e_apps.halftoning.masks.load_mask` (``"learned"``): ``learned_mask(shape,
 seed)`` returns floats of exactly ``shape`` in ``(0, 1)``. Without the shipped filter (a checkout
