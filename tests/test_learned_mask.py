@@ -329,3 +329,13 @@ def test_rank_levels_is_the_stable_argsort_rank(make):
     ranks = np.empty(x.size, np.int64)
     ranks[order] = np.arange(x.size)
     assert np.array_equal(grid.rank_levels(x), ((ranks + 0.5) / x.size).reshape(x.shape))
+
+
+
+def test_kernel_tables_are_every_iterations_tables_in_one_product():
+    f = random_filter("unit", iterations=2)
+    tables = f.kernel_tables()
+    assert tables.shape == (2, 2) + (49,) * 3
+    for level in range(2):
+        for channel in range(2):
+            assert torch.allclose(tables[level, channel], f.kernel_table(level, channel=channel), atol=1e-12)

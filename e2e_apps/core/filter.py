@@ -183,6 +183,14 @@ class Filter(nn.Module):
         table = (self.table_basis @ w).reshape((size,) * self.dim)
         return table if dtype is None else table.to(dtype)
 
+    def kernel_tables(self, dtype=None):
+        """Every iteration's tabulated kernels in one product: ``(L, C, S, …, S)`` with ``C`` the
+        channels (2 with the unit channel, else 1); ``[l, c]`` equals ``kernel_table(l, channel=c)``."""
+        size, chans = TABLE_SIZE[self.dim], 2 if self.unit else 1
+        w = self.weights.reshape(-1, self.rbfs).to(self.table_basis.dtype)  # (L·C, m)
+        tables = (self.table_basis @ w.T).T.reshape((self.iterations, chans) + (size,) * self.dim)
+        return tables if dtype is None else tables.to(dtype)
+
     def kernel_values(self, u, level, table=None, channel=0):
         """``k_l(u)`` (``channel`` 1: ``k'_l``) for kernel coordinates ``u`` ``(E, D)`` → ``(E,)``
         (tabulated where available; pass ``table = kernel_table(level, channel=…)`` to reuse one)."""

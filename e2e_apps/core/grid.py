@@ -121,16 +121,23 @@ def _support(filt):
     return 1.0
 
 
-def _offset_tables(filt, level, ux, uy, dtype, device, table=None):
-    """1-D kernel tables ``(O, S)`` over the ``u_v`` nodes for offsets with kernel coords (ux, uy)
-    (``table``: the level's ``Filter.kernel_table``, to share it among bands)."""
-    size = TABLE_SIZE[3]
-    nodes = torch.linspace(-1.0, 1.0, size, dtype=torch.float64)
-    u = torch.stack([torch.as_tensor(ux, dtype=torch.float64)[:, None].expand(-1, size),
-                     torch.as_tensor(uy, dtype=torch.float64)[:, None].expand(-1, size),
-                     nodes[None, :].expand(len(ux), -1)], -1).reshape(-1, 3)
-    k = filt.kernel_values(u.to(device=device, dtype=dtype), level, table)
-    return k.reshape(len(ux), size)
+def _offset_tables(table, ux, uy):
+    """1-D kernel tables ``(O, S, …)`` over the ``u_v`` nodes for offsets with kernel coordinates
+    ``(ux, uy)``: the bilinear interpolation in ``(u_x, u_y)`` of the columns of a tabulated kernel
+    ``table`` ``(S, S, S, …)`` (``Filter.kernel_table``, trailing axes e.g. channels; zero outside
+    ``[-1, 1]``, as its trilinear reading at the ``u_v`` nodes). Differentiable in ``table``."""
+    size = table.shape[0]
+    out = 0.0
+    pos = [(torch.as_tensor(u, dtype=torch.float64, device=table.device) + 1.0) * (0.5 * (size - 1)) for u in (ux, uy)]
+    base = [p.floor().long() for p in pos]
+    frac = [(p - b).to(table.dtype) for p, b in zip(pos, base)]
+    for dx in (0, 1):
+        for dy in (0, 1):
+            ix, iy = base[0] + dx, base[1] + dy
+            weight = (frac[0] if dx else 1 - frac[0]) * (frac[1] if dy else 1 - frac[1])
+            weight = weight * ((ix >= 0) & (ix < size) & (iy >= 0) & (iy < size)).to(table.dtype)
+            out = out + weight.reshape((-1,) + (1,) * (table.dim() - 2)) * table[ix.clamp(0, size - 1), iy.clamp(0, size - 1)]
+    return out
 
 
 def _band_stencil(filt, level, shape, slab):
@@ -228,7 +235,7 @@ def filter_grid(filt, values, bands, iterations=None, return_all=False, rerank=F
                 pos = ((u + 1.0) * half).clamp(0.0, size - 1.0)
                 lo = pos.detach().floor().clamp(max=size - 2)
                 idx = lo.long() + torch.arange(len(oy), device=v.device)[None, :] * size
-                kv = _lookup(_offset_tables(filt, level, ux, uy, v.dtype, v.device, table), idx, pos - lo)
+                kv = _lookup(_offset_tables(table, ux, uy), idx, pos - lo)
             else:  # windowed exactly: zero for |u| >= 1
                 uu = torch.stack([torch.as_tensor(ux, dtype=v.dtype, device=v.device).expand_as(u),
                                   torch.as_tensor(uy, dtype=v.dtype, device=v.device).expand_as(u), u], -1)
@@ -237,7 +244,7 @@ def filter_grid(filt, values, bands, iterations=None, return_all=False, rerank=F
                     d = d / torch.sqrt((uu * uu).sum(-1) + 1e-12)
             num, den = (kv * d).sum(1), 1.0 + kv.abs().sum(1)
             if filt.unit:  # the unit channel: moves ±reach/b (the value window), a step at d = 0
-                kq = _lookup(_offset_tables(filt, level, ux, uy, v.dtype, v.device, unit_table), idx, pos - lo)
+                kq = _lookup(_offset_tables(unit_table, ux, uy), idx, pos - lo)
                 num = num + (kq * torch.sign(d)).sum(1) * (reach / slab)
                 den = den + kq.abs().sum(1)
             delta = delta.index_put((p,), num / den)
@@ -253,10 +260,10 @@ def _grid_iteration(v, shape, band, starts, oy, ox, windows, tables, out):  # pr
     ``starts[k]:starts[k+1]`` of ``oy, ox``, the value window ``w = windows[k]``; ``tables[o, :, 0]``
     the offset's 1-D kernel table and, for a filter with a unit channel, ``tables[o, :, 1]`` that of
     ``k'``: interleaved, one cache line per lookup). Neighbours outside the value window are skipped
-    (their kernels are 0). Rows are shared among threads."""
+    (their kernels are 0). float32 throughout; rows are shared among threads."""
     h, w = shape
     size = tables.shape[1]
-    half = 0.5 * (size - 1)
+    half = np.float32(0.5 * (size - 1))
     unit = tables.shape[2] > 1
     for r in numba.prange(h):
         for c in range(w):
@@ -265,7 +272,7 @@ def _grid_iteration(v, shape, band, starts, oy, ox, windows, tables, out):  # pr
             win = windows[k]
             scale = half / win
             vi = v[p]
-            num, den = 0.0, 1.0
+            num, den = np.float32(0.0), np.float32(1.0)
             for o in range(starts[k], starts[k + 1]):
                 rr, cc = r + oy[o], c + ox[o]
                 rr = rr + h if rr < 0 else (rr - h if rr >= h else rr)
@@ -273,8 +280,8 @@ def _grid_iteration(v, shape, band, starts, oy, ox, windows, tables, out):  # pr
                 d = v[rr * w + cc] - vi
                 if -win < d < win:
                     pos = (d + win) * scale
-                    lo = min(int(pos), size - 2)
-                    frac = pos - lo
+                    lo = min(np.int32(pos), size - 2)
+                    frac = pos - np.float32(lo)
                     t0 = tables[o, lo, 0]
                     kv = t0 + frac * (tables[o, lo + 1, 0] - t0)
                     num += kv * d
@@ -282,7 +289,7 @@ def _grid_iteration(v, shape, band, starts, oy, ox, windows, tables, out):  # pr
                     if unit:
                         q0 = tables[o, lo, 1]
                         kq = q0 + frac * (tables[o, lo + 1, 1] - q0)
-                        num += kq * (win if d > 0 else -win)
+                        num += kq * (win if d > 0 else (-win if d < 0 else np.float32(0.0)))
                         den += abs(kq)
             out[p] = vi + num / den
 
@@ -294,15 +301,15 @@ def grid_tables(filt, shape, bands):
     Computed once per mask, shared by its passes."""
     out = []
     with torch.no_grad():
+        kernels = filt.kernel_tables().movedim(1, -1).contiguous()  # (L, S, S, S, C)
         for level in range(filt.iterations):
             parts = [_band_stencil(filt, level, shape, slab) for slab in bands]
-            tables = [torch.cat([_offset_tables(filt, level, ux, uy, torch.float64, "cpu", kernel) for _, _, ux, uy in parts])
-                      for kernel in [filt.kernel_table(level, channel=ch) for ch in range(2 if filt.unit else 1)]]
+            tables = torch.cat([_offset_tables(kernels[level], ux, uy) for _, _, ux, uy in parts])  # (O, S, C)
             out.append((np.cumsum([0] + [len(p[0]) for p in parts]).astype(np.int64),
                         np.concatenate([p[0] for p in parts]).astype(np.int64),
                         np.concatenate([p[1] for p in parts]).astype(np.int64),
                         np.array([float(filt.reach[level]) / slab for slab in bands], np.float32),
-                        np.ascontiguousarray(torch.stack(tables, -1).numpy(), dtype=np.float32)))
+                        np.ascontiguousarray(tables.numpy(), dtype=np.float32)))
     return out
 
 
@@ -310,7 +317,7 @@ def apply_grid(filt, values, bands, iterations=None, tables=None, rerank=False):
     """:func:`filter_grid` without gradients, numpy in, numpy out: the fast path for making masks.
 
     ``values`` ``(H, W)``; returns float64 ``(H, W)``, equal to :func:`filter_grid` to float32
-    rounding (values float32, sums float64). One compiled pass over the pixels per iteration
+    rounding (float32 throughout). One compiled pass over the pixels per iteration
     (numba, threads over rows; the result does not depend on their number): each pixel scans its
     band's stencil and evaluates only the neighbours inside its value window ``|d| < reach/b``.
     ``tables``: :func:`grid_tables` of this filter, shape and bands, if already made."""
