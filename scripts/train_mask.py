@@ -175,8 +175,10 @@ def train(cfg, checkpoint=None, log=None, device="cpu", progress=True):
     if start >= cfg.steps and log and Path(log).exists():  # resumed a finished run: its last logged loss
         lines = Path(log).read_text().split("\n")
         loss = torch.tensor(json.loads([ln for ln in lines if ln.strip()][-1])["loss"])
-    filt = filt.to(device="cpu", dtype=torch.float64)
-    return filt, {"seconds": round(time.perf_counter() - t0, 1), "final_loss": round(float(loss.item()), 5)}
+    final = Filter(**filt.config())  # fresh float64 buffers: the filter exactly as it loads from its file
+    with torch.no_grad():
+        final.weights.copy_(filt.weights.detach().cpu().double())
+    return final, {"seconds": round(time.perf_counter() - t0, 1), "final_loss": round(float(loss.item()), 5)}
 
 
 KEYS = ("leakage_mean", "leakage_extremes", "leakage_worst", "leakage_mid", "peak", "peak_worst", "anisotropy")
