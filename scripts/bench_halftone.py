@@ -49,7 +49,9 @@ def best_of(fn, repeat):
 
 
 def make_mask(name, size, seed):
+    """Seconds to make the mask and the mask, after a 16² warm-up (imports, compiled-code caches)."""
     spec = "bayer8" if name == "bayer" else name
+    load_mask(spec, size=16, seed=seed)
     return best_of(lambda: load_mask(spec, size=size, seed=seed), 1)
 
 

@@ -23,14 +23,18 @@ by least squares on the new RBF basis, extra iterations and a new unit channel s
 
 The shipped chain (each manifest entry records its full configuration):
 
-* ``bluemask-d3.v1``: fixed slab 4, 20 RBFs, from scratch (``--slabs 4,4,2 --rbfs 20 --width 0.35
-  --iterations 6 --batch 8 --steps 400 --lr 0.02 --lr-final 0.002 --start '' --no-unit --program
-  'bn(threshold(grid(s, xy)))'``; trained before the adaptive reach, with value_scale 0.5);
-* ``bluemask-d3.v2``: adaptive slabs 2..64 from v1 (``--slabs 2,64,2 --steps 400 --lr 0.01
-  --lr-final 0.001 --start bluemask-d3.v1 --no-unit --program 'bn(threshold(grid(s, xy), 0.25))'``);
-* ``bluemask-d3.v3``: slabs 4..64 and the blur term, from v2 (``--slabs 4,64,2 --steps 150 --lr
-  0.005 --lr-final 0.0005 --start bluemask-d3.v2 --no-unit``, the program below);
-* ``bluemask-d3.v4`` (the defaults): the unit channel, from v3.
+* ``bluemask-d3.v1``: fixed slab 4, 20 RBFs, from scratch (``--id bluemask-d3.v1 --slabs 4,4,2
+  --rbfs 20 --width 0.35 --iterations 6 --batch 8 --steps 400 --lr 0.02 --lr-final 0.002 --start ''
+  --no-unit --no-rerank --program 'bn(threshold(grid(s, xy)))'``; trained before the adaptive
+  reach, with value_scale 0.5);
+* ``bluemask-d3.v2``: adaptive slabs 2..64 from v1 (``--id bluemask-d3.v2 --slabs 2,64,2 --steps
+  400 --lr 0.01 --lr-final 0.001 --start bluemask-d3.v1 --no-unit --no-rerank --program
+  'bn(threshold(grid(s, xy), 0.25))'``);
+* ``bluemask-d3.v3``: slabs 4..64 and the blur term, from v2 (``--id bluemask-d3.v3 --slabs 4,64,2
+  --steps 150 --lr 0.005 --lr-final 0.0005 --start bluemask-d3.v2 --no-unit --no-rerank``, the
+  program below);
+* ``bluemask-d3.v4`` (the defaults): the unit channel and re-ranking before every iteration
+  (``--rerank``), from v3.
 
 Checkpoints every 25 steps (``runs/``), a tqdm bar, a JSON-lines loss log,
 and an evaluation with the benchmark's own measures (:func:`e2e_apps.halftoning.metrics.mask_metrics`)
@@ -42,6 +46,7 @@ import argparse
 import copy
 import json
 import platform
+import re
 import sys
 import time
 from dataclasses import asdict, dataclass, field
@@ -230,6 +235,7 @@ def write_assets(filt, cfg, folder):
 def main(argv=None):
     defaults = MaskConfig()
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--id", default=FILTER_ID, help="filter id to register (the chain's earlier recipes: their own ids)")
     p.add_argument("--steps", type=int, default=defaults.steps)
     p.add_argument("--tile", type=int, default=defaults.tile, help="training tile side (pixels)")
     p.add_argument("--batch", type=int, default=defaults.batch)
@@ -270,7 +276,9 @@ def main(argv=None):
                      lr=args.lr, lr_final=args.lr_final, seed=args.seed, passes=args.passes)
     run = Path(args.run)
     run.mkdir(parents=True, exist_ok=True)
-    stem = FILTER_ID
+    if not re.fullmatch(r"bluemask-d3\.v\d+", args.id):
+        p.error(f"--id must be bluemask-d3.vK (what learned_mask looks up), got {args.id!r}")
+    stem = args.id
     try:
         filt, rep = train(cfg, checkpoint=run / f"{stem}.ckpt", log=run / f"{stem}.log.jsonl", device=args.device,
                           progress=not args.no_progress)
@@ -306,7 +314,7 @@ def main(argv=None):
     if args.dry_run:
         print(json.dumps({k: v for k, v in entry.items() if k != "evaluation"}, indent=1))
         return 0
-    path = register_filter(filt, FILTER_ID, entry)
+    path = register_filter(filt, args.id, entry)
     print(f"wrote {path}")
     for f in write_assets(filt, cfg, ROOT / "assets" / "masks"):
         print(f"wrote {f}")

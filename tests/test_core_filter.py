@@ -51,6 +51,23 @@ def test_steps_are_bounded_by_the_radius():
     assert np.max(np.linalg.norm(d, axis=1)) < 2.0 / np.sqrt(400)
 
 
+def test_unit_channel_moves_by_the_radius_along_unit_directions():
+    """Two points far closer than the radius: an offset move ``k d`` barely parts them, a unit
+    move ``k' r d̂`` parts them by a step that does not depend on their distance; still bounded
+    by the radius."""
+    x = np.array([[0.5, 0.5], [0.5 + 1e-5, 0.5 + 1e-5], [0.1, 0.1]])
+    gaps = []
+    for unit in (False, True):
+        f = Filter(2, iterations=1, rbfs=8, reach=2.0, unit=unit)
+        with torch.no_grad():
+            f.weights[:, 8 if unit else 0:] = -1.0
+        y = f.apply(x, spacing=0.1, dtype=torch.float64)
+        gaps.append(np.linalg.norm(y[1] - y[0]))
+    assert gaps[0] < 1e-4 < 0.01 < gaps[1] < 2 * 2.0 * 0.1
+    y = f.apply(x, spacing=0.1, dtype=torch.float64)
+    assert np.allclose((y[1] - y[0])[0], (y[1] - y[0])[1])  # along the pair's own direction
+
+
 def test_fixed_dimensions_do_not_move():
     f = random_filter(3, fixed=(0, 1), scale=1.0)
     x = initial_points(512, 3, "random", seed=4)
