@@ -180,10 +180,7 @@ def train(cfg, checkpoint=None, log=None, device="cpu", progress=True):
     if start >= cfg.steps and log and Path(log).exists():  # resumed a finished run: its last logged loss
         lines = Path(log).read_text().split("\n")
         loss = torch.tensor(json.loads([ln for ln in lines if ln.strip()][-1])["loss"])
-    final = Filter(**filt.config())  # fresh float64 buffers: the filter exactly as it loads from its file
-    with torch.no_grad():
-        final.weights.copy_(filt.weights.detach().cpu().double())
-    return final, {"seconds": round(time.perf_counter() - t0, 1), "final_loss": round(float(loss.item()), 5)}
+    return filt.exact_copy(), {"seconds": round(time.perf_counter() - t0, 1), "final_loss": round(float(loss.item()), 5)}
 
 
 KEYS = ("leakage_mean", "leakage_extremes", "leakage_worst", "leakage_mid", "peak", "peak_worst", "anisotropy")

@@ -109,3 +109,14 @@ def test_training_is_deterministic_and_lowers_the_loss():
     assert torch.equal(a.weights, b.weights)
     from e2e_apps.core.train import evaluate
     assert evaluate(a, "bn(s)", n=256, target="step") < evaluate(Filter(2, 4, kernel="radial", init="stratified"), "bn(s)", n=256, target="step")
+
+
+def test_exact_copy_is_the_filter_as_loaded_from_its_file(tmp_path):
+    f = Filter(3, iterations=2, rbfs=6, fixed=(0, 1), unit=True)
+    with torch.no_grad():
+        f.weights.normal_(0, 0.2)
+    rounded = f.to(dtype=torch.float32).to(dtype=torch.float64)  # rounds the basis buffers too
+    loaded = files.read_filter(tmp_path / "f.npz", files.save_filter(rounded, tmp_path / "f.npz"))
+    copy = rounded.exact_copy()
+    assert not torch.equal(rounded.table_basis, loaded.table_basis)
+    assert torch.equal(copy.table_basis, loaded.table_basis) and torch.equal(copy.weights, loaded.weights)

@@ -144,6 +144,14 @@ class Filter(nn.Module):
                     reach=self.reach.tolist(), width=self.width, kernel=self.kernel, fixed=list(self.fixed),
                     init=self.init, unit=self.unit)
 
+    def exact_copy(self):
+        """A float64 CPU copy rebuilt from the config and the weights: the filter exactly as it loads
+        from its file (a float32 round trip of the module would also round its basis buffers)."""
+        out = Filter(**self.config())
+        with torch.no_grad():
+            out.weights.copy_(self.weights.detach().cpu().double())
+        return out
+
     def channel_weights(self, level, channel=0):
         """The ``m`` weights of iteration ``level``'s offset kernel (channel 0) or unit kernel (1)."""
         return self.weights[level, channel * self.rbfs:(channel + 1) * self.rbfs]

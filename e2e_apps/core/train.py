@@ -132,8 +132,7 @@ def train(program, *, checkpoint=None, device="cpu", progress=True, log=None, **
     if logf:
         logf.close()
     seconds = time.perf_counter() - t0
-    filt = filt.to(device="cpu", dtype=torch.float64)
-    return filt, {"config": asdict(cfg), "seconds": round(seconds, 1), "final_loss": float(loss.item())}
+    return filt.exact_copy(), {"config": asdict(cfg), "seconds": round(seconds, 1), "final_loss": float(loss.item())}
 
 
 def save_checkpoint(path, filt, opt, sched, step, seconds, cfg):
