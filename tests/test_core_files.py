@@ -98,6 +98,7 @@ def test_training_resumes_from_checkpoint(tmp_path):
     train("bn(s, target='step')", checkpoint=ckpt, **{**opts, "steps": 2})  # interrupted run: 2 of 4 steps
     state = torch.load(ckpt, weights_only=True)
     assert state["step"] == 2
+    assert set(state["filter"]) == {"weights"}  # buffers are rebuilt from the config, not stored
     with pytest.raises(InputError, match="another configuration"):
         train("bn(s, target='step')", checkpoint=ckpt, **opts)
 

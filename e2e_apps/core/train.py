@@ -136,10 +136,10 @@ def train(program, *, checkpoint=None, device="cpu", progress=True, log=None, **
 
 
 def save_checkpoint(path, filt, opt, sched, step, seconds, cfg):
-    """Write weights, optimiser and scheduler state, step, seconds and the config (a dataclass)
-    atomically to ``path``."""
+    """Write the filter's weights, optimiser and scheduler state, step, seconds and the config (a
+    dataclass) atomically to ``path``."""
     tmp = path.with_name(path.name + ".tmp")
-    torch.save({"filter": filt.state_dict(), "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
+    torch.save({"filter": {"weights": filt.weights.detach()}, "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
                 "step": step, "seconds": seconds, "config": json.dumps(asdict(cfg), sort_keys=True)}, tmp)
     tmp.replace(path)
 
@@ -153,7 +153,8 @@ def resume_checkpoint(path, filt, opt, sched, cfg):
     state = torch.load(path, weights_only=True)
     if state["config"] != json.dumps(asdict(cfg), sort_keys=True):
         raise InputError(f"checkpoint {str(path)!r} was made with another configuration; delete it or change the path")
-    filt.load_state_dict(state["filter"])
+    with torch.no_grad():  # the weights only: buffers (RBF means, table basis) are rebuilt from the config
+        filt.weights.copy_(state["filter"]["weights"])
     opt.load_state_dict(state["optimizer"])
     sched.load_state_dict(state["scheduler"])
     return int(state["step"]), float(state["seconds"])
