@@ -208,12 +208,10 @@ def mask_sheet(entry, path, size, r, seed):
     from matplotlib.figure import Figure
 
     from e2e_apps.core.files import load_filter
-    from e2e_apps.core.grid import make_mask
-    from e2e_apps.halftoning.learned import mask_settings
-    from e2e_apps.halftoning.masks import rank_normalise
+    from e2e_apps.halftoning.learned import make_learned
 
-    filt, settings = load_filter(entry["id"]), mask_settings(entry)  # this entry's filter, not the latest
-    masks = np.stack([rank_normalise(make_mask(filt, (size, size), seed + i, *settings)) for i in range(r)])
+    filt = load_filter(entry["id"])  # this entry's filter and settings, not the latest
+    masks = np.stack([make_learned(filt, entry, (size, size), seed + i) for i in range(r)])
     pix = (np.stack(np.meshgrid(np.arange(size), np.arange(size), indexing="xy"), -1) + 0.5) / size  # x = col, y = row
 
     def slice_points(level):

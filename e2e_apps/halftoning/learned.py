@@ -55,13 +55,19 @@ def learned_mask(shape, seed=0):
     >>> m.shape, sorted(m.ravel())[0] == 0.5 / (32 * 48)  # doctest: +SKIP
     ((32, 48), True)
     """
-    from ..core.grid import make_mask
-    from .masks import _check_seed, parse_size, rank_normalise
+    from .masks import _check_seed, parse_size
 
     h, w = parse_size(tuple(shape) if not isinstance(shape, (int, np.integer)) else shape, name="shape")
-    seed = _check_seed(seed)
-    filt, entry = shipped_filter()
-    return rank_normalise(make_mask(filt, (h, w), seed, *mask_settings(entry)))
+    return make_learned(*shipped_filter(), (h, w), _check_seed(seed))
+
+
+def make_learned(filt, entry, shape, seed):
+    """The mask of a mask filter with the settings of its manifest ``entry`` (:func:`mask_settings`):
+    a randomised Bayer start, the filter's passes, rank normalisation."""
+    from ..core.grid import make_mask
+    from .masks import rank_normalise
+
+    return rank_normalise(make_mask(filt, shape, seed, *mask_settings(entry)))
 
 
 def mask_settings(entry):
