@@ -1,7 +1,7 @@
 #!/usr/bin/env python
-"""Train the learned dither-mask filter ``bluemask-d3.v4`` and write the shipped masks.
+"""Train the learned dither-mask filter ``bluemask-d3.v5`` and write the shipped masks.
 
-    python scripts/train_mask.py                 # train (resumes runs/bluemask-d3.v4.ckpt), evaluate, register
+    python scripts/train_mask.py                 # train (resumes runs/bluemask-d3.v5.ckpt), evaluate, register
     python scripts/train_mask.py --dry-run       # train and evaluate only; nothing written to filters/ or assets/
     python scripts/train_mask.py --steps 20 --dry-run --no-eval   # smoke test
 
@@ -16,25 +16,31 @@ them in the shadows and highlights, about as the benchmark weights them): ``bn``
 below half a slice's own blue-noise principal frequency (the benchmark's low-frequency band) and a
 flat spectrum above (an analytic step target); ``discrepancy`` is the slice power that survives a
 1–3 px Gaussian blur, what a halftone's viewer (and its blurred PSNR) sees. Training runs on small
-tiles (64² by default) through :func:`e2e_apps.core.grid.filter_grid` with Adam and an
-exponentially decaying learning rate; inputs are fresh randomised-Bayer tiles every step, seeded by
-``(seed, step, i)``. ``--start`` warm-starts from a shipped mask filter: its kernels are refitted
-by least squares on the new RBF basis, extra iterations and a new unit channel start as zero.
+tiles (128² by default) through :func:`e2e_apps.core.grid.filter_grid` with Adam and an
+exponentially decaying learning rate; inputs are fresh starts every step (``--init``:
+void-and-cluster tiles or a randomised Bayer array), seeded by ``(seed, step, i)``. ``--start``
+warm-starts from a shipped mask filter: its kernels are refitted by least squares on the new RBF
+basis, extra iterations and a new unit channel start as zero.
 
 The shipped chain (each manifest entry records its full configuration):
 
 * ``bluemask-d3.v1``: fixed slab 4, 20 RBFs, from scratch (``--id bluemask-d3.v1 --slabs 4,4,2
-  --rbfs 20 --width 0.35 --iterations 6 --batch 8 --steps 400 --lr 0.02 --lr-final 0.002 --start ''
-  --no-unit --no-rerank --program 'bn(threshold(grid(s, xy)))'``; trained before the adaptive
-  reach, with value_scale 0.5);
-* ``bluemask-d3.v2``: adaptive slabs 2..64 from v1 (``--id bluemask-d3.v2 --slabs 2,64,2 --steps
-  400 --lr 0.01 --lr-final 0.001 --start bluemask-d3.v1 --no-unit --no-rerank --program
-  'bn(threshold(grid(s, xy), 0.25))'``);
+  --rbfs 20 --width 0.35 --iterations 6 --tile 64 --batch 8 --passes 2 --steps 400 --lr 0.02
+  --lr-final 0.002 --start '' --no-unit --no-rerank --init randomised-bayer --program
+  'bn(threshold(grid(s, xy)))'``; trained before the adaptive reach, with value_scale 0.5);
+* ``bluemask-d3.v2``: adaptive slabs 2..64 from v1 (``--id bluemask-d3.v2 --slabs 2,64,2 --tile 64
+  --batch 4 --passes 2 --steps 400 --lr 0.01 --lr-final 0.001 --start bluemask-d3.v1 --no-unit
+  --no-rerank --init randomised-bayer --program 'bn(threshold(grid(s, xy), 0.25))'``);
 * ``bluemask-d3.v3``: slabs 4..64 and the blur term, from v2 (``--id bluemask-d3.v3 --slabs 4,64,2
-  --steps 150 --lr 0.005 --lr-final 0.0005 --start bluemask-d3.v2 --no-unit --no-rerank``, the
-  program below);
-* ``bluemask-d3.v4`` (the defaults): the unit channel and re-ranking before every iteration
-  (``--rerank``), from v3.
+  --tile 64 --batch 4 --passes 2 --steps 150 --start bluemask-d3.v2 --no-unit --no-rerank --init
+  randomised-bayer``, the program below);
+* ``bluemask-d3.v4``: the unit channel and re-ranking before every iteration, from v3 (``--id
+  bluemask-d3.v4 --start bluemask-d3.v3 --init randomised-bayer --tile 64 --batch 4 --steps 150
+  --passes 2``);
+* ``bluemask-d3.v5`` (the defaults): a *repair* filter, from zero weights (the identity), on the
+  start ``void-and-cluster-tiles`` (:func:`e2e_apps.halftoning.masks.void_and_cluster_tiles`: 64-px
+  void-and-cluster tiles, interleaved; a 128² training tile holds 2×2 blocks and their seams), one
+  pass of 6 iterations.
 
 Checkpoints every 25 steps (``runs/``), a tqdm bar, a JSON-lines loss log,
 and an evaluation with the benchmark's own measures (:func:`e2e_apps.halftoning.metrics.mask_metrics`)
@@ -66,10 +72,11 @@ from e2e_apps.core.files import register_filter  # noqa: E402
 from e2e_apps.core.filter import Filter  # noqa: E402
 from e2e_apps.core.program import Program  # noqa: E402
 from e2e_apps.core.train import resume_checkpoint, save_checkpoint  # noqa: E402
-from e2e_apps.halftoning.masks import rank_normalise, void_and_cluster, white_noise  # noqa: E402
+from e2e_apps.halftoning.learned import make_learned, start_values  # noqa: E402
+from e2e_apps.halftoning.masks import void_and_cluster, white_noise  # noqa: E402
 from e2e_apps.halftoning.metrics import mask_metrics  # noqa: E402
 
-FILTER_ID = "bluemask-d3.v4"
+FILTER_ID = "bluemask-d3.v5"
 TARGET_PROVENANCE = ("analytic: per threshold slice (minority density m), the normalised periodogram "
                      "is pushed to 0 for |f| <= sqrt(m)/2 (the benchmark's low-frequency band) and, at "
                      "weight 0.1, its radial mean towards a step (0 below 0.6 sqrt(m), 1 above); no "
@@ -81,26 +88,34 @@ class MaskConfig:
     """Everything that determines a training run (stored in checkpoints and the manifest)."""
 
     program: str = "bn(threshold(grid(s, xy), 0.25)) + 4*discrepancy(threshold(grid(s, xy), 0.25))"
-    tile: int = 64
-    batch: int = 4
+    tile: int = 128
+    batch: int = 2
     iterations: int = 6
     reach: list = field(default_factory=lambda: [2.0])
     slabs: list = field(default_factory=lambda: [4.0, 64.0, 2.0])  # b_min, b_max, factor (grid.slab_bands)
     rbfs: int = 64
     width: float = 0.25
-    steps: int = 150
+    steps: int = 120
     lr: float = 5e-3
     lr_final: float = 5e-4
     seed: int = 0
-    passes: int = 2
-    start: str = "bluemask-d3.v3"
+    passes: int = 1
+    start: str = ""
     unit: bool = True
     rerank: bool = True
+    init: str = "void-and-cluster-tiles"  # or "randomised-bayer"
+    init_tile: int = 64  # px, the start's blocks (a 128² training tile holds 2×2 of them, and their seams)
     dtype: str = "float32"
 
     @property
     def bands(self):
         return grid.slab_bands(*self.slabs)
+
+    def grid_entry(self):
+        """The manifest's ``grid`` settings (what :func:`e2e_apps.halftoning.learned.make_learned`
+        reads)."""
+        return {"bands": list(self.bands), "passes": self.passes, "rerank": self.rerank, "init": self.init,
+                "init_tile": self.init_tile}
 
 
 def make_filter(cfg):
@@ -109,8 +124,7 @@ def make_filter(cfg):
     agree); iterations beyond the start's, and a unit channel the start lacks, begin as zero (the
     identity)."""
     reach = cfg.reach * cfg.iterations if len(cfg.reach) == 1 else cfg.reach
-    filt = Filter(3, cfg.iterations, cfg.rbfs, reach, cfg.width, "rbf", fixed=(0, 1), init="randomised-bayer",
-                  unit=cfg.unit)
+    filt = Filter(3, cfg.iterations, cfg.rbfs, reach, cfg.width, "rbf", fixed=(0, 1), init=cfg.init, unit=cfg.unit)
     if cfg.start:
         from e2e_apps.core.files import load_filter
 
@@ -128,14 +142,16 @@ def make_filter(cfg):
 
 
 def batch(cfg, step, dtype, device, filt=None):
-    """Fresh randomised-Bayer tiles seeded by ``(seed, step, i)``. With ``passes > 1``, tile ``i`` is
-    first refined ``i % passes`` times by the current filter (no gradient), so the filter learns to
-    improve its own output too: at use, :func:`e2e_apps.core.grid.make_mask` applies it ``passes``
+    """Fresh starts (``cfg.init``, blocks of ``init_tile`` px) seeded by ``(seed, step, i)``. With
+    ``passes > 1``, tile ``i`` is first refined ``i % passes`` times by the current filter (no
+    gradient), so the filter learns to improve its own output too: at use it is applied ``passes``
     times."""
     tiles = []
     frozen = copy.deepcopy(filt).to(device="cpu", dtype=torch.float64) if cfg.passes > 1 and filt is not None else None
+    entry = {"grid": cfg.grid_entry()}
     for i in range(cfg.batch):
-        v = grid.randomised_bayer((cfg.tile, cfg.tile), seed=[cfg.seed, step, i])
+        seed = int(np.random.SeedSequence([cfg.seed, step, i]).generate_state(1)[0])
+        v = start_values(entry, (cfg.tile, cfg.tile), seed)
         if frozen is not None and i % cfg.passes:
             v = grid.rank_levels(grid.refine(frozen, v, cfg.bands, i % cfg.passes, cfg.rerank))
         tiles.append(v)
@@ -201,7 +217,7 @@ def evaluate(filt, cfg, sizes=(64, 128, 256), realisations=(8, 4, 2), seed=10_00
         ms, times = [], []
         for i in range(count):
             t0 = time.perf_counter()
-            m = rank_normalise(grid.make_mask(filt, (size, size), seed + i, cfg.bands, cfg.passes, cfg.rerank))
+            m = make_learned(filt, {"grid": cfg.grid_entry()}, (size, size), seed + i)
             times.append(time.perf_counter() - t0)
             ms.append(mask_metrics(m))
         white = summary([mask_metrics(white_noise(size, seed=seed + 500 + i)) for i in range(count)])
@@ -223,7 +239,7 @@ def write_assets(filt, cfg, folder):
     folder.mkdir(parents=True, exist_ok=True)
     written = []
     for size in (64, 128, 256):
-        m = rank_normalise(grid.make_mask(filt, (size, size), 0, cfg.bands, cfg.passes, cfg.rerank))
+        m = make_learned(filt, {"grid": cfg.grid_entry()}, (size, size), 0)
         for ext in (".png", ".npy"):
             written.append(export_mask(m, folder / f"bluemask-{size}{ext}"))
     return written
@@ -244,6 +260,9 @@ def main(argv=None):
     p.add_argument("--start", default=defaults.start, help="warm-start from this shipped mask filter ('' for none)")
     p.add_argument("--unit", action=argparse.BooleanOptionalAction, default=defaults.unit,
                    help="give the filter a unit channel (steps at d = 0: it can order nearly equal values)")
+    p.add_argument("--init", choices=("void-and-cluster-tiles", "randomised-bayer"), default=defaults.init,
+                   help="the start the filter refines")
+    p.add_argument("--init-tile", type=int, default=defaults.init_tile, help="px: the blocks of the void-and-cluster-tiles start")
     p.add_argument("--rerank", action=argparse.BooleanOptionalAction, default=defaults.rerank,
                    help="re-rank the values before every iteration (bands and windows then follow threshold levels)")
     p.add_argument("--rbfs", type=int, default=defaults.rbfs)
@@ -269,7 +288,7 @@ def main(argv=None):
     if len(reach) not in (1, args.iterations):
         p.error(f"--reach needs 1 or {args.iterations} values, got {len(reach)}")
     cfg = MaskConfig(program=args.program, tile=args.tile, batch=args.batch, iterations=args.iterations, reach=reach,
-                     slabs=slabs, start=args.start, unit=args.unit, rerank=args.rerank, rbfs=args.rbfs, width=args.width, steps=args.steps,
+                     slabs=slabs, start=args.start, unit=args.unit, rerank=args.rerank, init=args.init, init_tile=args.init_tile, rbfs=args.rbfs, width=args.width, steps=args.steps,
                      lr=args.lr, lr_final=args.lr_final, seed=args.seed, passes=args.passes)
     run = Path(args.run)
     run.mkdir(parents=True, exist_ok=True)
@@ -297,10 +316,11 @@ def main(argv=None):
         "licence": "BSD-3-Clause (this package)",
         "N_train": cfg.tile * cfg.tile,
         "dimensions": {"free": [2], "fixed": [0, 1], "meaning": "x = column, y = row (pixel centres), v = mask value"},
-        "grid": {"bands": list(cfg.bands), "passes": cfg.passes, "rerank": cfg.rerank, "init": "randomised-bayer",
+        "grid": {**cfg.grid_entry(),
                  "spacing": "a pixel of value v uses the band slab b nearest 1/min(v, 1-v): sqrt(b) px in x, y and 1/b in value "
                             "(e2e_apps.core.grid.band_index)",
-                 "use": "e2e_apps.core.grid.make_mask(filter, (H, W), seed, bands, passes, rerank), then rank-normalise"},
+                 "use": "e2e_apps.halftoning.learned.make_learned(filter, entry, (H, W), seed): the start (init, init_tile), "
+                        "passes of the filter, rank normalisation"},
         "training": {**asdict(cfg), "seconds": rep["seconds"], "final_loss": rep["final_loss"], "device": args.device,
                      "machine": f"{platform.machine()}, {torch.get_num_threads()} torch thread(s)",
                      "script": "scripts/train_mask.py"},

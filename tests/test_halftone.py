@@ -72,6 +72,26 @@ def test_void_and_cluster_small_and_rectangular(size):
     assert m.shape == masks.parse_size(size) and is_permutation(m)
 
 
+@pytest.mark.parametrize("size", [1, (3, 5), (40, 100), (70, 64)])
+def test_void_and_cluster_tiles_any_size_deterministic(size):
+    m = masks.void_and_cluster_tiles(size, seed=2, tile=32)
+    assert m.shape == masks.parse_size(size) and is_permutation(m)
+    assert np.array_equal(m, masks.void_and_cluster_tiles(size, seed=2, tile=32))
+    if m.size > 100:
+        assert not np.array_equal(m, masks.void_and_cluster_tiles(size, seed=3, tile=32))
+
+
+def test_void_and_cluster_tiles_give_every_block_its_share_of_every_level():
+    """128² in 32-px blocks: each of the 16 blocks holds t·1024 dots of level t (to one dot), and
+    within a block the dots are a (shifted, reflected) void-and-cluster slice."""
+    m = masks.void_and_cluster_tiles(128, seed=1, tile=32)
+    for t in (1 / 64, 1 / 8, 0.3, 0.5, 0.9):
+        counts = (m < t).reshape(4, 32, 4, 32).sum((1, 3))
+        assert np.abs(counts - t * 1024).max() <= 1, (t, counts)
+    block = m[32:64, 64:96]
+    assert mask_metrics(rank_normalise(block))["leakage_mean"] < 0.2  # blue inside the block
+
+
 def test_void_and_cluster_is_a_deterministic_permutation(vac32):
     assert is_permutation(vac32)
     assert np.array_equal(vac32, void_and_cluster(32, seed=3))

@@ -62,12 +62,25 @@ def learned_mask(shape, seed=0):
 
 
 def make_learned(filt, entry, shape, seed):
-    """The mask of a mask filter with the settings of its manifest ``entry`` (:func:`mask_settings`):
-    a randomised Bayer start, the filter's passes, rank normalisation."""
-    from ..core.grid import make_mask
+    """The mask of a mask filter with the settings of its manifest ``entry`` (:func:`mask_settings`,
+    :func:`start_values`): its start, the filter's passes, rank normalisation."""
+    from ..core.grid import refine
     from .masks import rank_normalise
 
-    return rank_normalise(make_mask(filt, shape, seed, *mask_settings(entry)))
+    return rank_normalise(refine(filt, start_values(entry, shape, seed), *mask_settings(entry)))
+
+
+def start_values(entry, shape, seed):
+    """The start a mask filter was trained on (manifest ``grid.init``): ``void-and-cluster-tiles``
+    (:func:`e2e_apps.halftoning.masks.void_and_cluster_tiles` with ``grid.init_tile``) or
+    ``randomised-bayer`` (the default)."""
+    from ..core.grid import randomised_bayer
+    from .masks import void_and_cluster_tiles
+
+    cfg = entry.get("grid") or {}
+    if cfg.get("init", "randomised-bayer") == "void-and-cluster-tiles":
+        return void_and_cluster_tiles(shape, seed, int(cfg.get("init_tile", 64)))
+    return randomised_bayer(shape, seed)
 
 
 def mask_settings(entry):

@@ -30,7 +30,7 @@ import numpy as np
 from ..core.grid import rank_levels
 from ..errors import ImageError, InputError
 
-__all__ = ["rank_normalise", "bayer_matrix", "bayer", "white_noise", "void_and_cluster", "load_mask_file",
+__all__ = ["rank_normalise", "bayer_matrix", "bayer", "white_noise", "void_and_cluster", "void_and_cluster_tiles", "load_mask_file",
            "load_mask", "mask_names", "parse_size", "DEFAULT_MASK_SIZE"]
 
 DEFAULT_MASK_SIZE = 128  #: tile size used when none is given: 16384 levels, repeats every 128 px
@@ -274,6 +274,51 @@ def void_and_cluster(size, seed=0, sigma=1.5, initial_density=0.1, progress=None
 # files and the registry
 # --------------------------------------------------------------------------------------------
 MASK_FILE_EXTENSIONS = (".npy", ".png", ".tif", ".tiff", ".exr", ".jpg", ".jpeg", ".pgm", ".hdr")
+
+
+def _splits(n, parts):
+    """``parts`` nearly equal lengths summing to ``n`` (the longer ones first)."""
+    return [n // parts + (1 if k < n % parts else 0) for k in range(parts)]
+
+
+def void_and_cluster_tiles(size, seed=0, tile=64, pool=4):
+    """A start for the learned mask: void-and-cluster tiles, interleaved like a randomised Bayer.
+
+    The torus is cut into about ``tile``-px blocks (nearly equal sizes for any ``H×W``). Each block
+    holds one of ``pool`` void-and-cluster tiles of its size (seeded), with an independent random
+    shift and symmetry (the 8 of the square for square blocks, else the 4 of the rectangle): a
+    single repeated tile would repeat its amplitude spectrum, and the blocks' sum would peak. The
+    levels of the blocks interleave proportionally in a randomised Bayer order over the block grid:
+    the pixel of rank ``r`` in its block of ``n`` pixels, block ``b`` of ``B``, gets the key
+    ``(r + (bayer_rank(b) + 1/2)/B) / n``, so every level puts the same share of dots in every
+    block. The seams between blocks are not blue; the learned filter repairs them. Cost: ``pool``
+    void-and-cluster tiles (about 35 ms each at 64²), then linear.
+
+    Returns exact uniform levels ``(rank + 1/2)/N`` as float64 ``(H, W)``; deterministic per seed."""
+    from ..core.grid import randomised_bayer
+
+    h, w = parse_size(size)
+    seed = _check_seed(seed)
+    rows, cols = _splits(h, max(1, round(h / tile))), _splits(w, max(1, round(w / tile)))
+    rng = np.random.default_rng([seed, 1])
+    order = rank_normalise(randomised_bayer((len(rows), len(cols)), seed))  # (rank + 1/2)/B per block
+    tiles = {}
+    key = np.empty((h, w))
+    y = 0
+    for i, bh in enumerate(rows):
+        x = 0
+        for j, bw in enumerate(cols):
+            if (bh, bw) not in tiles:  # ranks 0..n-1
+                tiles[bh, bw] = [np.rint(void_and_cluster((bh, bw), seed=seed * pool + k) * bh * bw - 0.5) for k in range(pool)]
+            t = tiles[bh, bw][int(rng.integers(pool))]
+            t = np.roll(t, (int(rng.integers(bh)), int(rng.integers(bw))), (0, 1))
+            t = t[::-1] if rng.integers(2) else t
+            t = t[:, ::-1] if rng.integers(2) else t
+            t = t.T if bh == bw and rng.integers(2) else t
+            key[y:y + bh, x:x + bw] = (t + order[i, j]) / (bh * bw)
+            x += bw
+        y += bh
+    return rank_normalise(key)
 
 
 def load_mask_file(path, max_pixels=None):
