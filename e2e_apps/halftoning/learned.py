@@ -4,10 +4,14 @@ A mask is a gridded 3-D pattern — pixel centres fixed, one free value per pixe
 filter ``bluemask-d3`` (trained by ``scripts/train_mask.py`` with the sample program
 ``bn(threshold(grid(s, xy)))``) moves the values so that every threshold slice is blue noise:
 
-1. a *randomised Bayer* array of the requested ``(H, W)`` for ``seed``
-   (:func:`e2e_apps.core.grid.randomised_bayer`: every level stratified, no lattice, any size,
-   tileable at its own size);
-2. the filter, applied on the torus as a stencil of pixel offsets with the value-adaptive reach
+1. the start the filter was trained on (manifest ``grid.init``, :func:`start_values`), of the
+   requested ``(H, W)`` for ``seed``: for ``bluemask-d3.v5``, void-and-cluster tiles of about
+   64 px, interleaved in a randomised Bayer block order
+   (:func:`e2e_apps.halftoning.masks.void_and_cluster_tiles`); for the earlier filters, a
+   randomised Bayer array (:func:`e2e_apps.core.grid.randomised_bayer`). Any size, tileable at its
+   own size;
+2. the filter (for v5: the repair of the seams between the tiles), applied on the torus as a
+   stencil of pixel offsets with the value-adaptive reach
    (:func:`e2e_apps.core.grid.apply_grid`: shadow and highlight pixels see far, mid-tones near; its
    unit channel orders nearly equal values by local rank; the slab bands, the number of passes
    and the re-ranking between iterations come from the filter's manifest entry; between passes
@@ -15,7 +19,8 @@ filter ``bluemask-d3`` (trained by ``scripts/train_mask.py`` with the sample pro
 3. rank normalisation to the exact uniform levels ``(rank + 1/2)/N``.
 
 Every step is toroidal, so the mask tiles seamlessly; the same seed gives the same mask. The cost
-is linear in the pixel count (a 256² mask in about 0.35 s, 1024² in about 5.5 s, on 2 cores).
+is linear in the pixel count once the start's tiles are made (a 256² mask in about 0.3 s, 1024² in
+about 3 s, on 2 cores).
 
 Contract used by :func:`e2e_apps.halftoning.masks.load_mask` (``"learned"``): ``learned_mask(shape,
 seed)`` returns floats of exactly ``shape`` in ``(0, 1)``. Without the shipped filter (a checkout
