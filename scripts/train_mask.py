@@ -38,9 +38,10 @@ The shipped chain (each manifest entry records its full configuration):
   bluemask-d3.v4 --start bluemask-d3.v3 --init randomised-bayer --tile 64 --batch 4 --steps 150
   --passes 2``);
 * ``bluemask-d3.v5`` (the defaults): a *repair* filter, from zero weights (the identity), on the
-  start ``void-and-cluster-tiles`` (:func:`e2e_apps.halftoning.masks.void_and_cluster_tiles`: 64-px
-  void-and-cluster tiles, interleaved; a 128² training tile holds 2×2 blocks and their seams), one
-  pass of 6 iterations.
+  start ``void-and-cluster-tiles`` (:func:`e2e_apps.halftoning.masks.void_and_cluster_tiles`: two
+  distinct void-and-cluster tiles per block size, interleaved; 64-px blocks in training, so that a
+  128² training tile holds 2×2 blocks and their seams; 128-px blocks at use), one pass of 6
+  iterations.
 
 Checkpoints every 25 steps (``runs/``), a tqdm bar, a JSON-lines loss log,
 and an evaluation with the benchmark's own measures (:func:`e2e_apps.halftoning.metrics.mask_metrics`)
@@ -104,18 +105,20 @@ class MaskConfig:
     unit: bool = True
     rerank: bool = True
     init: str = "void-and-cluster-tiles"  # or "randomised-bayer"
-    init_tile: int = 64  # px, the start's blocks (a 128² training tile holds 2×2 of them, and their seams)
+    init_tile: int = 64  # px, the start's blocks in training (a 128² training tile holds 2×2, and their seams)
+    mask_tile: int = 128  # px, the start's blocks at use (fewer seams; the filter is local)
+    pool: int = 2  # distinct void-and-cluster tiles per block size
     dtype: str = "float32"
 
     @property
     def bands(self):
         return grid.slab_bands(*self.slabs)
 
-    def grid_entry(self):
+    def grid_entry(self, training=False):
         """The manifest's ``grid`` settings (what :func:`e2e_apps.halftoning.learned.make_learned`
-        reads)."""
+        reads); ``training``: with the training tiles' blocks."""
         return {"bands": list(self.bands), "passes": self.passes, "rerank": self.rerank, "init": self.init,
-                "init_tile": self.init_tile}
+                "init_tile": self.init_tile if training else self.mask_tile, "init_pool": self.pool}
 
 
 def make_filter(cfg):
@@ -148,7 +151,7 @@ def batch(cfg, step, dtype, device, filt=None):
     times."""
     tiles = []
     frozen = copy.deepcopy(filt).to(device="cpu", dtype=torch.float64) if cfg.passes > 1 and filt is not None else None
-    entry = {"grid": cfg.grid_entry()}
+    entry = {"grid": cfg.grid_entry(training=True)}
     for i in range(cfg.batch):
         seed = int(np.random.SeedSequence([cfg.seed, step, i]).generate_state(1)[0])
         v = start_values(entry, (cfg.tile, cfg.tile), seed)
@@ -262,7 +265,9 @@ def main(argv=None):
                    help="give the filter a unit channel (steps at d = 0: it can order nearly equal values)")
     p.add_argument("--init", choices=("void-and-cluster-tiles", "randomised-bayer"), default=defaults.init,
                    help="the start the filter refines")
-    p.add_argument("--init-tile", type=int, default=defaults.init_tile, help="px: the blocks of the void-and-cluster-tiles start")
+    p.add_argument("--init-tile", type=int, default=defaults.init_tile, help="px: the start's blocks in training")
+    p.add_argument("--mask-tile", type=int, default=defaults.mask_tile, help="px: the start's blocks at use")
+    p.add_argument("--pool", type=int, default=defaults.pool, help="distinct void-and-cluster tiles per block size")
     p.add_argument("--rerank", action=argparse.BooleanOptionalAction, default=defaults.rerank,
                    help="re-rank the values before every iteration (bands and windows then follow threshold levels)")
     p.add_argument("--rbfs", type=int, default=defaults.rbfs)
@@ -288,7 +293,8 @@ def main(argv=None):
     if len(reach) not in (1, args.iterations):
         p.error(f"--reach needs 1 or {args.iterations} values, got {len(reach)}")
     cfg = MaskConfig(program=args.program, tile=args.tile, batch=args.batch, iterations=args.iterations, reach=reach,
-                     slabs=slabs, start=args.start, unit=args.unit, rerank=args.rerank, init=args.init, init_tile=args.init_tile, rbfs=args.rbfs, width=args.width, steps=args.steps,
+                     slabs=slabs, start=args.start, unit=args.unit, rerank=args.rerank, init=args.init, init_tile=args.init_tile,
+                     mask_tile=args.mask_tile, pool=args.pool, rbfs=args.rbfs, width=args.width, steps=args.steps,
                      lr=args.lr, lr_final=args.lr_final, seed=args.seed, passes=args.passes)
     run = Path(args.run)
     run.mkdir(parents=True, exist_ok=True)

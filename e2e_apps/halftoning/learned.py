@@ -77,14 +77,14 @@ def make_learned(filt, entry, shape, seed):
 
 def start_values(entry, shape, seed):
     """The start a mask filter was trained on (manifest ``grid.init``): ``void-and-cluster-tiles``
-    (:func:`e2e_apps.halftoning.masks.void_and_cluster_tiles` with ``grid.init_tile``) or
-    ``randomised-bayer`` (the default)."""
+    (:func:`e2e_apps.halftoning.masks.void_and_cluster_tiles` with blocks of ``grid.init_tile`` px
+    and ``grid.init_pool`` distinct tiles) or ``randomised-bayer`` (the default)."""
     from ..core.grid import randomised_bayer
     from .masks import void_and_cluster_tiles
 
     cfg = entry.get("grid") or {}
     if cfg.get("init", "randomised-bayer") == "void-and-cluster-tiles":
-        return void_and_cluster_tiles(shape, seed, int(cfg.get("init_tile", 64)))
+        return void_and_cluster_tiles(shape, seed, int(cfg.get("init_tile", 64)), int(cfg.get("init_pool", 4)))
     return randomised_bayer(shape, seed)
 
 
