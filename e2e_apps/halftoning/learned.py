@@ -6,7 +6,7 @@ filter ``bluemask-d3`` (trained by ``scripts/train_mask.py`` with the sample pro
 
 1. the start the filter was trained on (manifest ``grid.init``, :func:`start_values`), of the
    requested ``(H, W)`` for ``seed``: for ``bluemask-d3.v5``, void-and-cluster tiles of about
-   64 px, interleaved in a randomised Bayer block order
+   128 px, interleaved in a randomised Bayer block order
    (:func:`e2e_apps.halftoning.masks.void_and_cluster_tiles`); for the earlier filters, a
    randomised Bayer array (:func:`e2e_apps.core.grid.randomised_bayer`). Any size, tileable at its
    own size;
@@ -19,8 +19,8 @@ filter ``bluemask-d3`` (trained by ``scripts/train_mask.py`` with the sample pro
 3. rank normalisation to the exact uniform levels ``(rank + 1/2)/N``.
 
 Every step is toroidal, so the mask tiles seamlessly; the same seed gives the same mask. The cost
-is linear in the pixel count once the start's tiles are made (a 256² mask in about 0.3 s, 1024² in
-about 3 s, on 2 cores).
+is linear in the pixel count once the start's tiles are made (about 0.3 s); a 256² mask takes about
+0.6 s, 1024² about 4 s, on 2 cores.
 
 Contract used by :func:`e2e_apps.halftoning.masks.load_mask` (``"learned"``): ``learned_mask(shape,
 seed)`` returns floats of exactly ``shape`` in ``(0, 1)``. Without the shipped filter (a checkout
