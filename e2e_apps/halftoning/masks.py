@@ -27,7 +27,7 @@ import os
 
 import numpy as np
 
-from ..core.grid import rank_levels
+from ..core.grid import randomised_bayer, rank_levels
 from ..errors import ImageError, InputError
 
 __all__ = ["rank_normalise", "bayer_matrix", "bayer", "white_noise", "void_and_cluster", "void_and_cluster_tiles", "load_mask_file",
@@ -295,13 +295,11 @@ def void_and_cluster_tiles(size, seed=0, tile=64, pool=4):
     void-and-cluster tiles (about 35 ms each at 64²), then linear.
 
     Returns exact uniform levels ``(rank + 1/2)/N`` as float64 ``(H, W)``; deterministic per seed."""
-    from ..core.grid import randomised_bayer
-
     h, w = parse_size(size)
     seed = _check_seed(seed)
     rows, cols = _splits(h, max(1, round(h / tile))), _splits(w, max(1, round(w / tile)))
     rng = np.random.default_rng([seed, 1])
-    order = rank_normalise(randomised_bayer((len(rows), len(cols)), seed))  # (rank + 1/2)/B per block
+    order = randomised_bayer((len(rows), len(cols)), seed)  # (rank + 1/2)/B per block
     tiles = {}
     key = np.empty((h, w))
     y = 0
