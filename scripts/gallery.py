@@ -298,6 +298,9 @@ def filters_markdown(entries, sheets, errors):
                   + (f" on {e['training'].get('machine') or e['training'].get('device')}" if e.get("training", {}).get("machine") else "")
                   + (f", `python {script}`" if script else ""),
                   f"- **licence**: {cell(e.get('licence'))}", ""]
+        use = {k: v for k, v in (e.get("grid") or {}).items() if k not in ("spacing", "use")}
+        if use:  # a mask filter: how its masks are made
+            lines.insert(-1, "- **use** (`grid`): " + ", ".join(f"{k} `{cell(v)}`" for k, v in use.items()))
         rows = flat_metrics(e.get("evaluation", {}))
         if rows:
             lines += ["| metric | value | meaning |", "|---|---:|---|"]

@@ -1,7 +1,7 @@
 #!/usr/bin/env python
-"""Train the learned dither-mask filter ``bluemask-d3.v5`` and write the shipped masks.
+"""Train the learned dither-mask filter ``bluemask-d3.v6`` and write the shipped masks.
 
-    python scripts/train_mask.py                 # train (resumes runs/bluemask-d3.v5.ckpt), evaluate, register
+    python scripts/train_mask.py                 # train (resumes runs/bluemask-d3.v6.ckpt), evaluate, register
     python scripts/train_mask.py --dry-run       # train and evaluate only; nothing written to filters/ or assets/
     python scripts/train_mask.py --steps 20 --dry-run --no-eval   # smoke test
 
@@ -37,11 +37,16 @@ The shipped chain (each manifest entry records its full configuration):
 * ``bluemask-d3.v4``: the unit channel and re-ranking before every iteration, from v3 (``--id
   bluemask-d3.v4 --start bluemask-d3.v3 --init randomised-bayer --tile 64 --batch 4 --steps 150
   --passes 2``);
-* ``bluemask-d3.v5`` (the defaults): a *repair* filter, from zero weights (the identity), on the
-  start ``void-and-cluster-tiles`` (:func:`e2e_apps.halftoning.masks.void_and_cluster_tiles`: two
+* ``bluemask-d3.v5``: a *repair* filter, from zero weights (the identity), on the start
+  ``void-and-cluster-tiles`` (:func:`e2e_apps.halftoning.masks.void_and_cluster_tiles`: two
   distinct void-and-cluster tiles per block size, interleaved; 64-px blocks in training, so that a
   128² training tile holds 2×2 blocks and their seams; 128-px blocks at use), one pass of 6
-  iterations.
+  iterations (``--id bluemask-d3.v5 --repair 0``);
+* ``bluemask-d3.v6`` (the defaults): v5's recipe, with its output kept only within ``--repair 3``
+  px of the start's block seams at use (:func:`e2e_apps.halftoning.masks.tile_seams`); elsewhere
+  the mask keeps the start's order. Training is v5's (whole tiles are scored), so the two filters'
+  weights agree; what changes is the use, because the filter lowers the blurred PSNR of a
+  void-and-cluster tile's interior.
 
 Checkpoints every 25 steps (``runs/``), a tqdm bar, a JSON-lines loss log,
 and an evaluation with the benchmark's own measures (:func:`e2e_apps.halftoning.metrics.mask_metrics`)
@@ -77,7 +82,7 @@ from e2e_apps.halftoning.learned import make_learned, start_values  # noqa: E402
 from e2e_apps.halftoning.masks import void_and_cluster, white_noise  # noqa: E402
 from e2e_apps.halftoning.metrics import mask_metrics  # noqa: E402
 
-FILTER_ID = "bluemask-d3.v5"
+FILTER_ID = "bluemask-d3.v6"
 TARGET_PROVENANCE = ("analytic: per threshold slice (minority density m), the normalised periodogram "
                      "is pushed to 0 for |f| <= sqrt(m)/2 (the benchmark's low-frequency band) and, at "
                      "weight 0.1, its radial mean towards a step (0 below 0.6 sqrt(m), 1 above); no "
@@ -108,6 +113,7 @@ class MaskConfig:
     init_tile: int = 64  # px, the start's blocks in training (a 128² training tile holds 2×2, and their seams)
     mask_tile: int = 128  # px, the start's blocks at use (fewer seams; the filter is local)
     pool: int = 2  # distinct void-and-cluster tiles per block size
+    repair: int = 3  # px: at use, the filter's output is kept this close to the start's block seams only (0: everywhere)
     dtype: str = "float32"
 
     @property
@@ -118,7 +124,8 @@ class MaskConfig:
         """The manifest's ``grid`` settings (what :func:`e2e_apps.halftoning.learned.make_learned`
         reads); ``training``: with the training tiles' blocks."""
         return {"bands": list(self.bands), "passes": self.passes, "rerank": self.rerank, "init": self.init,
-                "init_tile": self.init_tile if training else self.mask_tile, "init_pool": self.pool}
+                "init_tile": self.init_tile if training else self.mask_tile, "init_pool": self.pool,
+                **({"repair": self.repair} if self.repair and not training else {})}
 
 
 def make_filter(cfg):
@@ -268,6 +275,9 @@ def main(argv=None):
     p.add_argument("--init-tile", type=int, default=defaults.init_tile, help="px: the start's blocks in training")
     p.add_argument("--mask-tile", type=int, default=defaults.mask_tile, help="px: the start's blocks at use")
     p.add_argument("--pool", type=int, default=defaults.pool, help="distinct void-and-cluster tiles per block size")
+    p.add_argument("--repair", type=int, default=defaults.repair,
+                   help="px: at use, keep the filter's output only this close to the start's block seams (0: everywhere); "
+                        "training always scores whole tiles")
     p.add_argument("--rerank", action=argparse.BooleanOptionalAction, default=defaults.rerank,
                    help="re-rank the values before every iteration (bands and windows then follow threshold levels)")
     p.add_argument("--rbfs", type=int, default=defaults.rbfs)
@@ -294,7 +304,7 @@ def main(argv=None):
         p.error(f"--reach needs 1 or {args.iterations} values, got {len(reach)}")
     cfg = MaskConfig(program=args.program, tile=args.tile, batch=args.batch, iterations=args.iterations, reach=reach,
                      slabs=slabs, start=args.start, unit=args.unit, rerank=args.rerank, init=args.init, init_tile=args.init_tile,
-                     mask_tile=args.mask_tile, pool=args.pool, rbfs=args.rbfs, width=args.width, steps=args.steps,
+                     mask_tile=args.mask_tile, pool=args.pool, repair=args.repair, rbfs=args.rbfs, width=args.width, steps=args.steps,
                      lr=args.lr, lr_final=args.lr_final, seed=args.seed, passes=args.passes)
     run = Path(args.run)
     run.mkdir(parents=True, exist_ok=True)
@@ -326,7 +336,8 @@ def main(argv=None):
                  "spacing": "a pixel of value v uses the band slab b nearest 1/min(v, 1-v): sqrt(b) px in x, y and 1/b in value "
                             "(e2e_apps.core.grid.band_index)",
                  "use": "e2e_apps.halftoning.learned.make_learned(filter, entry, (H, W), seed): the start (init, init_tile), "
-                        "passes of the filter, rank normalisation"},
+                        "passes of the filter, its order kept within repair px of the start's seams (if set), rank "
+                        "normalisation"},
         "training": {**asdict(cfg), "seconds": rep["seconds"], "final_loss": rep["final_loss"], "device": args.device,
                      "machine": f"{platform.machine()}, {torch.get_num_threads()} torch thread(s)",
                      "script": "scripts/train_mask.py"},

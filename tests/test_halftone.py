@@ -81,6 +81,15 @@ def test_void_and_cluster_tiles_any_size_deterministic(size):
         assert not np.array_equal(m, masks.void_and_cluster_tiles(size, seed=3, tile=32))
 
 
+def test_tile_seams_are_bands_around_the_block_boundaries():
+    m = masks.tile_seams((128, 96), 32, 3)
+    rows = np.flatnonzero(m.all(1))
+    assert list(rows) == [r for b in (0, 32, 64, 96) for r in range(b - 3, b + 3) if r >= 0] + [125, 126, 127]
+    assert m.all(0)[[0, 1, 2, 29, 30, 31, 32, 93, 94, 95]].all() and not m[10:20, 10:20].any()
+    assert m.sum() == 128 * 96 - 4 * 3 * 26 * 26  # 12 blocks, each with a 26×26 interior
+    assert not masks.tile_seams((20, 300), 64, 2)[:, 10:50].any()  # one block of rows: no row seams
+
+
 def test_void_and_cluster_tiles_give_every_block_its_share_of_every_level():
     """128² in 32-px blocks: each of the 16 blocks holds t·1024 dots of level t (to one dot), and
     within a block the dots are a (shifted, reflected) void-and-cluster slice."""

@@ -292,6 +292,27 @@ def test_learned_mask_is_deterministic_per_seed():
 
 
 @needs_filter
+def test_learned_mask_keeps_the_filter_near_the_seams_and_the_start_elsewhere():
+    """With a repair region (``grid.repair``), the mask orders the pixels near the start's block
+    seams as the filter does and all others as the start does; its levels stay exact."""
+    from e2e_apps.halftoning.learned import make_learned, repair_region, start_values
+
+    filt, entry = shipped()
+    cfg = {**entry["grid"], "init": "void-and-cluster-tiles", "init_tile": 32, "init_pool": 2}
+    with_repair, without = {"grid": {**cfg, "repair": 3}}, {"grid": {k: v for k, v in cfg.items() if k != "repair"}}
+    shape = (64, 96)
+    region = repair_region(with_repair, shape)
+    assert repair_region(without, shape) is None and 0.2 < region.mean() < 0.5
+    start, m, filtered = (start_values(with_repair, shape, 4), make_learned(filt, with_repair, shape, 4),
+                          make_learned(filt, without, shape, 4))
+    assert np.array_equal(np.sort(m.ravel()), (np.arange(m.size) + 0.5) / m.size)
+    order = lambda a, where: np.argsort(a[where], kind="stable")  # noqa: E731
+    assert np.array_equal(order(m, ~region), order(start, ~region))
+    assert np.array_equal(order(m, region), order(filtered, region))
+    assert not np.array_equal(order(m, region), order(start, region))
+
+
+@needs_filter
 def test_learned_filter_wraps_around_the_torus():
     """Tileable: shifting the input toroidally shifts the output the same way (no seam anywhere),
     so the mask's last column continues into its first."""

@@ -5,18 +5,22 @@ filter ``bluemask-d3`` (trained by ``scripts/train_mask.py`` with the sample pro
 ``bn(threshold(grid(s, xy)))``) moves the values so that every threshold slice is blue noise:
 
 1. the start the filter was trained on (manifest ``grid.init``, :func:`start_values`), of the
-   requested ``(H, W)`` for ``seed``: for ``bluemask-d3.v5``, void-and-cluster tiles of about
+   requested ``(H, W)`` for ``seed``: for ``bluemask-d3.v5`` and ``.v6``, void-and-cluster tiles of about
    128 px, interleaved in a randomised Bayer block order
    (:func:`e2e_apps.halftoning.masks.void_and_cluster_tiles`); for the earlier filters, a
    randomised Bayer array (:func:`e2e_apps.core.grid.randomised_bayer`). Any size, tileable at its
    own size;
-2. the filter (for v5: the repair of the seams between the tiles), applied on the torus as a
+2. the filter (for v5 and v6: the repair of the seams between the tiles), applied on the torus as a
    stencil of pixel offsets with the value-adaptive reach
    (:func:`e2e_apps.core.grid.apply_grid`: shadow and highlight pixels see far, mid-tones near; its
    unit channel orders nearly equal values by local rank; the slab bands, the number of passes
    and the re-ranking between iterations come from the filter's manifest entry; between passes
    the values are re-ranked too);
-3. rank normalisation to the exact uniform levels ``(rank + 1/2)/N``.
+3. for an entry with a repair region (``grid.repair``, v6: 3 px), the filter's order is kept only
+   that close to the start's block seams and the start's everywhere else
+   (:func:`repair_region`): the filter mends the seams but, in a void-and-cluster tile's
+   interior, lowers the blurred-halftone PSNR;
+4. rank normalisation to the exact uniform levels ``(rank + 1/2)/N``.
 
 Every step is toroidal, so the mask tiles seamlessly; the same seed gives the same mask. The cost
 is linear in the pixel count once the start's tiles are made (about 0.3 s); a 256² mask takes about
@@ -68,11 +72,28 @@ def learned_mask(shape, seed=0):
 
 def make_learned(filt, entry, shape, seed):
     """The mask of a mask filter with the settings of its manifest ``entry`` (:func:`mask_settings`,
-    :func:`start_values`): its start, the filter's passes, rank normalisation."""
+    :func:`start_values`, :func:`repair_region`): its start, the filter's passes, rank
+    normalisation. With a repair region, the filter's ranks are kept there only and the start's
+    elsewhere (the ranks of the two merged, then normalised again)."""
     from ..core.grid import refine
     from .masks import rank_normalise
 
-    return rank_normalise(refine(filt, start_values(entry, shape, seed), *mask_settings(entry)))
+    start = start_values(entry, shape, seed)
+    out = rank_normalise(refine(filt, start, *mask_settings(entry)))
+    region = repair_region(entry, shape)
+    return out if region is None else rank_normalise(np.where(region, out, start))
+
+
+def repair_region(entry, shape):
+    """Where a mask filter's output is kept (manifest ``grid.repair``, px): within ``repair`` px of
+    the seams of its void-and-cluster-tiles start (:func:`e2e_apps.halftoning.masks.tile_seams`),
+    bool ``(H, W)``; ``None`` (everywhere) for entries without it."""
+    from .masks import tile_seams
+
+    cfg = entry.get("grid") or {}
+    if not cfg.get("repair"):
+        return None
+    return tile_seams(shape, int(cfg.get("init_tile", 64)), int(cfg["repair"]))
 
 
 def start_values(entry, shape, seed):

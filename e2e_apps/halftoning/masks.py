@@ -30,7 +30,8 @@ import numpy as np
 from ..core.grid import randomised_bayer, rank_levels
 from ..errors import ImageError, InputError
 
-__all__ = ["rank_normalise", "bayer_matrix", "bayer", "white_noise", "void_and_cluster", "void_and_cluster_tiles", "load_mask_file",
+__all__ = ["rank_normalise", "bayer_matrix", "bayer", "white_noise", "void_and_cluster", "void_and_cluster_tiles", "tile_seams",
+           "load_mask_file",
            "load_mask", "mask_names", "parse_size", "DEFAULT_MASK_SIZE"]
 
 DEFAULT_MASK_SIZE = 128  #: tile size used when none is given: 16384 levels, repeats every 128 px
@@ -281,6 +282,29 @@ def _splits(n, parts):
     return [n // parts + (1 if k < n % parts else 0) for k in range(parts)]
 
 
+def _blocks(h, w, tile):
+    """Row and column lengths of the ``tile``-px blocks of an ``(H, W)`` torus (nearly equal)."""
+    return _splits(h, max(1, round(h / tile))), _splits(w, max(1, round(w / tile)))
+
+
+def tile_seams(size, tile, width):
+    """The pixels within ``width`` px of the block seams of :func:`void_and_cluster_tiles` (blocks
+    of about ``tile`` px): bool ``(H, W)``, ``width`` pixels on each side of every seam (none for a
+    single block along an axis, which has no seam). The learned mask keeps its filter's output
+    there only (:func:`e2e_apps.halftoning.learned.repair_region`)."""
+    h, w = parse_size(size)
+
+    def near(n, lengths):
+        if len(lengths) == 1:
+            return np.zeros(n, bool)
+        starts = np.cumsum([0] + lengths[:-1])
+        d = (np.arange(n)[:, None] - starts[None, :]) % n  # px past each seam (0: first pixel after it)
+        return ((d < width) | (d >= n - width)).any(1)
+
+    rows, cols = _blocks(h, w, tile)
+    return near(h, rows)[:, None] | near(w, cols)[None, :]
+
+
 def void_and_cluster_tiles(size, seed=0, tile=64, pool=4):
     """A start for the learned mask: void-and-cluster tiles, interleaved like a randomised Bayer.
 
@@ -297,7 +321,7 @@ def void_and_cluster_tiles(size, seed=0, tile=64, pool=4):
     Returns exact uniform levels ``(rank + 1/2)/N`` as float64 ``(H, W)``; deterministic per seed."""
     h, w = parse_size(size)
     seed = _check_seed(seed)
-    rows, cols = _splits(h, max(1, round(h / tile))), _splits(w, max(1, round(w / tile)))
+    rows, cols = _blocks(h, w, tile)
     rng = np.random.default_rng([seed, 1])
     order = randomised_bayer((len(rows), len(cols)), seed)  # (rank + 1/2)/B per block
     tiles = {}

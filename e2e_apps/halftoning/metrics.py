@@ -22,8 +22,10 @@ whose expectation is 1 at every ``f != 0`` for white noise (Bernoulli pixels).
   histogram from flat, relative to ``N/64``.
 
 Halftone measures: PSNR and SSIM between the Gaussian-blurred (σ = 1.5 px) halftone and the blurred
-image, and the tone-ramp drift (RMSE of the column means of the blurred halftone of a horizontal
-ramp against those of the blurred ramp).
+image (SSIM as Wang et al. 2004 define it: an 11×11 Gaussian window of σ = 1.5 px and population
+statistics; scikit-image's default, a 7×7 uniform window, scores halftones about 0.016 lower),
+and the tone-ramp drift (RMSE of the column means of the blurred halftone of a horizontal ramp
+against those of the blurred ramp).
 """
 import numpy as np
 
@@ -143,13 +145,15 @@ def _blur(a, sigma):
 
 
 def blurred_psnr_ssim(halftone, image, sigma=1.5):
-    """PSNR (dB) and SSIM between the Gaussian-blurred halftone and the blurred image (grey, [0, 1])."""
+    """PSNR (dB) and SSIM (Wang et al. 2004: Gaussian window σ = 1.5 px, population statistics)
+    between the Gaussian-blurred halftone and the blurred image (grey, [0, 1])."""
     from skimage.metrics import structural_similarity
 
     a, b = _blur(halftone, sigma), _blur(image, sigma)
     mse = float(np.mean((a - b) ** 2))
     psnr = float("inf") if mse == 0 else 10 * np.log10(1.0 / mse)
-    ssim = float(structural_similarity(a, b, data_range=1.0))
+    ssim = float(structural_similarity(a, b, data_range=1.0, gaussian_weights=True, sigma=1.5,
+                                       use_sample_covariance=False))
     return psnr, ssim
 
 
