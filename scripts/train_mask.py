@@ -41,12 +41,13 @@ The shipped chain (each manifest entry records its full configuration):
   ``void-and-cluster-tiles`` (:func:`e2e_apps.halftoning.masks.void_and_cluster_tiles`: two
   distinct void-and-cluster tiles per block size, interleaved; 64-px blocks in training, so that a
   128² training tile holds 2×2 blocks and their seams; 128-px blocks at use), one pass of 6
-  iterations (``--id bluemask-d3.v5 --repair 0``);
-* ``bluemask-d3.v6`` (the defaults): v5's recipe, with its output kept only within ``--repair 3``
-  px of the start's block seams at use (:func:`e2e_apps.halftoning.masks.tile_seams`); elsewhere
-  the mask keeps the start's order. Training is v5's (whole tiles are scored), so the two filters'
-  weights agree; what changes is the use, because the filter lowers the blurred PSNR of a
-  void-and-cluster tile's interior.
+  iterations (``--id bluemask-d3.v5 --repair 0 --mask-pool 2``);
+* ``bluemask-d3.v6`` (the defaults): v5's recipe; at use, its output is kept only within
+  ``--repair 3`` px of the start's block seams (:func:`e2e_apps.halftoning.masks.tile_seams`), the
+  mask keeps the start's order elsewhere, and the start has as many distinct tiles as the mask
+  needs (``--mask-pool auto``: one for 2×2 blocks, four for 8×8). Training is v5's (whole tiles are
+  scored), so the two filters' weights agree; what changes is the use, because the filter lowers
+  the blurred PSNR of a void-and-cluster tile's interior.
 
 Checkpoints every 25 steps (``runs/``), a tqdm bar, a JSON-lines loss log,
 and an evaluation with the benchmark's own measures (:func:`e2e_apps.halftoning.metrics.mask_metrics`)
@@ -112,7 +113,8 @@ class MaskConfig:
     init: str = "void-and-cluster-tiles"  # or "randomised-bayer"
     init_tile: int = 64  # px, the start's blocks in training (a 128² training tile holds 2×2, and their seams)
     mask_tile: int = 128  # px, the start's blocks at use (fewer seams; the filter is local)
-    pool: int = 2  # distinct void-and-cluster tiles per block size
+    pool: int = 2  # distinct void-and-cluster tiles per block size in training
+    mask_pool: str = "auto"  # at use: a number, or "auto" (masks.void_and_cluster_tiles: ~sqrt(blocks)/2)
     repair: int = 3  # px: at use, the filter's output is kept this close to the start's block seams only (0: everywhere)
     dtype: str = "float32"
 
@@ -124,7 +126,8 @@ class MaskConfig:
         """The manifest's ``grid`` settings (what :func:`e2e_apps.halftoning.learned.make_learned`
         reads); ``training``: with the training tiles' blocks."""
         return {"bands": list(self.bands), "passes": self.passes, "rerank": self.rerank, "init": self.init,
-                "init_tile": self.init_tile if training else self.mask_tile, "init_pool": self.pool,
+                "init_tile": self.init_tile if training else self.mask_tile,
+                "init_pool": self.pool if training else (self.mask_pool if self.mask_pool == "auto" else int(self.mask_pool)),
                 **({"repair": self.repair} if self.repair and not training else {})}
 
 
@@ -274,7 +277,9 @@ def main(argv=None):
                    help="the start the filter refines")
     p.add_argument("--init-tile", type=int, default=defaults.init_tile, help="px: the start's blocks in training")
     p.add_argument("--mask-tile", type=int, default=defaults.mask_tile, help="px: the start's blocks at use")
-    p.add_argument("--pool", type=int, default=defaults.pool, help="distinct void-and-cluster tiles per block size")
+    p.add_argument("--pool", type=int, default=defaults.pool, help="distinct void-and-cluster tiles per block size in training")
+    p.add_argument("--mask-pool", default=defaults.mask_pool,
+                   help="distinct void-and-cluster tiles per block size at use: a number, or 'auto' (about sqrt(blocks)/2)")
     p.add_argument("--repair", type=int, default=defaults.repair,
                    help="px: at use, keep the filter's output only this close to the start's block seams (0: everywhere); "
                         "training always scores whole tiles")
@@ -298,13 +303,15 @@ def main(argv=None):
     torch.set_num_threads(args.threads)
     reach = [float(r) for r in args.reach.split(",") if r.strip()]
     slabs = [float(b) for b in args.slabs.split(",") if b.strip()]
+    if args.mask_pool != "auto" and not (args.mask_pool.isdigit() and int(args.mask_pool) >= 1):
+        p.error(f"--mask-pool must be 'auto' or a whole number >= 1, got {args.mask_pool!r}")
     if len(slabs) != 3:
         p.error(f"--slabs needs b_min,b_max,factor, got {args.slabs!r}")
     if len(reach) not in (1, args.iterations):
         p.error(f"--reach needs 1 or {args.iterations} values, got {len(reach)}")
     cfg = MaskConfig(program=args.program, tile=args.tile, batch=args.batch, iterations=args.iterations, reach=reach,
                      slabs=slabs, start=args.start, unit=args.unit, rerank=args.rerank, init=args.init, init_tile=args.init_tile,
-                     mask_tile=args.mask_tile, pool=args.pool, repair=args.repair, rbfs=args.rbfs, width=args.width, steps=args.steps,
+                     mask_tile=args.mask_tile, pool=args.pool, mask_pool=args.mask_pool, repair=args.repair, rbfs=args.rbfs, width=args.width, steps=args.steps,
                      lr=args.lr, lr_final=args.lr_final, seed=args.seed, passes=args.passes)
     run = Path(args.run)
     run.mkdir(parents=True, exist_ok=True)

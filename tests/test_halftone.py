@@ -81,6 +81,14 @@ def test_void_and_cluster_tiles_any_size_deterministic(size):
         assert not np.array_equal(m, masks.void_and_cluster_tiles(size, seed=3, tile=32))
 
 
+def test_void_and_cluster_tiles_pool_grows_with_the_block_count():
+    """``pool=None``: one distinct tile for 2×2 blocks, two for 4×4 (half the root of the count)."""
+    tiles = masks.void_and_cluster_tiles
+    assert np.array_equal(tiles(64, 5, 32), tiles(64, 5, 32, 1))
+    assert np.array_equal(tiles(128, 5, 32), tiles(128, 5, 32, 2))
+    assert not np.array_equal(tiles(128, 5, 32), tiles(128, 5, 32, 1))
+
+
 def test_tile_seams_are_bands_around_the_block_boundaries():
     m = masks.tile_seams((128, 96), 32, 3)
     rows = np.flatnonzero(m.all(1))

@@ -74,13 +74,16 @@ def make_learned(filt, entry, shape, seed):
     """The mask of a mask filter with the settings of its manifest ``entry`` (:func:`mask_settings`,
     :func:`start_values`, :func:`repair_region`): its start, the filter's passes, rank
     normalisation. With a repair region, the filter's ranks are kept there only and the start's
-    elsewhere (the ranks of the two merged, then normalised again)."""
+    elsewhere (the ranks of the two merged, then normalised again); a mask of one block (at most
+    about 1.5 tiles per side) has no seams and is its start."""
     from ..core.grid import refine
     from .masks import rank_normalise
 
     start = start_values(entry, shape, seed)
-    out = rank_normalise(refine(filt, start, *mask_settings(entry)))
     region = repair_region(entry, shape)
+    if region is not None and not region.any():  # a single block: no seam to repair
+        return rank_normalise(start)
+    out = rank_normalise(refine(filt, start, *mask_settings(entry)))
     return out if region is None else rank_normalise(np.where(region, out, start))
 
 
@@ -99,13 +102,15 @@ def repair_region(entry, shape):
 def start_values(entry, shape, seed):
     """The start a mask filter was trained on (manifest ``grid.init``): ``void-and-cluster-tiles``
     (:func:`e2e_apps.halftoning.masks.void_and_cluster_tiles` with blocks of ``grid.init_tile`` px
-    and ``grid.init_pool`` distinct tiles) or ``randomised-bayer`` (the default)."""
+    and ``grid.init_pool`` distinct tiles, ``"auto"``: growing with the block count) or
+    ``randomised-bayer`` (the default)."""
     from ..core.grid import randomised_bayer
     from .masks import void_and_cluster_tiles
 
     cfg = entry.get("grid") or {}
     if cfg.get("init", "randomised-bayer") == "void-and-cluster-tiles":
-        return void_and_cluster_tiles(shape, seed, int(cfg.get("init_tile", 64)), int(cfg.get("init_pool", 4)))
+        pool = cfg.get("init_pool", 4)
+        return void_and_cluster_tiles(shape, seed, int(cfg.get("init_tile", 64)), None if pool == "auto" else int(pool))
     return randomised_bayer(shape, seed)
 
 
