@@ -311,7 +311,7 @@ def filters_markdown(entries, sheets, errors):
 def run(argv):
     ap = parser("gallery", __doc__.split("\n\n")[0])
     ap.add_argument("--out", default="docs", help="output folder (gallery/<id>.png and filters.md)")
-    ap.add_argument("-n", type=int, default=1024, help="points per set (masks: 128² pixels)")
+    ap.add_argument("-n", type=int, default=1024, help="points per set (masks: 256² pixels, 2×2 blocks of a tiled start)")
     ap.add_argument("--realisations", type=int, default=8, help="held-out sets averaged in each spectrum")
     ap.add_argument("--seed", type=int, default=20_000, help="first held-out seed")
     ap.add_argument("--only", nargs="*", default=None, help="redraw only these filter ids (filters.md always lists all)")
@@ -334,7 +334,7 @@ def run(argv):
         path = out / "gallery" / f"{e['id']}.png"
         try:
             if e.get("dimensions", {}).get("fixed") or e.get("fixed"):
-                mask_sheet(e, path, 128, min(args.realisations, 4), args.seed)
+                mask_sheet(e, path, 256, min(args.realisations, 4), args.seed)
             else:
                 point_sheet(e, path, args.n, args.realisations, args.seed)
         except (E2EError, OSError, NotImplementedError) as exc:

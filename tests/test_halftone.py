@@ -82,11 +82,15 @@ def test_void_and_cluster_tiles_any_size_deterministic(size):
 
 
 def test_void_and_cluster_tiles_pool_grows_with_the_block_count():
-    """``pool=None``: one distinct tile for 2×2 blocks, two for 4×4 (half the root of the count)."""
+    """``pool=None``: one tile for one block, at least two otherwise, else a tile per 8 square
+    blocks (per 4 oblong ones)."""
     tiles = masks.void_and_cluster_tiles
-    assert np.array_equal(tiles(64, 5, 32), tiles(64, 5, 32, 1))
-    assert np.array_equal(tiles(128, 5, 32), tiles(128, 5, 32, 2))
-    assert not np.array_equal(tiles(128, 5, 32), tiles(128, 5, 32, 1))
+    assert np.array_equal(tiles(40, 5, 32), tiles(40, 5, 32, 1))
+    assert np.array_equal(tiles(64, 5, 32), tiles(64, 5, 32, 2))
+    assert np.array_equal(tiles(160, 5, 32), tiles(160, 5, 32, 4))  # 25 square blocks
+    assert np.array_equal(tiles((96, 160), 5, 32), tiles((96, 160), 5, 32, 2))  # 15 square blocks
+    assert np.array_equal(tiles((90, 160), 5, 32), tiles((90, 160), 5, 32, 4))  # 15 blocks of 30x32
+    assert not np.array_equal(tiles(160, 5, 32), tiles(160, 5, 32, 3))
 
 
 def test_tile_seams_are_bands_around_the_block_boundaries():

@@ -312,9 +312,10 @@ def void_and_cluster_tiles(size, seed=0, tile=64, pool=None):
     holds one of ``pool`` void-and-cluster tiles of its size (seeded), with an independent random
     shift and symmetry (the 8 of the square for square blocks, else the 4 of the rectangle): a
     single repeated tile would repeat its amplitude spectrum, and the blocks' sum would peak, the
-    more the more blocks share it. ``pool=None`` takes half the square root of the block count,
-    rounded (at least 1: one tile for 2×2 blocks, two for 4×4, four for 8×8), which keeps the
-    spectral peak about constant as masks grow. The
+    more the more blocks share it. ``pool=None`` takes as many tiles as give each (tile, symmetry)
+    pair about one block, and at least two (one for a single block): two tiles for up to 4×4 square
+    blocks, eight for 8×8, which keeps the spectral peak below 2 as masks grow (one tile for 2×2
+    blocks fails it for some seeds). The
     levels of the blocks interleave proportionally in a randomised Bayer order over the block grid:
     the pixel of rank ``r`` in its block of ``n`` pixels, block ``b`` of ``B``, gets the key
     ``(r + (bayer_rank(b) + 1/2)/B) / n``, so every level puts the same share of dots in every
@@ -325,8 +326,9 @@ def void_and_cluster_tiles(size, seed=0, tile=64, pool=None):
     h, w = parse_size(size)
     seed = _check_seed(seed)
     rows, cols = _blocks(h, w, tile)
-    if pool is None:
-        pool = max(1, round(math.sqrt(len(rows) * len(cols)) / 2))
+    if pool is None:  # at least two tiles, and about one block per (tile, symmetry) pair
+        blocks = len(rows) * len(cols)
+        pool = 1 if blocks == 1 else max(2, -(-blocks // (8 if rows[0] == cols[0] else 4)))
     rng = np.random.default_rng([seed, 1])
     order = randomised_bayer((len(rows), len(cols)), seed)  # (rank + 1/2)/B per block
     tiles = {}
