@@ -45,7 +45,7 @@ The shipped chain (each manifest entry records its full configuration):
 * ``bluemask-d3.v6`` (the defaults): v5's recipe; at use, its output is kept only within
   ``--repair 3`` px of the start's block seams (:func:`e2e_apps.halftoning.masks.tile_seams`), the
   mask keeps the start's order elsewhere, and the start has as many distinct tiles as the mask
-  needs (``--mask-pool auto``: one for 2×2 blocks, four for 8×8). Training is v5's (whole tiles are
+  needs (``--mask-pool auto``: two for up to 4×4 blocks, eight for 8×8). Training is v5's (whole tiles are
   scored), so the two filters' weights agree; what changes is the use, because the filter lowers
   the blurred PSNR of a void-and-cluster tile's interior.
 
@@ -114,7 +114,7 @@ class MaskConfig:
     init_tile: int = 64  # px, the start's blocks in training (a 128² training tile holds 2×2, and their seams)
     mask_tile: int = 128  # px, the start's blocks at use (fewer seams; the filter is local)
     pool: int = 2  # distinct void-and-cluster tiles per block size in training
-    mask_pool: str = "auto"  # at use: a number, or "auto" (masks.void_and_cluster_tiles: ~sqrt(blocks)/2)
+    mask_pool: str = "auto"  # at use: a number, or "auto" (masks.void_and_cluster_tiles: >= 2, ~blocks/8)
     repair: int = 3  # px: at use, the filter's output is kept this close to the start's block seams only (0: everywhere)
     dtype: str = "float32"
 
@@ -279,7 +279,8 @@ def main(argv=None):
     p.add_argument("--mask-tile", type=int, default=defaults.mask_tile, help="px: the start's blocks at use")
     p.add_argument("--pool", type=int, default=defaults.pool, help="distinct void-and-cluster tiles per block size in training")
     p.add_argument("--mask-pool", default=defaults.mask_pool,
-                   help="distinct void-and-cluster tiles per block size at use: a number, or 'auto' (about sqrt(blocks)/2)")
+                   help="distinct void-and-cluster tiles per block size at use: a number, or 'auto' (at least 2, "
+                        "about one block per tile and symmetry)")
     p.add_argument("--repair", type=int, default=defaults.repair,
                    help="px: at use, keep the filter's output only this close to the start's block seams (0: everywhere); "
                         "training always scores whole tiles")

@@ -23,8 +23,8 @@ filter ``bluemask-d3`` (trained by ``scripts/train_mask.py`` with the sample pro
 4. rank normalisation to the exact uniform levels ``(rank + 1/2)/N``.
 
 Every step is toroidal, so the mask tiles seamlessly; the same seed gives the same mask. The cost
-is linear in the pixel count once the start's tiles are made (about 0.3 s); a 256² mask takes about
-0.6 s, 1024² about 4 s, on 2 cores.
+is linear in the pixel count once the start's tiles are made (about 0.17 s per 128² tile: two at
+256², eight at 1024²); a 256² mask takes about 0.5 s, 1024² about 4 s, on 2 cores.
 
 Contract used by :func:`e2e_apps.halftoning.masks.load_mask` (``"learned"``): ``learned_mask(shape,
 seed)`` returns floats of exactly ``shape`` in ``(0, 1)``. Without the shipped filter (a checkout
