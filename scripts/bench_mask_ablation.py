@@ -35,15 +35,13 @@ from bench_halftone import IMAGES, table  # noqa: E402
 from e2e_apps.core.files import atomic_write  # noqa: E402
 from e2e_apps.core.grid import refine  # noqa: E402
 from e2e_apps.halftoning import halftone  # noqa: E402
-from e2e_apps.halftoning.learned import mask_settings, shipped_filter, start_values  # noqa: E402
+from e2e_apps.halftoning.learned import make_learned, mask_settings, shipped_filter, start_values  # noqa: E402
 from e2e_apps.halftoning.masks import rank_normalise, void_and_cluster  # noqa: E402
 from e2e_apps.halftoning.metrics import benchmark_images, blurred_psnr_ssim, mask_metrics  # noqa: E402
 
 
 def masks(filt, entry, size, seed):
     """``{name: (mask, seconds)}`` for one seed (see the module docstring)."""
-    from e2e_apps.halftoning.learned import make_learned
-
     tile = int(entry["grid"].get("init_tile", 64))
     reps = -(-size // tile)
     out = {}

@@ -41,7 +41,8 @@ local filter: its low frequencies are wrong at every scale.)
 Losses: soft threshold slices ``w = sigmoid((t - v)/τ)`` (:func:`slice_spectra`) at quantile
 levels (:func:`threshold_loss`), the benchmark's low-frequency band and a flat spectrum above
 (:func:`leakage_loss`), and :func:`uniformity_loss`. The sample-program operator
-``threshold(grid(s, xy))`` uses them. :func:`make_mask` is the whole mask pipeline.
+``threshold(grid(s, xy))`` uses them. The whole mask pipeline (start, :func:`refine`, rank
+normalisation) is :func:`e2e_apps.halftoning.learned.make_learned`.
 """
 import math
 import numba
@@ -51,7 +52,7 @@ import torch
 from ..errors import InputError
 from .filter import TABLE_SIZE
 
-__all__ = ["slab_bands", "band_index", "make_mask", "refine", "rank_levels", "grid_points", "stencil", "filter_grid", "grid_tables", "apply_grid", "randomised_bayer", "slice_spectra",
+__all__ = ["slab_bands", "band_index", "refine", "rank_levels", "grid_points", "stencil", "filter_grid", "grid_tables", "apply_grid", "randomised_bayer", "slice_spectra",
            "slice_levels", "leakage_loss", "lowpass_loss", "quantile_levels", "uniformity_loss", "threshold_loss", "radial_index"]
 
 
@@ -632,15 +633,3 @@ def refine(filt, values, bands, passes=1, rerank=False):
     for p in range(passes):
         v = apply_grid(filt, rank_levels(v) if p else v, bands, tables=tables, rerank=rerank)
     return v
-
-
-def make_mask(filt, shape, seed=0, bands=(4.0,), passes=1, rerank=False):
-    """A dither mask from a gridded filter: :func:`randomised_bayer` ``(H, W)`` for ``seed``, then
-    :func:`refine` (``passes`` applications of the filter with the slab ``bands``, re-ranked in
-    between).
-
-    Returns float64 ``(H, W)`` *before* rank normalisation (ranks are what a mask means; use
-    ``e2e_apps.halftoning.masks.rank_normalise``). Toroidal (the filter wraps), deterministic per
-    seed."""
-    h, w = int(shape[0]), int(shape[1])
-    return refine(filt, randomised_bayer((h, w), seed), bands, passes, rerank)
