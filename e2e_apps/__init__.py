@@ -5,29 +5,38 @@ as "Deep Point Correlation Design", SIGGRAPH Asia 2019): a small filter of itera
 trained by back-propagation against a *sample program* such as ``bn(s) + proj(bn(s))``, turns random
 points into a pattern with the programmed properties, in O(N) for any N.
 
-Library calls take and return numpy arrays; see the README for the conventions.
+Library calls take and return numpy arrays; see the README for the conventions. Names are loaded on
+first use (torch, numba, matplotlib and trimesh only when a call needs them), so importing the
+package, and starting a command, is fast.
 """
-from .core.files import known_filters, load_filter
-from .core.filter import Filter
-from .core.program import parse
-from .core.sampling import sample
-from .core.train import train
-from .errors import E2EError, FilterFileError, ImageError, InputError, ProgramError
-from . import tasks  # noqa: F401  (registers the envmap and font task families of the task() loss)
-from .halftoning import dither_mask, halftone
-from .stippling import adaptive_sample, stipple
+import importlib
+
+from .errors import E2EError, FilterFileError, ImageError, InputError, OutputError, ProgramError
 
 __version__ = "0.1.0"
-__all__ = ["sample", "load_filter", "known_filters", "train", "parse", "Filter", "analysis", "halftone", "dither_mask",
-           "adaptive_sample", "stipple", "place", "Placement",
-           "E2EError", "InputError", "ProgramError", "FilterFileError", "ImageError"]
+
+_LAZY = {  # public name -> module that defines it
+    "sample": ".core.sampling", "load_filter": ".core.files", "known_filters": ".core.files",
+    "Filter": ".core.filter", "parse": ".core.program", "train": ".core.train",
+    "halftone": ".halftoning", "dither_mask": ".halftoning",
+    "adaptive_sample": ".stippling", "stipple": ".stippling",
+    "place": ".placement", "Placement": ".placement",
+}
+__all__ = sorted(_LAZY) + ["analysis", "E2EError", "InputError", "ProgramError", "FilterFileError", "ImageError",
+                           "OutputError"]
 
 
-def __getattr__(name):  # analysis pulls in matplotlib, placement trimesh, only when asked for
-    import importlib
-
+def __getattr__(name):
     if name == "analysis":
         return importlib.import_module(".analysis", __name__)
-    if name in ("place", "Placement"):
-        return getattr(importlib.import_module(".placement", __name__), name)
-    raise AttributeError(name)
+    if name not in _LAZY:
+        raise AttributeError(f"module 'e2e_apps' has no attribute {name!r}")
+    if name in ("train", "parse"):
+        importlib.import_module(".tasks", __name__)  # registers the envmap and font task families
+    value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

@@ -30,7 +30,7 @@ import torch
 from scipy.spatial import cKDTree
 
 from .core import losses
-from .core.files import atomic_write
+from .io.outputs import atomic_write
 from .errors import InputError, check_count
 
 #: Bytes the periodogram may use at once; realisations are processed in chunks that fit it.

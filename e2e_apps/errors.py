@@ -30,6 +30,11 @@ class ImageError(E2EError, OSError):
     """An image that cannot be read or written."""
 
 
+class OutputError(E2EError, OSError):
+    """An output that may not or cannot be written: it exists (no ``--force``), it is an input, its
+    folder is not writable."""
+
+
 def check_count(name, value, minimum=1, example=1024):
     """Return ``value`` as int, or raise InputError unless it is an integer >= ``minimum``."""
     try:

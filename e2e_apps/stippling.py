@@ -255,18 +255,22 @@ def stipple(image, n=20000, gamma=1.0, seed=0, importance=None, invert=False, do
         A separate non-negative importance map for the density (same height and width as the
         image; the radii still follow the image's tone).
     invert : bool
-        White dots on black: the density follows brightness instead of darkness (and the
-        importance map, if given, is used as ``max(importance) - importance``).
+        White dots on black: the density and the tone follow brightness instead of darkness. An
+        importance map is used as given (bright = many dots) either way.
     dot_size : "tone" or float
-        ``"tone"``: tone-matched radii (see :func:`tone_radii`); a number: every dot has this
-        diameter in pixels.
+        ``"tone"``: tone-matched radii (see :func:`tone_radii`); a number in ``(0, max(H, W)]``:
+        every dot has this diameter in pixels.
     filter, device, quiet
         As in :func:`adaptive_sample`.
 
     Returns
     -------
-    points : ndarray float64 ``(n, 2)``, pixel coordinates ``(x, y)`` (x = column, y = row).
-    radii : ndarray float64 ``(n,)``, dot radii in pixels.
+    points : ndarray float64 ``(m, 2)``, pixel coordinates ``(x, y)`` (x = column, y = row).
+    radii : ndarray float64 ``(m,)``, dot radii in pixels, all ``> 0``.
+
+    ``m = n``, except with an importance map and tone-matched dots: a dot that the map puts where
+    the image wants no ink (paper white) would have radius 0, and is dropped (a pen plotter would
+    still draw it).
 
     Examples
     --------
@@ -278,6 +282,14 @@ def stipple(image, n=20000, gamma=1.0, seed=0, importance=None, invert=False, do
     ((800, 2), (800,), True)
     """
     tone = darkness(image, invert)
+    if not (isinstance(dot_size, str) and dot_size == "tone"):
+        try:
+            size = float(dot_size)
+        except (TypeError, ValueError):
+            size = float("nan")
+        if not (np.isfinite(size) and 0 < size <= max(tone.shape)):
+            raise InputError(f"dot_size must be 'tone' or a diameter in pixels in (0, {max(tone.shape)}] (the "
+                             f"image's longer side), got {dot_size!r} (e.g. dot_size=2.0)")
     if not (isinstance(gamma, (int, float, np.floating, np.integer)) and np.isfinite(gamma) and gamma > 0):
         raise InputError(f"gamma must be a finite number > 0, got {gamma!r} (e.g. gamma=1.0)")
     if importance is None:
@@ -287,27 +299,18 @@ def stipple(image, n=20000, gamma=1.0, seed=0, importance=None, invert=False, do
         if source.shape != tone.shape:
             raise InputError(f"importance map must match the image's height and width {tone.shape}, "
                              f"got {source.shape}")
-        if invert:
-            source = source.max() - source
     if not source.max() > 0:
         what = "importance map" if importance is not None else "image"
-        hint = ("it is zero everywhere" + (" once inverted" if invert else "")) if importance is not None else \
+        hint = "it is zero everywhere" if importance is not None else \
             ("it is black everywhere" if invert else "it is white everywhere (try invert=True / --invert)")
         raise InputError(f"nothing to stipple: the {what} gives zero density, {hint}")
     rho = source ** float(gamma)
     pts = adaptive_sample(rho, n, seed=seed, filter=filter, device=device, quiet=quiet)
     if isinstance(dot_size, str) and dot_size == "tone":
         radii = tone_radii(pts, tone, rho)
-    else:
-        try:
-            size = float(dot_size)
-        except (TypeError, ValueError):
-            size = float("nan")
-        if not (np.isfinite(size) and size > 0):
-            raise InputError(f"dot_size must be 'tone' or a diameter > 0 in pixels, got {dot_size!r} "
-                             f"(e.g. dot_size=2.0)")
-        radii = np.full(len(pts), size / 2)
-    return pts, radii
+        keep = radii > 0
+        return pts[keep], radii[keep]
+    return pts, np.full(len(pts), size / 2)
 
 
 def render_dots(points, radii, shape, scale=1.0, invert=False):

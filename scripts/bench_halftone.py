@@ -26,7 +26,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
-from e2e_apps.core.files import atomic_write  # noqa: E402
+from e2e_apps.io.outputs import atomic_write  # noqa: E402
 from e2e_apps.halftoning import floyd_steinberg, halftone, load_mask  # noqa: E402
 from e2e_apps.halftoning.metrics import (LEVELS, benchmark_images, blurred_psnr_ssim, mask_metrics,  # noqa: E402
                                        radial_power, ramp_drift, slice_periodogram)

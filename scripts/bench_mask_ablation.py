@@ -32,7 +32,7 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 from bench_halftone import IMAGES, table  # noqa: E402
-from e2e_apps.core.files import atomic_write  # noqa: E402
+from e2e_apps.io.outputs import atomic_write  # noqa: E402
 from e2e_apps.core.grid import refine  # noqa: E402
 from e2e_apps.halftoning import halftone  # noqa: E402
 from e2e_apps.halftoning.learned import make_learned, mask_settings, shipped_filter, start_values  # noqa: E402

@@ -40,7 +40,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from e2e_apps import analysis  # noqa: E402
-from e2e_apps.core.files import atomic_write  # noqa: E402
+from e2e_apps.io.outputs import atomic_write  # noqa: E402
 from e2e_apps.placement import available_noises, gltf, place  # noqa: E402
 from e2e_apps.placement.points import torus_points  # noqa: E402
 

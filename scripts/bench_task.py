@@ -45,7 +45,8 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 import e2e_apps  # noqa: E402
-from e2e_apps.core.files import atomic_write, register_filter  # noqa: E402
+from e2e_apps.core.files import register_filter  # noqa: E402
+from e2e_apps.io.outputs import atomic_write  # noqa: E402
 from e2e_apps.core.points import initial_points  # noqa: E402
 from e2e_apps.tasks.envmap import EnvmapFamily, procedural_sky  # noqa: E402
 from e2e_apps.tasks.font import HELD_OUT_CHARS, GlyphFamily  # noqa: E402

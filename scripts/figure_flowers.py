@@ -21,7 +21,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from e2e_apps import analysis  # noqa: E402
-from e2e_apps.core.files import atomic_write  # noqa: E402
+from e2e_apps.io.outputs import atomic_write  # noqa: E402
 from e2e_apps.io.images import linear_to_srgb  # noqa: E402
 from e2e_apps.placement import ObjectType, assets, available_noises, place  # noqa: E402
 

@@ -52,7 +52,7 @@ def test_sample_cli_writes_each_format(tmp_path):
 
 
 @pytest.mark.parametrize("argv, needle", [
-    (["-n", "0"], "n must be"),
+    (["-n", "0"], "-n: expected an integer >= 1"),
     (["--filter", "purple-d9"], "known filters"),
     (["--device", "tpu"], "--device"),
 ])

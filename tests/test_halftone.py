@@ -7,7 +7,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from e2e_apps.errors import ImageError, InputError
+from e2e_apps.errors import ImageError, InputError, OutputError
 from e2e_apps.halftoning import (bayer, bayer_matrix, dither_mask, export_mask, floyd_steinberg, halftone,
                                imagemagick_thresholds, load_mask, load_mask_file, rank_normalise, void_and_cluster,
                                white_noise)
@@ -396,9 +396,9 @@ def test_export_round_trips(tmp_path, ext):
     if ext == ".png":
         img, info = read_image(path, linear=False)
         assert info.format == "uint16" and info.channels == ("Y",)
-    with pytest.raises(ImageError):
+    with pytest.raises(OutputError):
         export_mask(m, path, overwrite=False)
-    with pytest.raises(ImageError):
+    with pytest.raises(OutputError):
         export_mask(m, tmp_path / f"other{ext}", protect=[tmp_path / f"other{ext}"])
     with pytest.raises(InputError):
         export_mask(m, tmp_path / "mask.gif")

@@ -186,8 +186,13 @@ def test_bad_options(grey, tmp_path, capsys, argv, needle):
 
 def test_unwritable_or_missing_output_folder(grey, tmp_path, capsys):
     before = listing(tmp_path)
-    rc, _, err = run(main, [grey, *VAC, "-o", tmp_path / "no" / "such" / "out.png"], capsys)
-    assert_clean_failure(rc, err, tmp_path, before)
+    (tmp_path / "cut.png").write_bytes(grey.read_bytes()[:100])
+    rc, _, err = run(main, [grey, tmp_path / "cut.png", *VAC, "-o", tmp_path / "no" / "such"], capsys)
+    assert_clean_failure(rc, err, tmp_path, sorted(before + ["cut.png"]))  # the folders made for it are gone
+    (tmp_path / "cut.png").unlink()
+    assert run(main, [grey, *VAC, "-q", "-o", tmp_path / "no" / "such" / "out.png"], capsys)[0] == 0
+    assert (tmp_path / "no" / "such" / "out.png").is_file()  # missing folders are made
+    before = listing(tmp_path)
     rc, _, err = run(main, [grey, *VAC, "-o", grey / "out.png"], capsys)  # parent is a file
     assert_clean_failure(rc, err, tmp_path, before)
     if os.path.isdir("/sys"):
@@ -233,7 +238,7 @@ def test_mask_command_methods_and_errors(tmp_path, capsys, monkeypatch):
                          ([0, "-o", tmp_path / "m.png", "--method", "white"], "WIDTH"),
                          ([16, "-o", tmp_path / "m.png", "--method", "pink"], "--method"),
                          ([16, "-o", tmp_path / "m.png", "--method", "white", "--sigma", 2], "--sigma"),
-                         ([16, "-o", tmp_path / "nowhere" / "m.png", "--method", "white"], "does not exist")):
+                         ([16, "-o", tmp_path / "bayer.npy" / "m.png", "--method", "white"], "is a file")):
         rc, _, err = run(mask_main, argv, capsys)
         assert_clean_failure(rc, err, tmp_path, before)
         assert needle in err and err.startswith("e2e-mask:")

@@ -8,7 +8,7 @@ import zlib
 import numpy as np
 import pytest
 
-from e2e_apps.errors import E2EError, ImageError, InputError
+from e2e_apps.errors import E2EError, ImageError, InputError, OutputError
 from e2e_apps.io import images
 from e2e_apps.io.images import (BatchWriter, linear_to_srgb, read_header, read_image, same_file, srgb_to_linear,
                                 write_image)
@@ -294,23 +294,20 @@ def test_write_refuses_protected_existing_and_bad_targets(tmp_path):
     src = tmp_path / "in.png"
     write_image(src, np.zeros((4, 4)))
     before = src.read_bytes()
-    with pytest.raises(ImageError) as exc:
+    with pytest.raises(OutputError) as exc:
         write_image(src, np.ones((4, 4)), protect=[src])
-    assert "refusing to overwrite an input" in one_line(exc)
+    assert "is also an input" in one_line(exc)
     link = tmp_path / "link.png"
     os.symlink(src, link)
-    with pytest.raises(ImageError):
+    with pytest.raises(OutputError):
         write_image(link, np.ones((4, 4)), protect=[src])
     assert src.read_bytes() == before
-    with pytest.raises(ImageError) as exc:
+    with pytest.raises(OutputError) as exc:
         write_image(src, np.ones((4, 4)), overwrite=False)
     assert "--force" in one_line(exc)
-    with pytest.raises(ImageError):
+    with pytest.raises(OutputError):
         write_image(tmp_path / "x.bmp", np.ones((4, 4)))
-    with pytest.raises(ImageError) as exc:
-        write_image(tmp_path / "nowhere" / "x.png", np.ones((4, 4)))
-    assert "does not exist" in one_line(exc)
-    with pytest.raises(ImageError):
+    with pytest.raises(OutputError):
         write_image(src / "x.png", np.ones((4, 4)))  # parent is a file
     with pytest.raises(ImageError):
         write_image(tmp_path / "a.jpg", np.ones((4, 4, 4)))  # JPEG has no alpha
@@ -328,7 +325,7 @@ def test_write_refuses_protected_existing_and_bad_targets(tmp_path):
 @pytest.mark.skipif(not os.path.isdir("/sys") or os.access("/sys", os.W_OK) and os.getuid() != 0,
                     reason="needs an unwritable folder")
 def test_unwritable_folder(tmp_path):
-    with pytest.raises(ImageError) as exc:
+    with pytest.raises(OutputError) as exc:
         write_image("/sys/e2e_test_output.png", np.zeros((4, 4)))
     assert "/sys" in one_line(exc)
 
@@ -357,7 +354,7 @@ def test_batch_writer_is_all_or_nothing(tmp_path):
     assert list(tmp_path.iterdir()) == []
     with BatchWriter() as bw:
         bw.add(tmp_path / "a.png", np.zeros((4, 4)))
-        with pytest.raises(ImageError):
+        with pytest.raises(OutputError):
             bw.add(tmp_path / "a.png", np.zeros((4, 4)))  # same target twice
     assert [p.name for p in tmp_path.iterdir()] == ["a.png"]
 

@@ -123,7 +123,7 @@ def test_importance_and_invert():
     pts, _ = stipple(img, n=200, importance=importance, seed=0)
     assert pts[:, 0].max() < 16 + 2
     pts, _ = stipple(img, n=200, importance=importance, invert=True, seed=0)
-    assert pts[:, 0].min() > 16 - 2
+    assert pts[:, 0].max() < 16 + 2  # the map is used as given, also for white dots on black
     half = np.ones((48, 64))
     half[:, 32:] = 0.0  # white left, black right
     pts, _ = stipple(half, n=300, invert=True, seed=0)

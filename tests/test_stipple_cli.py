@@ -152,11 +152,9 @@ def test_bad_options(grey, tmp_path, capsys, argv, needle):
     assert needle in err
 
 
-def test_missing_output_folder(grey, tmp_path, capsys):
-    before = listing(tmp_path)
-    rc, _, err = run(main, [grey, *N, "-o", tmp_path / "no" / "such" / "out.svg"], capsys)
-    assert_clean_failure(rc, err, tmp_path, before)
-    assert "does not exist" in err
+def test_missing_output_folder_is_made(grey, tmp_path, capsys):
+    assert run(main, [grey, *N, "-q", "-o", tmp_path / "no" / "such" / "out.svg"], capsys)[0] == 0
+    assert (tmp_path / "no" / "such" / "out.svg").is_file()
 
 
 def test_process_level_errors_are_one_line(tmp_path, grey):

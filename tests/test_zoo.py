@@ -13,8 +13,9 @@ from e2e_apps.core.points import initial_points
 from e2e_apps.core.program import prefixes, projections
 from e2e_apps.errors import InputError
 
-SPECTRA = losses.targets_dir() / "spectra"
-needs_targets = pytest.mark.skipif(not SPECTRA.is_dir(), reason="reference targets (../shared/targets) not present")
+SPECTRA = losses.spectra_dir()  # shipped in the package: these tests always run
+POINTSETS = losses.targets_dir() / "pointsets"  # ../shared/targets only: not in a user's clone
+needs_pointsets = pytest.mark.skipif(not POINTSETS.is_dir(), reason="reference point sets (../shared/targets) not present")
 ZOO = {"pink-d2": 2, "green-d2": 2, "red-d2": 2, "violet-d2": 2, "blue-proj-d3": 3, "blue-proj-d4": 4,
        "blue-proj-d5": 5, "blue-prog-d2": 2, "pcf-bnot-d2": 2}
 
@@ -47,7 +48,6 @@ def test_colour_shapes():
     assert np.all(violet <= 1) and np.allclose(violet[nu < 1], nu[nu < 1] ** 2)
 
 
-@needs_targets
 @pytest.mark.parametrize("colour", ["pink", "green"])
 def test_colour_constants_are_the_l1_fit_to_the_reference_table(colour):
     table = np.loadtxt(SPECTRA / f"{colour}-powspec-radialmean-d2-n1024.txt")[1:48]
@@ -59,7 +59,6 @@ def test_colour_constants_are_the_l1_fit_to_the_reference_table(colour):
     assert l1(start) < 0.25 * np.abs(1.0 - P).sum()  # and far closer to the table than white noise
 
 
-@needs_targets
 def test_reference_tables_resolve_by_name():
     t = losses.resolve_target("pink-ref", 2, 1024)
     table = np.loadtxt(SPECTRA / "pink-powspec-radialmean-d2-n1024.txt")
@@ -143,7 +142,7 @@ def test_pcf_filter_has_a_hard_core_and_a_first_ring():
     assert g[r < 0.4].max() < 0.1 and 0.9 < r[np.argmax(g)] < 1.3 and g.max() > 1.2
 
 
-@needs_targets
+@needs_pointsets
 def test_pcf_filter_matches_the_bnot_pcf():
     target = losses.resolve_pcf_target("bnot", 2)
     error = lambda x: np.sqrt(np.mean((analysis.pcf(x)[1] - target) ** 2))

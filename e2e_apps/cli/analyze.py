@@ -3,17 +3,12 @@
 Reads one or more point files (``.npy``, ``.txt``, ``.csv``); several files are realisations of one
 pattern and must have equal shapes. Writes the plot sheet (pattern, 2D spectrum, radial mean with
 anisotropy, PCF) and prints the metrics of :func:`e2e_apps.analysis.report` as JSON on stdout
-(unless ``-q``); ``--json`` also writes them to a file. Outputs are written atomically and may not
-be one of the inputs.
+(unless ``-q``); ``--json`` also writes them to a file. Outputs are written atomically, together or
+not at all; an existing one is replaced only with ``--force``, and an input never is.
 """
-import json
 import sys
-from pathlib import Path
 
-import numpy as np
-
-from ..errors import InputError
-from .common import entry, parser
+from .common import add_common, entry, parser
 
 
 def build_parser():
@@ -23,33 +18,27 @@ def build_parser():
     p.add_argument("-o", "--output", required=True, help="plot sheet (.png)")
     p.add_argument("--json", default=None, metavar="FILE", help="also write the metrics to this JSON file")
     p.add_argument("--title", default=None, help="title of the plot sheet")
-    p.add_argument("--seed", type=int, default=0, help="seed of the random integrands (same seed, same output)")
-    p.add_argument("-q", "--quiet", action="store_true", help="print nothing")
-    p.add_argument("--traceback", action="store_true", help="show tracebacks instead of one-line errors")
+    add_common(p, n=None, filter_default=None, output=False, device=False)
     return p
-
-
-def _same_file(a, b):
-    a, b = Path(a), Path(b)
-    try:
-        return a.resolve() == b.resolve() or (b.exists() and a.exists() and a.samefile(b))
-    except OSError:
-        return False
 
 
 @entry
 def main(argv):
     args = build_parser().parse_args(argv)
+    from ..errors import InputError
+    from ..io.outputs import Batch, check_output, same_file
+
+    outputs = [(args.output, "-o", ".png")] + ([(args.json, "--json", ".json")] if args.json else [])
+    for path, flag, ext in outputs:
+        check_output(path, protect=args.points, force=args.force, extensions=(ext,), flag=flag)
+    if args.json and same_file(args.json, args.output):
+        raise InputError("-o and --json name the same file; choose two paths")
+
+    import numpy as np
+
     from .. import analysis
     from ..io.points import read_points
 
-    if Path(args.output).suffix.lower() != ".png":
-        raise InputError(f"-o must name a .png file, got {args.output!r} (e.g. -o report.png)")
-    if args.json is not None and Path(args.json).suffix.lower() != ".json":
-        raise InputError(f"--json must name a .json file, got {args.json!r} (e.g. --json metrics.json)")
-    for out in filter(None, (args.output, args.json)):
-        if any(_same_file(out, src) for src in args.points):
-            raise InputError(f"output {out!r} is one of the inputs; choose another path")
     sets = [read_points(p) for p in args.points]
     shapes = {s.shape for s in sets}
     if len(shapes) != 1:
@@ -58,10 +47,13 @@ def main(argv):
     points = np.stack(sets)
     metrics = analysis.report(points, seed=args.seed)
     metrics["files"] = [str(p) for p in args.points]
-    analysis.plot_sheet(points, args.output, title=args.title, seed=args.seed)
-    if args.json:
-        analysis.write_json(metrics, args.json)
+    with Batch() as batch:
+        analysis.plot_sheet(points, batch.reserve(args.output, force=args.force), title=args.title, seed=args.seed)
+        if args.json:
+            analysis.write_json(metrics, batch.reserve(args.json, force=args.force))
     if not args.quiet:
+        import json
+
         from ..core.losses import default_fmax
 
         full = default_fmax(points.shape[1], points.shape[2])

@@ -1,10 +1,33 @@
-"""What every CLI shares: the flag vocabulary and turning errors into one line and exit code 2."""
+"""What every CLI shares: the flag vocabulary, the guards that run before any work, and turning
+errors into one line on stderr and exit code 2.
+
+Shared flags (every command that has the concept uses these names and types):
+
+=================  =========  ====================================================================
+flag               type       meaning
+=================  =========  ====================================================================
+``-n``             int >= 1   number of points, dots or instances
+``--max-points``   int >= 1   refuse a larger ``-n`` (memory guard); the default suits this machine
+``--seed``         int >= 0   random seed: same seed, same output
+``--filter``       str        shipped filter id or ``.npz`` file
+``--device``       str        torch device, ``cpu`` or ``cuda[:k]``
+``-o/--output``    path       the output; an existing file is replaced only with ``--force``
+``--force``        flag       replace existing outputs (never an input)
+``-q/--quiet``     flag       no progress bars or messages
+``--traceback``    flag       show Python tracebacks instead of one-line errors (for bug reports)
+=================  =========  ====================================================================
+
+Every command imports its heavy modules (torch, numba, OpenImageIO, matplotlib, trimesh) inside
+its ``main``, so ``--help`` is fast and Ctrl-C during start-up prints one line.
+"""
 import argparse
 import functools
 import os
 import sys
 
-from ..errors import E2EError
+from ..errors import E2EError, InputError
+
+DEFAULT_MAX_POINTS = 10_000_000
 
 
 class Parser(argparse.ArgumentParser):
@@ -23,55 +46,73 @@ class Formatter(argparse.ArgumentDefaultsHelpFormatter):
         return super()._get_help_string(action)
 
 
-def number(kind, expected):
-    """An argparse ``type``: ``kind(text)``, or a usage error "expected EXPECTED, got 'text'"."""
+def number(kind, expected, minimum=None, maximum=None):
+    """An argparse ``type``: ``kind(text)`` within ``[minimum, maximum]`` (finite), or a usage error
+    "expected EXPECTED, got 'text'"."""
 
     def convert(text):
         try:
-            return kind(text)
-        except ValueError:
+            value = kind(float(text)) if kind is int and "e" in text.lower() and float(text).is_integer() else kind(text)
+        except (ValueError, OverflowError):
             raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}") from None
+        if value != value or value in (float("inf"), float("-inf")) or \
+                (minimum is not None and value < minimum) or (maximum is not None and value > maximum):
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
+        return value
 
     return convert
+
+
+count = number(int, "an integer >= 1", minimum=1)
+seed = number(int, "an integer >= 0", minimum=0)
 
 
 def parser(prog, description):
     return Parser(prog=prog, description=description, formatter_class=Formatter)
 
 
-def add_common(p, n=True, filter_default="blue-d2", output=True):
-    """The shared flags: ``-n``, ``--seed``, ``--filter``, ``--device``, ``-o``, ``-q``."""
-    if n:
-        p.add_argument("-n", type=int, default=4096, help="number of points")
-    p.add_argument("--seed", type=int, default=0, help="random seed (same seed, same output)")
+def add_common(p, n=4096, filter_default="blue-d2", output=True, max_points=DEFAULT_MAX_POINTS, device=True):
+    """The shared flags (module docstring). ``n=None``: no ``-n``/``--max-points``; ``output``:
+    add a required ``-o``; ``filter_default=None``: no ``--filter``; ``device=False``: no ``--device``."""
+    if n is not None:
+        p.add_argument("-n", type=count, default=n, help="number of points")
+        p.add_argument("--max-points", type=count, default=max_points, metavar="N",
+                       help="refuse a larger -n (memory guard)")
+    p.add_argument("--seed", type=seed, default=0, help="random seed (same seed, same output)")
     if filter_default is not None:
         p.add_argument("--filter", default=filter_default, help="shipped filter id or .npz file")
-    p.add_argument("--device", default="cpu", help="torch device: cpu or cuda")
+    if device:
+        p.add_argument("--device", default="cpu", help="torch device: cpu or cuda[:k]")
     if output:
         p.add_argument("-o", "--output", required=True, help="output file")
+    p.add_argument("--force", action="store_true", help="replace existing output files (never an input)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bars or messages")
-    p.add_argument("--traceback", action="store_true", help=argparse.SUPPRESS)
+    p.add_argument("--traceback", action="store_true", help="show tracebacks instead of one-line errors")
     return p
 
 
 def entry(fn):
-    """Decorate ``main(argv)``: E2EErrors (and OS errors) become one line on stderr and exit 2.
-    ``E2E_TRACEBACK=1`` or ``--traceback`` shows the traceback instead."""
+    """Decorate ``main(argv)``: E2EErrors and OS errors become one line on stderr and exit 2, Ctrl-C
+    one line and exit 130. ``E2E_TRACEBACK=1`` or ``--traceback`` shows the traceback instead."""
 
     @functools.wraps(fn)
     def main(argv=None):
         argv = sys.argv[1:] if argv is None else list(argv)
         debug = "--traceback" in argv or os.environ.get("E2E_TRACEBACK") == "1"
+        prog = "e2e-" + getattr(fn, "__module__", "e2e").rsplit(".", 1)[-1]
         try:
             fn(argv)
-        except (E2EError, OSError) as exc:
+        except (E2EError, OSError, MemoryError) as exc:
             if debug:
                 raise
-            prog = getattr(fn, "__module__", "e2e").rsplit(".", 1)[-1]
-            print(f"e2e-{prog}: error: {exc}", file=sys.stderr)
+            if isinstance(exc, MemoryError):
+                exc = "out of memory; lower the size of the job (-n, --max-points, image size)"
+            print(f"{prog}: error: {exc}", file=sys.stderr)
             raise SystemExit(2) from None
         except KeyboardInterrupt:
-            print("interrupted", file=sys.stderr)
+            if debug:
+                raise
+            print(f"{prog}: interrupted; no output was written", file=sys.stderr)
             raise SystemExit(130) from None
         return 0
 
@@ -80,13 +121,11 @@ def entry(fn):
 
 def device(name):
     """Validate a torch device string (``cpu``, ``cuda``, ``cuda:1``); torch is imported only for CUDA."""
-    from ..errors import InputError
-
     if name == "cpu":
         return name
-    import torch
+    if name.startswith("cuda") and (name == "cuda" or (name[4:5] == ":" and name[5:].isdigit())):
+        import torch
 
-    if name.startswith("cuda"):
         if not torch.cuda.is_available():
             raise InputError(f"--device {name}: CUDA is not available on this machine; use --device cpu")
         return name
@@ -94,13 +133,22 @@ def device(name):
 
 
 def check_shared(args):
-    """Validate the shared flags present on ``args``: ``--seed`` and ``--max-pixels`` (>= 0) and
-    ``--device``."""
-    from ..errors import InputError
-
+    """Validate the shared flags present on ``args`` that argparse cannot: ``--device``,
+    ``--max-pixels`` (>= 0) and ``-n`` against ``--max-points`` and this machine's memory."""
     if getattr(args, "max_pixels", 0) < 0:
         raise InputError(f"--max-pixels must be >= 0 (0 = no limit), got {args.max_pixels}")
-    if getattr(args, "seed", 0) < 0:
-        raise InputError(f"--seed must be >= 0, got {args.seed}")
     if hasattr(args, "device"):
         device(args.device)
+    if hasattr(args, "max_points"):
+        check_points(args.n, args.max_points)
+
+
+def check_points(n, max_points, bytes_per_point=None, what="points"):
+    """Refuse ``n`` above ``max_points`` (``--max-points``) or above what this machine's memory
+    holds at ``bytes_per_point`` (default :data:`e2e_apps.core.memory.BYTES_PER_POINT`)."""
+    from ..core.memory import check_memory
+
+    if n > max_points:
+        raise InputError(f"-n {n}: more {what} than the limit of {max_points} (--max-points); "
+                         f"raise --max-points for a larger run")
+    check_memory(n, bytes_per_point, what=f"-n {n}")

@@ -30,19 +30,16 @@ import os
 import sys
 import time
 
-import numpy as np
-
 from ..errors import InputError
-from ..halftoning.dither import floyd_steinberg, halftone
-from ..halftoning.export import EXPORT_EXTENSIONS, export_mask
-from ..halftoning.masks import DEFAULT_MASK, DEFAULT_MASK_SIZE, load_mask, mask_names, parse_size, void_and_cluster
-from ..io.images import (DEFAULT_MAX_PIXELS, READ_EXTENSIONS, WRITE_FORMATS, BatchWriter, check_output_path,
-                         linear_to_srgb, read_header, read_image, srgb_to_linear, to_linear)
+from ..io.images import DEFAULT_MAX_PIXELS, READ_EXTENSIONS, WRITE_FORMATS
 from .common import add_common, check_shared, entry, number, parser
 
 SUFFIX = "_halftone"
 METHODS = ("ordered", "floyd-steinberg")
-
+# the names of e2e_apps.halftoning (repeated so that --help loads no numba; a test keeps them equal)
+MASK_NAMES = ("learned", "void-and-cluster", "bayer", "white")
+DEFAULT_MASK, DEFAULT_MASK_SIZE = "void-and-cluster", 128
+EXPORT_EXTENSIONS = (".png", ".tif", ".tiff", ".exr", ".npy", ".xml")
 
 _int = number(int, "an integer")
 
@@ -55,7 +52,7 @@ def _build_halftone_parser():
                    help="output file (one input) or folder; default IN_halftone.png beside each input")
     p.add_argument("--levels", type=_int, default=2, metavar="K", help="output levels per channel")
     p.add_argument("--mask", default=None, metavar="NAME|FILE",
-                   help=f"dither mask: {'|'.join(mask_names())}|bayerN|a mask file (.png/.exr/.npy); "
+                   help=f"dither mask: {'|'.join(MASK_NAMES)}|bayerN|a mask file (.png/.exr/.npy); "
                         f"default {DEFAULT_MASK}")
     p.add_argument("--method", choices=METHODS, default="ordered", help="ordered dithering or error diffusion")
     p.add_argument("--linear", action=argparse.BooleanOptionalAction, default=True,
@@ -66,8 +63,7 @@ def _build_halftone_parser():
                    help="also write the mask used: .png (16-bit), .tif, .exr, .npy or .xml (ImageMagick)")
     p.add_argument("--max-pixels", type=_int, default=DEFAULT_MAX_PIXELS, metavar="N",
                    help="refuse larger images (decompression-bomb guard); 0 = no limit")
-    p.add_argument("--force", action="store_true", help="replace existing output files (never an input)")
-    add_common(p, n=False, filter_default=None, output=False)
+    add_common(p, n=None, filter_default=None, output=False, device=False)
     return p
 
 
@@ -101,20 +97,23 @@ def _outputs(inputs, output, folder_given):
         return os.path.splitext(os.path.basename(src))[0] + SUFFIX + ".png"
 
     if output is None:
-        return [os.path.join(os.path.dirname(src), name(src)) for src in inputs], None
+        return [os.path.join(os.path.dirname(src), name(src)) for src in inputs]
     as_dir = os.path.isdir(output) or output.endswith(("/", os.sep)) or len(inputs) > 1 or folder_given
     if not as_dir:
-        return [output], None
+        return [output]
     folder = output.rstrip("/" + os.sep) or output
     if os.path.exists(folder) and not os.path.isdir(folder):
         raise InputError(f"-o {output}: several inputs need an output folder, but this is a file")
-    parent = os.path.dirname(os.path.abspath(folder))
-    if not os.path.isdir(folder) and not os.path.isdir(parent):
-        raise InputError(f"-o {output}: neither the folder nor its parent {parent} exists")
-    return [os.path.join(folder, name(src)) for src in inputs], (None if os.path.isdir(folder) else folder)
+    if not os.path.isdir(folder) and not output.endswith(("/", os.sep)) and \
+            os.path.splitext(folder)[1].lower() in WRITE_FORMATS:
+        raise InputError(f"-o {output}: {len(inputs)} inputs need an output folder, and this names a file; "
+                         f"give a folder (e.g. -o halftones/)")
+    return [os.path.join(folder, name(src)) for src in inputs]
 
 
 def _mask_for(args):
+    from ..halftoning.masks import load_mask
+
     name = args.mask or DEFAULT_MASK
     try:
         m = load_mask(name, size=args.size, seed=args.seed)
@@ -134,6 +133,11 @@ def _bits_for(out_path, levels, info):
 
 
 def _process(src, args, mask):
+    import numpy as np
+
+    from ..halftoning.dither import floyd_steinberg, halftone
+    from ..io.images import linear_to_srgb, read_image, to_linear
+
     img, info = read_image(src, linear=False, max_pixels=args.max_pixels)
     alpha = img[..., -1] if info.alpha is not None else None
     colour = img[..., :-1] if alpha is not None else img
@@ -162,6 +166,9 @@ def _halftone_cli(argv):
     say = (lambda *a: None) if args.quiet else (lambda msg: print(msg, file=sys.stdout))
     if args.levels < 2 or args.levels > 65536:
         raise InputError(f"--levels must be in 2..65536, got {args.levels} (e.g. --levels 2)")
+    from ..halftoning.masks import parse_size
+    from ..io.images import check_output_path, read_header
+
     if args.size is not None:
         parse_size(args.size, "--size", "--size 128")
     check_shared(args)
@@ -177,7 +184,7 @@ def _halftone_cli(argv):
     inputs, folder_given = _expand_inputs(args.inputs)
     if args.output is not None and not args.inputs:
         raise InputError("-o needs input images")
-    outputs, make_folder = _outputs(inputs, args.output, folder_given) if inputs else ([], None)
+    outputs = _outputs(inputs, args.output, folder_given) if inputs else []
     # cheap checks first: every header (bombs, non-images) and every output path
     for src in inputs:
         read_header(src, max_pixels=args.max_pixels)
@@ -195,20 +202,17 @@ def _halftone_cli(argv):
         seen[key] = src
         if os.path.splitext(dst)[1].lower() not in WRITE_FORMATS:
             raise InputError(f"-o {dst}: use one of {', '.join(sorted(WRITE_FORMATS))}")
-        if make_folder is None:
-            check_output_path(dst, protect=protect, overwrite=args.force)
+        if args.levels > 256 and os.path.splitext(dst)[1].lower() in (".jpg", ".jpeg"):
+            raise InputError(f"-o {dst}: JPEG holds 8 bits, too few for --levels {args.levels}; "
+                             f"write .png or .tif (16 bits) or .exr")
+        check_output_path(dst, protect=protect, overwrite=args.force)
     mask_name, mask, mask_time = None, None, 0.0
     if args.method == "ordered":
         t0 = time.perf_counter()
         mask_name, mask = _mask_for(args)
         mask_time = time.perf_counter() - t0
     report = []
-    try:
-        _write_all(args, inputs, outputs, protect, mask_name, mask, make_folder, report)
-    except BaseException:
-        if make_folder is not None and os.path.isdir(make_folder) and not os.listdir(make_folder):
-            os.rmdir(make_folder)
-        raise
+    _write_all(args, inputs, outputs, protect, mask_name, mask, report)
     for src, dst, info, notes, dt in report:
         what = "Floyd-Steinberg" if args.method == "floyd-steinberg" else \
             f"mask {mask_name} {mask.shape[1]}x{mask.shape[0]}"
@@ -220,12 +224,13 @@ def _halftone_cli(argv):
             f"(made in {mask_time:.2f}s)")
 
 
-def _write_all(args, inputs, outputs, protect, mask_name, mask, make_folder, report):
+def _write_all(args, inputs, outputs, protect, mask_name, mask, report):
     """Halftone every input into a temporary file; rename them all only when all succeeded."""
+    from ..halftoning.export import export_mask
+    from ..io.images import BatchWriter, srgb_to_linear
+
     with BatchWriter() as bw:
         for src, dst in zip(inputs, outputs):
-            if make_folder is not None and not os.path.isdir(make_folder):
-                os.mkdir(make_folder)
             t0 = time.perf_counter()
             codes, info, notes = _process(src, args, mask)
             bits = _bits_for(dst, args.levels, info)
@@ -267,23 +272,26 @@ def _build_mask_parser():
                    help="mask height (default: WIDTH)")
     p.add_argument("-o", "--output", required=True, help="mask.png|.tif|.exr|.npy|.xml")
     p.add_argument("--method", default=DEFAULT_MASK, metavar="METHOD",
-                   help=f"{'|'.join(mask_names())}|bayerN (N a power of two)")
+                   help=f"{'|'.join(MASK_NAMES)}|bayerN (N a power of two)")
     p.add_argument("--sigma", type=float, default=None, help="void-and-cluster Gaussian std (default 1.5)")
     p.add_argument("--name", default=None, help="ImageMagick map name for .xml (default e.g. vac64x64)")
-    p.add_argument("--force", action="store_true", help="replace an existing output file")
-    add_common(p, n=False, filter_default=None, output=False)
+    add_common(p, n=None, filter_default=None, output=False, device=False)
     return p
 
 
 def _mask_cli(argv):
     args = _build_mask_parser().parse_args(argv)
+    from ..halftoning.export import export_mask
+    from ..halftoning.masks import load_mask, parse_size
+    from ..io.images import check_output_path
+
     say = (lambda *a: None) if args.quiet else (lambda msg: print(msg, file=sys.stdout))
     hw = parse_size((args.height or args.width, args.width), "WIDTH HEIGHT", "e2e-mask 256 -o mask.png")
     check_shared(args)
     method = args.method.strip().lower()
     is_bayer = method.startswith("bayer") and (method == "bayer" or method[5:].isdigit())
-    if method not in mask_names() + ("vac",) and not is_bayer:
-        raise InputError(f"--method must be one of {', '.join(mask_names())} or bayerN, got {args.method!r}")
+    if method not in MASK_NAMES + ("vac",) and not is_bayer:
+        raise InputError(f"--method must be one of {', '.join(MASK_NAMES)} or bayerN, got {args.method!r}")
     if args.sigma is not None and method not in ("void-and-cluster", "vac"):
         raise InputError("--sigma applies to --method void-and-cluster only")
     if args.name is not None and not args.output.lower().endswith(".xml"):
@@ -308,6 +316,8 @@ def _mask_cli(argv):
 
 
 def _vac_with_progress(hw, seed, sigma, quiet):
+    from ..halftoning.masks import void_and_cluster
+
     if quiet or hw[0] * hw[1] < 128 * 128:
         return void_and_cluster(hw, seed=seed, sigma=sigma)
     from tqdm import tqdm

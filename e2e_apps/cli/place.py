@@ -20,11 +20,11 @@ import sys
 import time
 
 from ..errors import InputError
-from ..io.images import BatchWriter, WRITE_FORMATS, check_output_path
-from ..placement import place
-from ..placement.objects import parse_spec
-from ..placement.points import NOISES, check_noise, check_region
+from ..io.images import WRITE_FORMATS
 from .common import add_common, check_shared, entry, parser
+
+# e2e_apps.placement.points.NOISES, repeated so that --help loads no torch (a test keeps them equal)
+NOISES = ("white", "blue", "green", "pink", "red", "violet")
 
 OUTPUTS = (("output", (".glb",)), ("csv", (".csv",)), ("json", (".json",)), ("ply", (".ply",)),
            ("preview", tuple(WRITE_FORMATS)))
@@ -34,7 +34,6 @@ def _build_parser():
     p = parser("e2e-place", "Scatter objects (sprites, meshes) on coloured-noise points in a rectangle, a mask, "
                             "a density map or on a terrain mesh; export glTF, CSV, JSON, PLY and a preview.")
     p.add_argument("--noise", default="pink", metavar="COLOUR", help=f"noise colour: {'|'.join(NOISES)}")
-    p.add_argument("-n", type=int, default=500, help="number of instances")
     where = p.add_argument_group("where (default: the unit square)")
     where.add_argument("--region", type=float, nargs=2, metavar=("W", "H"), default=None,
                        help="rectangle [0,W]x[0,H] (default 1 1, or the image size in pixels with --mask/--density)")
@@ -60,12 +59,13 @@ def _build_parser():
     out.add_argument("--ply", default=None, help="transforms as a PLY point cloud")
     out.add_argument("--preview", default=None, metavar="PNG", help="top-down sprite composite")
     out.add_argument("--preview-size", type=int, default=1024, metavar="PX", help="preview's longer side")
-    out.add_argument("--force", action="store_true", help="replace existing output files")
-    add_common(p, n=False, filter_default=None, output=False)
+    add_common(p, n=500, filter_default=None, output=False, max_points=1_000_000)
     return p
 
 
 def _check_outputs(args, inputs):
+    from ..io.images import check_output_path
+
     paths = [(flag, getattr(args, flag), exts) for flag, exts in OUTPUTS if getattr(args, flag) is not None]
     if not paths:
         raise InputError("no output: give -o scene.glb and/or --csv, --json, --ply, --preview")
@@ -79,6 +79,8 @@ def _check_outputs(args, inputs):
 
 def _place_cli(argv):
     args = _build_parser().parse_args(argv)
+    from ..placement.objects import parse_spec
+
     say = (lambda *a: None) if args.quiet else (lambda msg: print(msg, file=sys.stdout))
     check_shared(args)
     if args.mesh is not None and (args.region is not None or args.periodic):
@@ -88,11 +90,16 @@ def _place_cli(argv):
     inputs = [p for p in (args.mask, args.density, args.mesh) if p is not None]
     inputs += [name for name, _ in map(parse_spec, args.objects) if os.path.exists(name)]
     outputs = _check_outputs(args, inputs)
+    from ..placement.points import check_noise, check_region
+
     check_noise(args.noise)
     if args.region is not None:
         check_region(args.region)
     t0 = time.perf_counter()
     from tqdm import tqdm
+
+    from ..io.images import BatchWriter
+    from ..placement import place
 
     with tqdm(total=1 + len(outputs), desc="e2e-place", unit="step", file=sys.stderr, leave=False,
               disable=True if args.quiet else None) as bar:
@@ -109,7 +116,7 @@ def _place_cli(argv):
                 else:
                     data = {"output": lambda: scene.to_gltf(gpu_instancing=args.gpu_instancing),
                             "csv": scene.to_csv, "json": scene.to_json, "ply": scene.to_ply}[flag]()
-                    tmp = bw.reserve(path)
+                    tmp = bw.reserve(path, force=args.force)
                     with open(tmp, "wb") as fh:
                         fh.write(data.encode() if isinstance(data, str) else data)
                 bar.update()

@@ -18,8 +18,9 @@ e2e-stipple IN [-o OUT] [-n N] [--gamma G] [--importance MAP] [--invert] [--dot-
   follow the darkness ``1 - L`` of the linear luminance (alpha = paper). Raster outputs are written
   in sRGB. ``--no-linear`` takes the stored values as linear and writes render values as they are.
 - ``--importance MAP``: the density follows the map's luminance (stored values, bright = many dots)
-  instead of the image's darkness; the dot sizes still follow the image. ``--invert``: white dots
-  on black; the density follows brightness (or ``max - MAP``).
+  instead of the image's darkness; the dot sizes still follow the image, and dots that land where
+  the image is paper white (zero size) are dropped. ``--invert``: white dots on black; the density
+  and dot sizes follow brightness (an importance map is used as given).
 - An input is never overwritten; an existing output only with ``--force``. All outputs are
   written to temporary files and renamed into place together, only once everything succeeded.
 """
@@ -30,14 +31,12 @@ import time
 
 import numpy as np
 
-from ..core.files import load_filter
 from ..errors import InputError
 from ..io.images import (DEFAULT_MAX_PIXELS, WRITE_FORMATS, BatchWriter, check_output_path, read_header,
                          read_image)
 from ..io.points import FORMATS as POINT_FORMATS
 from ..io.points import write_points
 from ..io.vector import VECTOR_FORMATS, pdf_bytes, svg_bytes
-from ..stippling import darkness, order_path, path_length, render_dots, stipple
 from .common import add_common, check_shared, entry, number, parser
 
 SUFFIX = "_stipple"
@@ -62,12 +61,12 @@ def _build_parser():
     p.add_argument("input", metavar="IN", help="image file (PNG, JPEG, TIFF, EXR, ...)")
     p.add_argument("-o", "--output", default=None,
                    help=f"output file: {', '.join(OUTPUTS)} (default IN{SUFFIX}.svg beside the input)")
-    p.add_argument("-n", type=number(int, "an integer"), default=20000, help="number of dots")
     p.add_argument("--gamma", type=number(float, "a number"), default=1.0,
                    help="density = tone^gamma (> 0; above 1 gathers dots in the dark parts)")
     p.add_argument("--importance", default=None, metavar="MAP",
                    help="importance map for the density (bright = many dots), same size as IN")
-    p.add_argument("--invert", action="store_true", help="white dots on black: the density follows brightness")
+    p.add_argument("--invert", action="store_true",
+                   help="white dots on black: density and dot size follow brightness (not --importance)")
     p.add_argument("--dot-size", type=_dot_size, default="tone", metavar="tone|D",
                    help="'tone': tone-matched dot sizes; D: every dot has diameter D input pixels")
     p.add_argument("--linear", action=argparse.BooleanOptionalAction, default=True,
@@ -81,14 +80,11 @@ def _build_parser():
                    help="raster outputs: output pixels per input pixel")
     p.add_argument("--max-pixels", type=number(int, "an integer"), default=DEFAULT_MAX_PIXELS, metavar="N",
                    help="refuse larger images and renders (decompression-bomb guard); 0 = no limit")
-    p.add_argument("--force", action="store_true", help="replace existing output files (never an input)")
-    add_common(p, n=False, output=False)
+    add_common(p, n=20000, output=False)
     return p
 
 
 def _check_args(args):
-    if args.n < 1:
-        raise InputError(f"-n must be an integer >= 1, got {args.n} (e.g. -n 20000)")
     if not (np.isfinite(args.gamma) and args.gamma > 0):
         raise InputError(f"--gamma must be a number > 0, got {args.gamma:g} (e.g. --gamma 1.0)")
     if not (np.isfinite(args.scale) and args.scale > 0):
@@ -118,6 +114,8 @@ def _plan_outputs(args):
 
 def _importance(path, shape, max_pixels):
     """The importance map's luminance (stored values, alpha multiplied in), ``(H, W)``."""
+    from ..stippling import darkness
+
     img, info = read_image(path, linear=False, max_pixels=max_pixels)
     imp = darkness(img, invert=True)
     if imp.shape != shape:
@@ -128,6 +126,8 @@ def _importance(path, shape, max_pixels):
 
 def _preview(points, radii, shape, ordered, invert):
     """RGB preview ``(H, W, 3)`` in linear light: the dots over the pen path (red)."""
+    from ..stippling import render_dots
+
     render = render_dots(points, radii, shape, invert=invert)
     rgb = np.repeat(render[..., None], 3, axis=-1)
     if ordered and len(points) > 1:
@@ -162,6 +162,9 @@ def _cli(argv):
             raise InputError(f"--scale {args.scale:g}: the render would be {rw}x{rh} pixels; keep it between 1 "
                              f"pixel and the pixel limit ({args.max_pixels}, --max-pixels)")
 
+    from ..core.files import load_filter
+    from ..stippling import order_path, path_length, render_dots, stipple
+
     filt = load_filter(args.filter)
     protect = [args.input] + ([args.importance] if args.importance else [])
     t0 = time.perf_counter()
@@ -178,7 +181,7 @@ def _cli(argv):
     with BatchWriter() as bw:
         if ext in VECTOR_FORMATS:
             data = (svg_bytes if ext == ".svg" else pdf_bytes)(pts, radii, shape, invert=args.invert)
-            with open(bw.reserve(out), "wb") as fh:
+            with open(bw.reserve(out, force=args.force), "wb") as fh:
                 fh.write(data)
         else:
             render = render_dots(pts, radii, shape, scale=args.scale, invert=args.invert)
@@ -187,13 +190,15 @@ def _cli(argv):
             else:
                 bw.add(out, render, 8, linear=args.linear, protect=protect, overwrite=args.force)
         if points_path is not None:
-            write_points(bw.reserve(points_path), pts)
+            write_points(bw.reserve(points_path, force=args.force), pts)
         if preview_path is not None:
             bw.add(preview_path, _preview(pts, radii, shape, args.order == "tsp", args.invert), 8,
                    linear=True, protect=protect, overwrite=args.force)
     extra = [f"pen path {path_length(pts):.0f} px"] if args.order == "tsp" else []
+    if len(pts) < args.n:
+        extra.append(f"{args.n - len(pts)} dots of zero size (paper white) dropped")
     extra += [p for p in (points_path, preview_path) if p]
-    say(f"{args.input} -> {out} ({info.width}x{info.height}, {args.n} dots, radius "
+    say(f"{args.input} -> {out} ({info.width}x{info.height}, {len(pts)} dots, radius "
         f"{radii.min():.2f}-{radii.max():.2f} px, {'linear light' if args.linear else 'values as linear'}, "
         f"{time.perf_counter() - t0:.2f}s{'; ' + ', '.join(extra) if extra else ''})")
 

@@ -6,8 +6,6 @@ program, training record and evaluation metrics; loading a shipped filter checks
 """
 import hashlib
 import json
-import os
-import tempfile
 import zipfile
 from pathlib import Path
 
@@ -15,6 +13,7 @@ import numpy as np
 import torch
 
 from ..errors import FilterFileError, InputError
+from ..io.outputs import atomic_write
 from .filter import Filter
 
 FORMAT = 1
@@ -37,28 +36,9 @@ def sha256(path):
     return h.hexdigest()
 
 
-def atomic_write(path, write):
-    """Call ``write(tmp_path)`` on a temporary file beside ``path``, then rename it onto ``path``:
-    readers never see a partial file, and a failure leaves nothing behind. The file gets the
-    usual permissions (``0666 & ~umask``), not mkstemp's 0600. Returns ``path``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
-    os.close(fd)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
-
-
-def save_filter(filt, path):
-    """Write ``filt`` to ``path`` (``.npz``) atomically; returns its sha256."""
+def save_filter(filt, path, overwrite=True):
+    """Write ``filt`` to ``path`` (``.npz``) atomically (``overwrite=False``: refuse an existing
+    file); returns its sha256."""
     config = json.dumps({"format": FORMAT, **filt.config()}, sort_keys=True)
     weights = filt.weights.detach().cpu().double().numpy()
 
@@ -66,7 +46,7 @@ def save_filter(filt, path):
         with open(tmp, "wb") as fh:
             np.savez(fh, weights=weights, config=np.array(config))
 
-    atomic_write(path, write)
+    atomic_write(path, write, force=overwrite)
     return sha256(path)
 
 

@@ -47,6 +47,7 @@ from .neighbours import pairs_adaptive, pairs_within
 from .points import hammersley, wrap
 
 KERNELS = ("rbf", "radial")
+MAX_DIM = 10  # dimensions a filter supports (its RBF means are a Hammersley set)
 SKIN = 0.3  # Verlet-list margin, as a fraction of the reach
 TABLE_SIZE = {1: 257, 2: 129, 3: 49}  # grid points per axis of the tabulated RBF kernel
 CHUNK = 1 << 18  # neighbour pairs per chunk of an iteration
@@ -104,6 +105,8 @@ class Filter(nn.Module):
     def __init__(self, dim, iterations=12, rbfs=20, reach=3.0, width=0.35, kernel="rbf", fixed=(), init="jitter",
                  unit=False):
         super().__init__()
+        if not (isinstance(dim, (int, np.integer)) and 1 <= dim <= MAX_DIM):
+            raise InputError(f"dim must be an integer in 1..{MAX_DIM}, got {dim!r} (e.g. dim=2)")
         if kernel not in KERNELS:
             raise InputError(f"kernel must be one of {KERNELS}, got {kernel!r} (e.g. kernel='rbf')")
         if unit and kernel != "rbf":

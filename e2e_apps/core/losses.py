@@ -220,9 +220,17 @@ def pcf_loss(x, target_g, rmax=2.5, bins=128):
 # ----------------------------------------------------------------------------- targets
 
 def targets_dir():
-    """Folder of reference targets: ``$E2E_TARGETS`` or ``../shared/targets`` beside the checkout."""
+    """Folder of reference point sets (``pointsets/``): ``$E2E_TARGETS`` or ``../shared/targets``
+    beside the checkout; benchmarks and PCF targets read them from there."""
     env = os.environ.get("E2E_TARGETS")
     return Path(env) if env else Path(__file__).resolve().parents[3] / "shared" / "targets"
+
+
+def spectra_dir():
+    """Folder of the radial-mean target tables: ``$E2E_TARGETS/spectra`` when set, else the copy
+    shipped in the package (``e2e_apps/core/targets``, BSD-3, see its README)."""
+    env = os.environ.get("E2E_TARGETS")
+    return Path(env) / "spectra" if env else Path(__file__).resolve().parent / "targets"
 
 
 class Target:
@@ -251,8 +259,11 @@ def table_target(path, n=None, dim=None, name=None):
     path = Path(path)
     try:
         table = np.loadtxt(path, ndmin=2)
-    except (OSError, ValueError) as exc:
-        raise InputError(f"target table {str(path)!r} is unreadable ({exc}); expected two columns 'f P(f)'") from None
+    except OSError as exc:
+        raise InputError(f"target table {str(path)!r} cannot be read ({exc.strerror or type(exc).__name__}); "
+                         f"expected a text file of two columns 'f P(f)'") from None
+    except ValueError:  # its message quotes the file's content: never echo it
+        raise InputError(f"target table {str(path)!r} is not a table of numbers; expected two columns 'f P(f)'") from None
     if table.shape[1] != 2 or not np.all(np.isfinite(table)):
         raise InputError(f"target table {str(path)!r} must have two finite columns 'f P(f)', got shape {table.shape}")
     match = re.search(r"-d(\d+)-n(\d+)", path.name)
@@ -345,7 +356,7 @@ def resolve_target(spec, dim=2, n=1024):
         return Target(spec, ANALYTIC[spec])
     table = spec[:-4] if spec.endswith("-ref") else spec
     if spec in ("bnot", "jitter") or (spec.endswith("-ref") and table in REFERENCE_TABLES):
-        folder = targets_dir() / "spectra"
+        folder = spectra_dir()
         files = (sorted(folder.glob(f"{table}-powspec-radialmean-d{dim}-n*.txt"))
                  or sorted(folder.glob(f"{table}-powspec-d{dim}-n*.txt")))
         if not files:

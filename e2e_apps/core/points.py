@@ -258,7 +258,7 @@ def owen_sobol(n, dim, rng):
 def hammersley(m, dim):
     """Hammersley set of ``m`` points in ``[0, 1)^dim``: ``i/m`` then radical inverses in bases
     2, 3, 5, … Returns ``(m, dim)`` float64."""
-    primes = [2, 3, 5, 7, 11, 13, 17, 19]
+    primes = [2, 3, 5, 7, 11, 13, 17, 19, 23, 29]
     out = np.empty((m, dim))
     out[:, 0] = (np.arange(m) + 0.5) / m
     for d in range(1, dim):

@@ -58,6 +58,8 @@ LOSS_KEYWORDS = {
     "uniform": set(),
     "task": {"family", "integrands"},
 }
+MAX_LENGTH = 2000  # characters of a program
+MAX_DEPTH = 100  # nesting the parser is sure to handle
 TASK_FAMILIES = {}  # kind -> factory(arg) -> family with .loss(x, seed, integrands); see register_task
 OPERATORS = ("proj", "prog", "grid", "radial", "threshold")
 SLICE_LOSSES = ("bn", "spectrum", "discrepancy")  # the losses defined on threshold slices
@@ -143,15 +145,21 @@ class Program:
     def __init__(self, text, target="bnot"):
         if not isinstance(text, str) or not text.strip():
             raise ProgramError(f"program must be a non-empty string, got {text!r} (e.g. 'bn(s) + proj(bn(s))')")
+        if len(text) > MAX_LENGTH:
+            raise ProgramError(f"program is {len(text)} characters long; at most {MAX_LENGTH} are accepted "
+                               f"(e.g. 'bn(s) + proj(bn(s))')")
         self.text, self.default_target = text.strip(), target
         self.calls = 0  # evaluations so far: threshold() draws the levels of call k from seed (20190, k)
         self.fixed, self.max_axis, self._cache = set(), -1, {}
         try:
             tree = ast.parse(self.text, mode="eval")
+            kind, self._fn = self._build(tree.body)
         except SyntaxError as exc:
             col = exc.offset or len(self.text)  # unexpected end of input has no offset
             raise ProgramError(f"program {self.text!r}: syntax error at col {col}: {exc.msg}") from None
-        kind, self._fn = self._build(tree.body)
+        except (RecursionError, MemoryError):
+            raise ProgramError(f"program nests too deeply (at most about {MAX_DEPTH} levels of brackets are "
+                               f"accepted); write it flatter, e.g. 'bn(s) + proj(bn(s))'") from None
         if kind != "loss":
             raise ProgramError(f"program {self.text!r} must be a loss such as bn(s), got a {kind} expression")
         self.fixed = tuple(sorted(self.fixed))

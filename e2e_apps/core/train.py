@@ -1,6 +1,8 @@
 """Training a filter against a sample program (Adam, exponential decay, unrolled iterations)."""
 import json
+import pickle
 import time
+import zipfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -8,8 +10,10 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
-from ..errors import InputError, check_count
-from .filter import Filter
+from ..errors import FilterFileError, InputError, check_count
+from ..io.outputs import atomic_write
+from .filter import MAX_DIM, Filter
+from .memory import check_memory
 from .points import initial_points, parse_init
 from .program import Program
 
@@ -38,6 +42,8 @@ class TrainConfig:
 
     def check(self):
         check_count("dim", self.dim, example=2)
+        if self.dim > MAX_DIM:
+            raise InputError(f"dim must be an integer in 1..{MAX_DIM}, got {self.dim} (e.g. dim=2)")
         check_count("n", self.n, minimum=2)
         check_count("steps", self.steps)
         check_count("batch", self.batch, example=4)
@@ -45,6 +51,8 @@ class TrainConfig:
         parse_init(self.init)  # raises InputError listing the accepted forms
         if not (self.lr > 0 and self.lr_final > 0):
             raise InputError(f"learning rates must be > 0, got lr={self.lr}, lr_final={self.lr_final}")
+        # autograd keeps every iteration's pair terms: about 4 kB per point, set and iteration
+        check_memory(self.n * self.batch * self.iterations, 4000, what=f"n={self.n}, batch={self.batch}")
 
 
 def make_filter(cfg, fixed=()):
@@ -57,7 +65,7 @@ def _batch(cfg, step, dtype, device):
     return torch.as_tensor(x, dtype=dtype, device=device)
 
 
-def train(program, *, checkpoint=None, device="cpu", progress=True, log=None, **options):
+def train(program, *, checkpoint=None, device="cpu", progress=True, log=None, restart=False, **options):
     """Train a filter so that filtered initial point sets minimise ``program``.
 
     Parameters
@@ -70,7 +78,11 @@ def train(program, *, checkpoint=None, device="cpu", progress=True, log=None, **
     device : str
         ``"cpu"`` or ``"cuda"``.
     log : path or None
-        JSON-lines loss log, one record per step.
+        JSON-lines loss log, one record per step: started afresh with the run, or, on resume, cut
+        back to the steps before the checkpoint and continued (no duplicate steps).
+    restart : bool
+        Discard an unreadable (truncated, corrupt) checkpoint and start over; without it such a
+        checkpoint raises :class:`FilterFileError`.
     **options
         Fields of :class:`TrainConfig` (``dim``, ``n``, ``target``, ``steps``, ``iterations``,
         ``reach``, ``kernel``, ``init``, ``batch``, ``lr``, ``lr_final``, ``seed``, ``start`` — a
@@ -109,48 +121,80 @@ def train(program, *, checkpoint=None, device="cpu", progress=True, log=None, **
     gamma = (cfg.lr_final / cfg.lr) ** (1.0 / max(1, cfg.steps))
     sched = torch.optim.lr_scheduler.ExponentialLR(opt, gamma)
     ckpt = Path(checkpoint) if checkpoint else None
-    start, elapsed = resume_checkpoint(ckpt, filt, opt, sched, cfg)
+    start, elapsed = resume_checkpoint(ckpt, filt, opt, sched, cfg, restart=restart)
     t0 = time.perf_counter() - elapsed
-    logf = open(log, "a", buffering=1) if log else None  # line-buffered: survives interruption
+    logf = _open_log(log, start) if log else None
     bar = tqdm(range(start, cfg.steps), initial=start, total=cfg.steps, disable=not progress, desc="train", unit="step")
     loss = torch.tensor(float("nan"))
-    for step in bar:
-        x = _batch(cfg, step, dtype, device)
-        loss_fn.calls = step  # stochastic terms (threshold, task) draw from (seed, step): same on resume
-        loss = loss_fn(filt(x))
-        if not torch.isfinite(loss):
-            raise InputError(f"training diverged at step {step} (loss {loss.item()}); lower lr (now {cfg.lr})")
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
-        sched.step()
-        bar.set_postfix(loss=f"{loss.item():.4f}")
+    try:
+        for step in bar:
+            x = _batch(cfg, step, dtype, device)
+            loss_fn.calls = step  # stochastic terms (threshold, task) draw from (seed, step): same on resume
+            loss = loss_fn(filt(x))
+            if not torch.isfinite(loss):
+                raise InputError(f"training diverged at step {step} (loss {loss.item()}); lower lr (now {cfg.lr})")
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            sched.step()
+            bar.set_postfix(loss=f"{loss.item():.4f}")
+            if logf:
+                logf.write(json.dumps({"step": step, "loss": loss.item(), "lr": sched.get_last_lr()[0]}) + "\n")
+            if ckpt and ((step + 1) % 25 == 0 or step + 1 == cfg.steps):
+                save_checkpoint(ckpt, filt, opt, sched, step + 1, time.perf_counter() - t0, cfg)
+    finally:
+        bar.close()
         if logf:
-            logf.write(json.dumps({"step": step, "loss": loss.item(), "lr": sched.get_last_lr()[0]}) + "\n")
-        if ckpt and ((step + 1) % 25 == 0 or step + 1 == cfg.steps):
-            save_checkpoint(ckpt, filt, opt, sched, step + 1, time.perf_counter() - t0, cfg)
-    if logf:
-        logf.close()
+            empty = logf.tell() == 0
+            logf.close()
+            if empty:  # a run that failed before its first step leaves no log
+                Path(log).unlink(missing_ok=True)
     seconds = time.perf_counter() - t0
     return filt.exact_copy(), {"config": asdict(cfg), "seconds": round(seconds, 1), "final_loss": float(loss.item())}
+
+
+def _open_log(path, start):
+    """The loss log for a run starting at ``start``: a fresh file at 0, else the records of steps
+    before ``start`` kept and appended to. Line-buffered, so it survives an interruption."""
+    path = Path(path)
+    kept = []
+    if start > 0 and path.is_file():
+        for line in path.read_text(errors="replace").splitlines():
+            try:
+                if json.loads(line)["step"] < start:
+                    kept.append(line + "\n")
+            except (ValueError, KeyError, TypeError):
+                continue
+    fh = open(path, "w", buffering=1)
+    fh.writelines(kept)
+    return fh
 
 
 def save_checkpoint(path, filt, opt, sched, step, seconds, cfg):
     """Write the filter's weights, optimiser and scheduler state, step, seconds and the config (a
     dataclass) atomically to ``path``."""
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save({"filter": {"weights": filt.weights.detach()}, "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
-                "step": step, "seconds": seconds, "config": json.dumps(asdict(cfg), sort_keys=True)}, tmp)
-    tmp.replace(path)
+    state = {"filter": {"weights": filt.weights.detach()}, "optimizer": opt.state_dict(),
+             "scheduler": sched.state_dict(), "step": step, "seconds": seconds,
+             "config": json.dumps(asdict(cfg), sort_keys=True)}
+    atomic_write(path, lambda tmp: torch.save(state, tmp))
 
 
-def resume_checkpoint(path, filt, opt, sched, cfg):
+def resume_checkpoint(path, filt, opt, sched, cfg, restart=False):
     """Load ``path`` (if it exists) into ``filt``, ``opt`` and ``sched``; returns ``(step, seconds)``
     to continue from, ``(0, 0.0)`` without a checkpoint. A checkpoint made with another config is
-    refused."""
+    refused; an unreadable one too, unless ``restart`` (then it is deleted)."""
     if not path or not Path(path).exists():
         return 0, 0.0
-    state = torch.load(path, weights_only=True)
+    try:
+        state = torch.load(path, weights_only=True)
+        state["config"], state["filter"]["weights"], state["step"], state["seconds"]  # noqa: B018
+    except (RuntimeError, EOFError, OSError, ValueError, KeyError, TypeError, IndexError, pickle.UnpicklingError,
+            zipfile.BadZipFile) as exc:
+        if restart:
+            Path(path).unlink(missing_ok=True)
+            return 0, 0.0
+        raise FilterFileError(f"checkpoint {str(path)!r} is unreadable (truncated or corrupt: {type(exc).__name__}); "
+                              f"pass --force (restart=True) to discard it and start over") from None
     if state["config"] != json.dumps(asdict(cfg), sort_keys=True):
         raise InputError(f"checkpoint {str(path)!r} was made with another configuration; delete it or change the path")
     with torch.no_grad():  # the weights only: buffers (RBF means, table basis) are rebuilt from the config

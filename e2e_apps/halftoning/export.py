@@ -94,7 +94,7 @@ def export_mask(mask, path, *, name=None, description=None, protect=(), overwrit
             bw.add(p, m.astype(np.float32), "float", protect=protect, overwrite=overwrite)
         else:
             check_output_path(p, protect=protect, overwrite=overwrite, extensions=(ext,))
-            tmp = bw.reserve(p)
+            tmp = bw.reserve(p, force=overwrite)
             if ext == ".npy":
                 with open(tmp, "wb") as fh:
                     np.save(fh, m.astype(np.float32), allow_pickle=False)

@@ -55,6 +55,7 @@ import tempfile
 import numpy as np
 
 from ..errors import ImageError, InputError
+from .outputs import Batch, check_output, same_file
 
 __all__ = ["read_image", "write_image", "read_header", "ImageInfo", "BatchWriter", "srgb_to_linear",
            "linear_to_srgb", "to_linear", "same_file", "check_output_path", "DEFAULT_MAX_PIXELS", "WRITE_FORMATS",
@@ -175,16 +176,6 @@ def _first_line(msg, default="unknown error"):
         if line:
             return line
     return default
-
-
-def same_file(a, b):
-    """True when paths ``a`` and ``b`` name the same file (symlinks and hard links included)."""
-    try:
-        if os.path.exists(a) and os.path.exists(b):
-            return os.path.samefile(a, b)
-    except OSError:
-        pass
-    return os.path.realpath(os.fspath(a)) == os.path.realpath(os.fspath(b))
 
 
 def _png_dimensions(path):
@@ -458,32 +449,11 @@ def _check_bits(ext, bits):
     return bits
 
 
-def check_output_path(path, protect=(), overwrite=True, extensions=None):
-    """Validate an output path before any work is done; return its extension (lower case).
-
-    Raises ImageError for an extension not in ``extensions`` (default: the image formats of
-    :data:`WRITE_FORMATS`), a path that is a folder or one of ``protect`` (the inputs), an existing
-    file when ``overwrite`` is False, and a missing or unwritable folder.
-    """
-    p = os.fspath(path)
-    ext = os.path.splitext(p)[1].lower()
+def check_output_path(path, protect=(), overwrite=True, extensions=None, flag="-o"):
+    """:func:`~e2e_apps.io.outputs.check_output` for image outputs: ``extensions`` defaults to
+    :data:`WRITE_FORMATS`; ``overwrite`` is ``force``. Returns the extension."""
     extensions = tuple(WRITE_FORMATS) if extensions is None else tuple(extensions)
-    if ext not in extensions:
-        raise ImageError(f"{p}: cannot write {ext or 'files without an extension'}; use one of "
-                         f"{', '.join(sorted(extensions))}")
-    for q in protect or ():
-        if q is not None and same_file(p, q):
-            raise ImageError(f"{p}: refusing to overwrite an input file; choose another output path")
-    if os.path.isdir(p):
-        raise ImageError(f"{p}: is a folder; give an output file name")
-    if os.path.exists(p) and not overwrite:
-        raise ImageError(f"{p}: output exists; pass --force to replace it")
-    folder = os.path.dirname(os.path.abspath(p))
-    if not os.path.isdir(folder):
-        raise ImageError(f"{p}: output folder {folder} does not exist")
-    if not os.access(folder, os.W_OK):
-        raise ImageError(f"{p}: output folder {folder} is not writable")
-    return ext
+    return check_output(path, protect=protect, force=overwrite, extensions=extensions, flag=flag)
 
 
 def _prepare_array(array, name="array"):
@@ -558,12 +528,6 @@ def _write_file(tmp, fmt_name, ext, a, bits, linear, colorspace, quality, final_
         raise ImageError(f"{final_path}: writing failed ({err})")
 
 
-def _umask():
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
-
 def to_linear(values, transfer):
     """Decode stored colour values with a transfer curve named as in :attr:`ImageInfo.transfer`
     (``"srgb"``, ``"linear"`` or ``"gamma<g>"``) to linear light."""
@@ -572,77 +536,26 @@ def to_linear(values, transfer):
     return _decode(np.asarray(values, dtype=np.float32), transfer)
 
 
-class BatchWriter:
-    """Write several images all-or-nothing: each goes to a temporary file beside its target; only
-    when the ``with`` block ends without error are they all renamed into place (otherwise every
-    temporary file is removed and no target is touched).
+class BatchWriter(Batch):
+    """:class:`~e2e_apps.io.outputs.Batch` with images: every file goes to a temporary file
+    beside its target, and all are published together when the ``with`` block ends without error
+    (otherwise none is).
 
     >>> # with BatchWriter() as bw:
     >>> #     bw.add("a_halftone.png", a); bw.add("b_halftone.png", b)
     """
-
-    def __init__(self):
-        self._pending = []  # (tmp, final)
 
     def add(self, path, array, bits=None, *, linear=False, protect=(), overwrite=True, colorspace=None,
             quality=95):
         """Validate and write ``array`` to a temporary file for ``path`` (see :func:`write_image`)."""
         p = os.fspath(path)
         ext = check_output_path(p, protect=protect, overwrite=overwrite)
-        for _, final in self._pending:
-            if same_file(final, p):
-                raise ImageError(f"{p}: two outputs of this run would be written to the same file")
         fmt_name = WRITE_FORMATS[ext][0]
         bits = _check_bits(ext, bits)
         a = _prepare_array(array)
-        tmp = self.reserve(p, ext)
+        tmp = self.reserve(p, ext, force=overwrite)
         _write_file(tmp, fmt_name, ext, a, bits, linear, colorspace, quality, p)
         return p
-
-    def reserve(self, path, suffix=None):
-        """Create and register an empty temporary file beside ``path``; return its name, for
-        writers other than :func:`write_image` (masks as .npy / .xml)."""
-        p = os.fspath(path)
-        folder = os.path.dirname(os.path.abspath(p))
-        base = os.path.basename(p)
-        suffix = suffix if suffix is not None else os.path.splitext(p)[1]
-        try:
-            fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{base}.", suffix=f".tmp{suffix}")
-        except OSError as exc:
-            raise ImageError(f"{p}: cannot write into folder {folder} ({exc.strerror or exc})") from None
-        os.close(fd)
-        self._pending.append((tmp, p))
-        with contextlib.suppress(OSError):  # mkstemp makes 0600 files; give the usual umask mode
-            os.chmod(tmp, 0o666 & ~_umask())
-        return tmp
-
-    def commit(self):
-        done = []
-        try:
-            for tmp, final in self._pending:
-                os.replace(tmp, final)
-                done.append(final)
-        except OSError as exc:
-            self.abort()
-            raise ImageError(f"{final}: cannot move the finished file into place ({exc.strerror or exc})") from None
-        self._pending = []
-        return done
-
-    def abort(self):
-        for tmp, _ in self._pending:
-            with contextlib.suppress(OSError):
-                os.unlink(tmp)
-        self._pending = []
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, exc_type, exc, tb):
-        if exc_type is None:
-            self.commit()
-        else:
-            self.abort()
-        return False
 
 
 def write_image(path, array, bits=None, *, linear=False, protect=(), overwrite=True, colorspace=None,

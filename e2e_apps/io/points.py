@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.files import atomic_write
+from .outputs import atomic_write
 from ..errors import InputError, PointsFileError
 
 FORMATS = (".npy", ".txt", ".csv")
@@ -130,12 +130,13 @@ def _is_number(token):
         return False
 
 
-def write_points(path, points):
+def write_points(path, points, overwrite=True):
     """Write ``points`` ``(N, D)`` (or ``(N,)`` for 1D) to ``path``, format by extension.
 
     ``.npy``: float64 array; ``.txt``: space separated, 17 significant digits (round-trips
     exactly); ``.csv``: comma separated with a header ``x,y,z`` (``x0,x1,…`` above 3D).
-    Written atomically; the folder is created if needed. Returns the path.
+    Written atomically; the folder is created if needed; ``overwrite=False`` refuses an existing
+    file. Returns the path.
     """
     path = Path(path)
     ext = _format(path, "output file")
@@ -160,5 +161,5 @@ def write_points(path, points):
                 names = ["x", "y", "z"][:d] if d <= 3 else [f"x{i}" for i in range(d)]
                 np.savetxt(fh, arr, fmt="%.17g", delimiter=",", header=",".join(names), comments="")
 
-    atomic_write(path, write)
+    atomic_write(path, write, force=overwrite)
     return path

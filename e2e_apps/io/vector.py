@@ -14,7 +14,7 @@ import zlib
 
 import numpy as np
 
-from ..core.files import atomic_write
+from .outputs import atomic_write
 from ..errors import InputError
 
 __all__ = ["svg_bytes", "pdf_bytes", "write_dots", "VECTOR_FORMATS"]

@@ -220,7 +220,7 @@ def builtin(name):
 def write_assets(folder):
     """Write ``flower.png``, ``tree.png``, ``rock.png`` (sprites), ``flower.glb``, ``tree.glb``,
     ``rock.glb`` (meshes) and ``terrain.obj`` to ``folder``; returns the paths."""
-    from ..core.files import atomic_write
+    from ..io.outputs import atomic_write
     from ..io.images import write_image
 
     folder = Path(folder)

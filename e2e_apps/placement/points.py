@@ -74,14 +74,20 @@ def torus_points(n, noise, seed=0, device="cpu"):
     return sample(n, NOISES[noise], seed=seed, device=device)
 
 
+MAX_ASPECT = 1e4  # longest over shortest side of a region
+
+
 def check_region(region):
     """``(W, H)`` as positive finite floats."""
     try:
         w, h = (float(v) for v in region)
     except (TypeError, ValueError):
         raise InputError(f"region must be two numbers (W, H), got {region!r} (e.g. region=(2.0, 1.0))") from None
-    if not (math.isfinite(w) and math.isfinite(h) and w > 0 and h > 0):
+    if not (math.isfinite(w) and math.isfinite(h) and w > 0 and h > 0 and math.isfinite(w * h) and w * h > 0):
         raise InputError(f"region sides must be positive and finite, got {region!r} (e.g. region=(2.0, 1.0))")
+    if max(w, h) > MAX_ASPECT * min(w, h):
+        raise InputError(f"region {w:g} x {h:g} is too elongated (aspect ratio {max(w, h) / min(w, h):.3g}; at most "
+                         f"{MAX_ASPECT:g}, as the pattern is tiled over it); split it into shorter pieces")
     return w, h
 
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.files import atomic_write
+from ..io.outputs import atomic_write
 from ..errors import InputError
 from . import gltf, render as _render
 

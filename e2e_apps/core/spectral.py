@@ -1,0 +1,427 @@
+"""Global stage: Gauss–Newton steps on the lowest Fourier modes of a point set (design notes §4,
+"Locality has a price").
+
+A local filter cannot change density fluctuations at wavelengths beyond its reach. This stage sees
+the whole set: for the modes ``S_k = Σ_j exp(-2πi k·x_j)``, ``0 < |k| <= K`` (integer ``k``, one of
+each ``±k`` pair), it moves every point along the smooth periodic field::
+
+    δ(x) = Σ_k a_k k e^{2πi k·x} + c.c. = 2 Re Σ_k a_k k e^{2πi k·x},   a_k = s (S_k - T_k) / (2πi N |k|²)
+
+To first order a move ``δ`` changes ``S_q`` by ``-2πi Σ_j (q·δ(x_j)) e^{-2πi q·x_j}``; with the
+field above this is ``-2πi Σ_k (q·k) [a_k S_{q-k} + conj(a_k) S_{q+k}]``. For a well-spread set
+``S_0 = N`` dominates (``S_{q±k} = O(√N)``), so the change is ``-2πi N |q|² a_q = -s (S_q - T_q)``:
+a step with ``s = 1`` zeroes the residual to first order (the Gauss–Newton step with the Gram
+matrix replaced by its diagonal). The remainder, the off-diagonal coupling of order ``|S|/N``, is
+removed by iterating; a backtracking check halves ``s`` when the energy ``Σ_k |S_k - T_k|²`` grows.
+
+Targets: ``T_k = 0`` for uniform density; ``T_k = N ρ̂(k)`` for an importance density ``ρ``
+(integrating to 1 over the torus), see :func:`mode_target`. Projections: modes supported only on
+chosen axes (``low_modes(dim, K, axes)``) drive the spectrum of that projection, and the field
+then has zero components on the other axes, so only the chosen axes move.
+
+Cost per step O(N M) with ``M ≈ π K²/2`` modes in 2D (no neighbour search). The numba path builds
+``e^{-2πi k·x}`` from products of the 1-D powers ``e^{-2πi k_d x_d}``, ``|k_d| <= K``; it threads
+over fixed chunks of points whose partial sums are added in a fixed order, so the result does not
+depend on the number of threads.
+"""
+import math
+from functools import lru_cache
+
+import numba
+import numpy as np
+import torch
+
+from ..errors import InputError
+from .points import wrap
+
+__all__ = ["low_modes", "default_K", "measure", "mode_energy", "mode_target", "global_step", "global_stage",
+           "global_step_torch"]
+
+K_MAX = 7  # highest |k| constrained by default (modes above it barely weigh in smooth integrands)
+K_FRACTION = 0.4  # K <= 0.4 N^(1/a) for a-dimensional modes: far fewer constraints than points
+CHUNK = 1024  # points per partial sum (fixed: threads never change the summation order)
+
+
+def default_K(n, naxes, K_max=K_MAX):
+    """Default mode radius for ``n`` points and ``naxes``-dimensional modes:
+    ``min(K_max, floor(0.4 n^(1/naxes)))`` (2D: 0 below 7 points, 7 from N = 307 on)."""
+    return int(max(0, min(K_max, math.floor(K_FRACTION * n ** (1.0 / naxes) + 1e-9))))
+
+
+@lru_cache(maxsize=64)
+def _low_modes(dim, K, axes):
+    a = len(axes)
+    if K < 1:
+        return np.zeros((0, dim), np.int64)
+    if (2 * K + 1) ** a > 4_000_000:
+        raise InputError(f"low_modes: K={K} on {a} axes gives too many modes; use a smaller K or fewer axes (e.g. axes=(0, 1))")
+    grid = np.indices((2 * K + 1,) * a).reshape(a, -1).T - K  # (G, a)
+    r2 = (grid * grid).sum(1)
+    nz = grid != 0
+    first = grid[np.arange(len(grid)), nz.argmax(1)]
+    grid, r2 = grid[(r2 > 0) & (r2 <= K * K) & (first > 0)], r2[(r2 > 0) & (r2 <= K * K) & (first > 0)]
+    order = np.lexsort(tuple(grid[:, c] for c in reversed(range(a))) + (r2,))  # by |k|², then lexicographic
+    out = np.zeros((len(grid), dim), np.int64)
+    out[:, list(axes)] = grid[order]
+    out.setflags(write=False)
+    return out
+
+
+def low_modes(dim, K, axes=None):
+    """Integer wavevectors ``(M, dim)`` int64 with ``0 < |k| <= K``, one of each ``±k`` pair (the first
+    nonzero component, in axis order, is positive), sorted by ``|k|``. ``axes``: only vectors
+    supported on these axes (e.g. ``(0, 2)``: a 2-D projection); default all axes."""
+    axes = tuple(range(dim)) if axes is None else tuple(sorted({int(a) for a in axes}))
+    if not axes or axes[0] < 0 or axes[-1] >= dim:
+        raise InputError(f"axes must be distinct axes in 0..{dim - 1}, got {axes} (e.g. axes=(0, 1))")
+    return _low_modes(int(dim), int(K), axes).copy()
+
+
+def _modes_for(n, dim, K, axes_list, K_max):
+    """Union of the modes of every projection in ``axes_list`` (duplicates, e.g. single-axis modes
+    shared by two projections, once)."""
+    axes_list = [tuple(range(dim))] if axes_list is None else [tuple(a) for a in axes_list]
+    parts = [low_modes(dim, default_K(n, len(set(a)), K_max) if K is None else K, a) for a in axes_list]
+    modes = np.unique(np.concatenate(parts), axis=0) if parts else np.zeros((0, dim), np.int64)
+    return modes[np.lexsort(tuple(modes.T[::-1]) + ((modes * modes).sum(1),))] if len(modes) else modes
+
+
+# ----------------------------------------------------------------------------- numba fast path
+
+def _factors(modes, K):
+    """Each mode as a product of ``F >= 2`` 1-D powers: flat indices ``(M, F)`` int64 into the power
+    table (``D (2K+1)`` entries, then a constant 1 that pads modes with fewer nonzero components)."""
+    m, dim = modes.shape
+    nz = modes != 0
+    idx = np.full((m, max(2, int(nz.sum(1).max()))), dim * (2 * K + 1), np.int64)
+    for q in range(m):
+        axes = np.flatnonzero(nz[q])
+        idx[q, :len(axes)] = axes * (2 * K + 1) + K + modes[q, axes]
+    return idx
+
+
+@numba.njit(cache=True, inline="always")
+def _powers(x, K, pr, pi):  # pragma: no cover (compiled)
+    """``pr + i pi`` at ``d (2K+1) + K + m`` is ``exp(-2πi m x_d)``, ``|m| <= K`` (repeated products)."""
+    L = 2 * K + 1
+    for d in range(x.shape[0]):
+        wr, wi = math.cos(2.0 * math.pi * x[d]), -math.sin(2.0 * math.pi * x[d])
+        o = d * L + K
+        qr, qi = 1.0, 0.0
+        pr[o], pi[o] = 1.0, 0.0
+        for m in range(1, K + 1):
+            qr, qi = qr * wr - qi * wi, qr * wi + qi * wr
+            pr[o + m], pi[o + m] = qr, qi
+            pr[o - m], pi[o - m] = qr, -qi
+
+
+@numba.njit(cache=True, inline="always")
+def _mode(pr, pi, idx, q):  # pragma: no cover (compiled)
+    """``exp(-2πi k_q·x)`` as ``(re, im)`` from the power table."""
+    a, b = idx[q, 0], idx[q, 1]
+    er, ei = pr[a] * pr[b] - pi[a] * pi[b], pr[a] * pi[b] + pi[a] * pr[b]
+    for f in range(2, idx.shape[1]):
+        c = idx[q, f]
+        er, ei = er * pr[c] - ei * pi[c], er * pi[c] + ei * pr[c]
+    return er, ei
+
+
+@numba.njit(parallel=True, fastmath=True, cache=True)
+def _move_measure(x, idx, kT, K, cr, ci, move, out, sr, si):  # pragma: no cover (compiled)
+    """If ``move``: ``out_j = wrap(x_j + 2 Re Σ_q (cr + i ci)_q conj(e_q(x_j)) k_q)`` over the first
+    ``len(cr)`` modes, else ``out = x``; then ``(sr + i si)[c, q] = Σ_{j in chunk c} e_q(out_j)`` over
+    all modes, ``e_q(x) = exp(-2πi k_q·x)``."""
+    n, dim = x.shape
+    m, mc = idx.shape[0], cr.shape[0]
+    for c in numba.prange(sr.shape[0]):
+        pr, pi = np.empty(dim * (2 * K + 1) + 1), np.empty(dim * (2 * K + 1) + 1)
+        pr[-1], pi[-1] = 1.0, 0.0
+        ar, ai = np.zeros(m), np.zeros(m)
+        t = np.zeros(mc)
+        for j in range(c * CHUNK, min(n, (c + 1) * CHUNK)):
+            if move:
+                _powers(x[j], K, pr, pi)
+                for q in range(mc):
+                    er, ei = _mode(pr, pi, idx, q)
+                    t[q] = 2.0 * (cr[q] * er + ci[q] * ei)  # 2 Re(coef conj(e))
+                for d in range(dim):
+                    disp = 0.0
+                    for q in range(mc):
+                        disp += t[q] * kT[d, q]
+                    y = x[j, d] + disp
+                    y -= math.floor(y)
+                    out[j, d] = 0.0 if y >= 1.0 else y
+            else:
+                out[j, :] = x[j, :]
+            _powers(out[j], K, pr, pi)
+            for q in range(m):
+                er, ei = _mode(pr, pi, idx, q)
+                ar[q] += er
+                ai[q] += ei
+        sr[c, :] = ar
+        si[c, :] = ai
+
+
+def _run(x, modes, coef=None):
+    """Move by the field of ``coef`` (on the first ``len(coef)`` modes; None: no move), then measure
+    all ``modes``: returns ``(points (N, D), S (M,) complex128)``."""
+    n = x.shape[0]
+    K = int(np.abs(modes).max()) if len(modes) else 0
+    out = np.empty_like(x)
+    sr, si = np.zeros(((n + CHUNK - 1) // CHUNK, len(modes))), np.zeros(((n + CHUNK - 1) // CHUNK, len(modes)))
+    coef = np.zeros(0, np.complex128) if coef is None else np.asarray(coef, np.complex128)
+    kT = np.ascontiguousarray(modes[:len(coef)].T, np.float64)
+    _move_measure(x, _factors(modes, K), kT, K, np.ascontiguousarray(coef.real), np.ascontiguousarray(coef.imag),
+                  bool(np.any(coef != 0)), out, sr, si)
+    return out, sr.sum(0) + 1j * si.sum(0)
+
+
+def _as_points(points):
+    x = np.asarray(points, dtype=np.float64)
+    if x.ndim != 2 or x.shape[1] < 1:
+        raise InputError(f"points must have shape (N, D), got {np.shape(points)} (e.g. (1024, 2))")
+    if not np.all(np.isfinite(x)):
+        raise InputError("points contain NaN or Inf; pass finite coordinates in [0, 1)")
+    return np.ascontiguousarray(wrap(x))
+
+
+def _as_modes(modes, dim):
+    k = np.asarray(modes)
+    if k.ndim != 2 or k.shape[1] != dim or (k.size and not np.array_equal(k, np.round(k))):
+        raise InputError(f"modes must be integer vectors of shape (M, {dim}), e.g. low_modes({dim}, 7)")
+    return np.ascontiguousarray(k, np.int64)
+
+
+def measure(points, modes):
+    """``S_k = Σ_j exp(-2πi k·x_j)`` for points ``(N, D)`` and modes ``(M, D)``: ``(M,)`` complex128."""
+    x = _as_points(points)
+    return _run(x, _as_modes(modes, x.shape[1]))[1]
+
+
+def mode_energy(points, modes, target=None):
+    """``Σ_k |S_k - T_k|²`` over the half-space modes (``Σ_k P(k) N`` for ``T = 0``)."""
+    S = measure(points, modes)
+    return float(np.sum(np.abs(S - (0.0 if target is None else target)) ** 2))
+
+
+def _coefficients(S, T, modes, n, step):
+    """Diagonal Gauss–Newton coefficients ``a_k = s (S_k - T_k) / (2πi N |k|²)``."""
+    k2 = (modes.astype(np.float64) ** 2).sum(1)
+    return step * (S - T) / (2j * math.pi * n * k2)
+
+
+def _canonical(v):
+    """Half-space representative of each row of ``v`` and whether it was negated."""
+    nz = v != 0
+    first = v[np.arange(len(v)), nz.argmax(1)]
+    neg = first < 0
+    return np.where(neg[:, None], -v, v), neg
+
+
+def _gram_plan(modes):
+    """For the exact Gauss–Newton step: ``ext`` ``(E, D)`` = the modes, then every other ``q ± k``
+    (half-space, nonzero), and for ``S_{q-k}``, ``S_{q+k}`` ``(M, M)``: index into ``ext``, conjugate
+    flag (and, for ``q - k``, where it is 0, i.e. ``S_0 = N``)."""
+    m, dim = modes.shape
+    diff, plus = (modes[:, None] - modes[None]).reshape(-1, dim), (modes[:, None] + modes[None]).reshape(-1, dim)
+    zero = ~diff.any(1)
+    diff[zero] = modes[0]  # placeholder, replaced by N
+    cd, nd = _canonical(diff)
+    cp, np_ = _canonical(plus)
+    extra = np.unique(np.concatenate([cd, cp]), axis=0)
+    known = {tuple(k) for k in modes}
+    ext = np.concatenate([modes, np.array([k for k in extra if tuple(k) not in known], np.int64).reshape(-1, dim)])
+    where = {tuple(k): i for i, k in enumerate(ext)}
+    look = lambda c: np.array([where[tuple(k)] for k in c]).reshape(m, m)
+    return ext, (look(cd), nd.reshape(m, m), zero.reshape(m, m)), (look(cp), np_.reshape(m, m))
+
+
+def _gram_coefficients(S_ext, T, modes, plan, n, step):
+    """Exact (minimum-norm) Gauss–Newton coefficients: solve ``dS_q = T_q - S_q`` with
+    ``dS_q = -2πi Σ_k (q·k) [a_k S_{q-k} + conj(a_k) S_{q+k}]`` as a real ``2M × 2M`` system."""
+    _, (im, cm, zm), (ip, cp) = plan
+    m = len(modes)
+    Sm = np.where(cm, np.conj(S_ext[im]), S_ext[im])
+    Sm[zm] = n
+    Sp = np.where(cp, np.conj(S_ext[ip]), S_ext[ip])
+    G = -2j * math.pi * (modes @ modes.T).astype(np.float64)
+    A, B = G * Sm, G * Sp
+    J = np.block([[A.real + B.real, B.imag - A.imag], [A.imag + B.imag, A.real - B.real]])
+    r = S_ext[:m] - T
+    uv = np.linalg.solve(J, -np.concatenate([r.real, r.imag]))
+    return step * (uv[:m] + 1j * uv[m:])
+
+
+# ----------------------------------------------------------------------------- targets
+
+def _box(k, size):
+    """Fourier coefficient of the indicator of ``[0, 1/size)`` times ``size``: phase and sinc."""
+    return np.exp(-1j * np.pi * k / size) * np.sinc(k / size)
+
+
+def mode_target(modes, n, density=None):
+    """``T_k = n ρ̂(k)``, ``ρ̂(k) = ∫ ρ(x) e^{-2πi k·x} dx`` with ``ρ`` normalised to integrate to 1.
+
+    ``density``:
+
+    * ``None``: uniform, ``T = 0``.
+    * an image ``(H, W)`` (2-D points) or a profile ``(W,)`` (1-D points): non-negative, finite, not
+      all zero; piecewise constant, pixel ``(i, j)`` is the cell ``x ∈ [j/W, (j+1)/W)``,
+      ``y ∈ [i/H, (i+1)/H)`` (x = column, y = row, origin top-left). Exact coefficients of that
+      step function (FFT times the cell's sinc and phase); ``|k|`` must stay below ``W/2``, ``H/2``.
+    * a callable ``density(x)``, ``x`` ``(P, D)`` float64 → ``(P,)`` non-negative values, any ``D``:
+      sampled at the midpoints of a regular grid (``G`` per axis, ``G >= 4 K + 4``) and transformed
+      by FFT (spectrally accurate for smooth periodic densities).
+
+    Returns ``(M,)`` complex128.
+    """
+    modes = np.asarray(modes, np.int64)
+    m, dim = modes.shape
+    if density is None or m == 0:
+        return np.zeros(m, np.complex128)
+    if callable(density):
+        K = int(np.abs(modes).max())
+        G = max(4 * K + 4, min(256, int(2e6 ** (1.0 / dim))))
+        if G ** dim > 2e7:
+            raise InputError(f"a density callable in {dim}D needs a {G}^{dim} grid; pass a smaller K or project")
+        axis = (np.arange(G) + 0.5) / G
+        grid = np.stack(np.meshgrid(*[axis] * dim, indexing="ij"), -1).reshape(-1, dim)
+        vals = np.asarray(density(grid), dtype=np.float64).reshape((G,) * dim)  # axis d = coordinate d
+        F = np.fft.fftn(_check_density(vals))
+        idx = tuple(np.mod(modes[:, d], G) for d in range(dim))
+        shift = np.exp(-1j * np.pi * modes.sum(1) / G)  # midpoints (i + 1/2)/G
+        return n * F[idx] * shift / F.flat[0]
+    rho = np.asarray(density, dtype=np.float64)
+    if rho.ndim != dim or dim > 2:
+        raise InputError(f"density must be a callable or, for {dim}D points, "
+                         + ("an image (H, W)" if dim == 2 else "a profile (W,)" if dim == 1 else "a callable only")
+                         + f"; got shape {rho.shape}")
+    rho = _check_density(rho)
+    if dim == 1:
+        F, kx = np.fft.fft(rho), modes[:, 0]
+        return n * F[np.mod(kx, len(rho))] * _box(kx, len(rho)) / F[0]
+    H, W = rho.shape
+    kx, ky = modes[:, 0], modes[:, 1]
+    if np.abs(kx).max() >= W / 2 or np.abs(ky).max() >= H / 2:
+        raise InputError(f"density image {rho.shape} is too small for modes up to |k| = {int(np.abs(modes).max())}")
+    F = np.fft.fft2(rho)  # F[u, v] = Σ ρ_ij e^{-2πi (u i/H + v j/W)}: u = k_y, v = k_x
+    return n * F[np.mod(ky, H), np.mod(kx, W)] * _box(kx, W) * _box(ky, H) / F[0, 0]
+
+
+def _check_density(rho):
+    if not np.all(np.isfinite(rho)) or rho.min() < 0 or rho.max() <= 0:
+        raise InputError("density must be finite, non-negative and not all zero")
+    return rho
+
+
+# ----------------------------------------------------------------------------- steps and the stage
+
+def global_step(points, modes, target=None, step=1.0):
+    """One Gauss–Newton step on the modes (module docstring).
+
+    Parameters
+    ----------
+    points : ``(N, D)`` in ``[0, 1)`` (torus).
+    modes : ``(M, D)`` integer wavevectors, one of each ``±k`` pair (e.g. :func:`low_modes`).
+    target : ``(M,)`` complex ``T_k`` or None (0: uniform); e.g. :func:`mode_target`.
+    step : float, the factor ``s`` (1: full Gauss–Newton step).
+
+    Returns
+    -------
+    float64 ``(N, D)`` in ``[0, 1)``.
+    """
+    x = _as_points(points)
+    modes = _as_modes(modes, x.shape[1])
+    if len(modes) == 0 or len(x) < 2:
+        return x
+    S = _run(x, modes)[1]
+    T = np.zeros(len(modes)) if target is None else np.asarray(target, np.complex128)
+    return _run(x, modes, _coefficients(S, T, modes, len(x), step))[0]
+
+
+def global_stage(points, K=None, steps=2, step=1.0, density=None, axes_list=None, K_max=K_MAX, solve="auto",
+                 backtrack=True, return_energy=False):
+    """Drive the low modes of ``points`` to their target with ``steps`` Gauss–Newton steps.
+
+    Parameters
+    ----------
+    points : ``(N, D)`` in ``[0, 1)`` (torus).
+    K : int or None
+        Mode radius; default :func:`default_K` per projection (``min(K_max, 0.4 N^(1/a))``).
+        ``K = 0`` (or ``N < 2``, ``steps = 0``) is a no-op.
+    steps : int
+        Gauss–Newton steps (each one compiled pass that moves and re-measures, O(N M)).
+    step : float
+        Step factor ``s`` of every step (1: full step).
+    density : None, image, profile or callable
+        Importance density for the target ``T_k = N ρ̂(k)`` (:func:`mode_target`); None: uniform.
+    axes_list : None or list of axis tuples
+        Modes supported on each tuple (e.g. ``[(0, 1), (0, 2), (1, 2)]`` for the 2-D projections of
+        a 3-D set), united; default: all axes (full-dimensional modes).
+    K_max : int
+        Cap of the default ``K``.
+    solve : {"auto", "diag", "gram"}
+        ``diag``: the Gram matrix replaced by its diagonal ``N |k|²`` (exact for a uniform set up to
+        ``O(|S|/N)``); ``gram``: the exact minimum-norm Gauss–Newton step, which also measures the
+        modes ``q ± k`` (``|k| <= 2K``, about 4× the cost per pass) and solves a ``2M × 2M`` system;
+        needed when the density varies strongly (its coefficients couple the modes). ``auto``:
+        ``gram`` with a density, ``diag`` without.
+    backtrack : bool
+        If a step raises ``Σ |S_k - T_k|²``, undo it and retry with half the step (up to 4 times).
+    return_energy : bool
+        Also return the energies ``(steps + 1,)`` before and after every step.
+
+    Returns
+    -------
+    float64 ``(N, D)`` in ``[0, 1)`` (and the energies).
+    """
+    if solve not in ("auto", "diag", "gram"):
+        raise InputError(f"solve must be 'auto', 'diag' or 'gram', got {solve!r}")
+    x = _as_points(points)
+    n, dim = x.shape
+    modes = _modes_for(n, dim, K, axes_list, K_max)
+    if len(modes) == 0 or n < 2 or steps < 1:
+        return (x, np.zeros(1)) if return_energy else x
+    m, T = len(modes), mode_target(modes, n, density)
+    gram = solve == "gram" or (solve == "auto" and density is not None)
+    plan = _gram_plan(modes) if gram else None
+    measured = plan[0] if gram else modes
+    S = _run(x, measured)[1]
+    energy = [float(np.sum(np.abs(S[:m] - T) ** 2))]
+    s = float(step)
+    for _ in range(int(steps)):
+        coef = _gram_coefficients(S, T, modes, plan, n, 1.0) if gram else _coefficients(S[:m], T, modes, n, 1.0)
+        for _try in range(5 if backtrack else 1):
+            new, S_new = _run(x, measured, s * coef)
+            e_new = float(np.sum(np.abs(S_new[:m] - T) ** 2))
+            if not backtrack or e_new <= energy[-1]:
+                break
+            s *= 0.5
+        else:
+            new, S_new, e_new = x, S, energy[-1]  # no step helped: keep the points
+        x, S = new, S_new
+        energy.append(e_new)
+    return (x, np.array(energy)) if return_energy else x
+
+
+# ----------------------------------------------------------------------------- torch (differentiable)
+
+def global_step_torch(x, modes, step, target=None):
+    """Differentiable :func:`global_step` for batches: ``x`` ``(B, N, D)`` tensor, ``modes`` ``(M, D)``
+    integers, ``step`` a tensor broadcastable to ``(B, M)`` (a scalar, or one factor per mode, e.g.
+    per shell; learnable), ``target`` ``(M,)`` or ``(B, M)`` complex ``T_k`` or None.
+
+    Returns ``wrap(x + δ)`` ``(B, N, D)``, differentiable in ``x`` and ``step``. Memory O(B N M)."""
+    bsz, n, dim = x.shape
+    k = torch.as_tensor(np.asarray(modes), dtype=x.dtype, device=x.device)  # (M, D)
+    phase = (-2.0 * math.pi) * (x @ k.T)  # (B, N, M): e = cos + i sin = exp(-2πi k·x)
+    c, s = torch.cos(phase), torch.sin(phase)
+    Sr, Si = c.sum(1), s.sum(1)  # (B, M)
+    if target is not None:
+        T = torch.as_tensor(np.asarray(target) if not torch.is_tensor(target) else target, device=x.device)
+        T = T.to(torch.complex128 if x.dtype == torch.float64 else torch.complex64)
+        Sr, Si = Sr - T.real.to(x.dtype), Si - T.imag.to(x.dtype)
+    scale = step / (2.0 * math.pi * n * (k * k).sum(1))  # (M,) · step
+    ar, ai = scale * Si, -scale * Sr  # a = s (S - T) / (2πi N |k|²)
+    t = 2.0 * (ar[:, None, :] * c + ai[:, None, :] * s)  # 2 Re(a conj(e)), (B, N, M)
+    return wrap(x + t @ k)

@@ -1,0 +1,229 @@
+"""The output rule of every writer and command, in one place.
+
+- **Atomic.** A file is written to a temporary file beside its target and renamed into place only
+  when complete, so a reader never sees a partial file and a failure leaves nothing behind.
+- **No silent replacement.** With ``force=False`` an existing output is refused up front
+  (:func:`check_output`) and again at the final rename, which is exclusive (a hard link, which
+  fails if the name exists): of two runs racing for one new output, the second refuses.
+  ``force=True`` replaces it (``os.replace``).
+- **An input is never an output**, not even with ``force``: paths are compared after resolving
+  symlinks, and hard links count as the same file.
+- **Folders**: a missing output folder is created (like ``mkdir -p``) when the first file is
+  written, and removed again if the run fails and it is still empty.
+- **No leftovers**: temporary files are named ``.{NAME}.{PID}-{RANDOM}.e2e-tmp{EXT}``. A run that
+  was killed (SIGKILL) cannot remove its own; the next write of the same ``NAME`` removes those whose
+  process is gone.
+
+Errors are :class:`~e2e_apps.errors.OutputError` (an ``OSError``) naming the user's path, never a
+temporary name, and saying what to do.
+"""
+import contextlib
+import errno
+import os
+import re
+import tempfile
+from pathlib import Path
+
+from ..errors import OutputError
+
+TEMP_MARK = ".e2e-tmp"
+_TEMP = re.compile(r"\.(?P<name>.+)\.(?P<pid>\d+)-[^.]+" + re.escape(TEMP_MARK) + r"[^/]*$")
+
+
+def same_file(a, b):
+    """Whether paths ``a`` and ``b`` name one file: equal after resolving symlinks, or hard links
+    of one inode. Missing files compare by resolved path."""
+    try:
+        if Path(a).resolve() == Path(b).resolve():
+            return True
+        return os.path.exists(a) and os.path.exists(b) and os.path.samefile(a, b)
+    except (OSError, ValueError):
+        return False
+
+
+def _existing_ancestor(folder):
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    return folder
+
+
+def check_output(path, *, protect=(), force=False, extensions=None, flag="-o"):
+    """Validate an output path before any work is done; return its extension (lower case).
+
+    Refuses (:class:`OutputError`): an extension not in ``extensions`` (if given), a path that is
+    one of ``protect`` (the inputs; even with ``force``), a folder, an existing file without
+    ``force``, and a folder that cannot be made or written. ``flag`` names the option in messages.
+    """
+    p = os.fspath(path)
+    ext = os.path.splitext(p)[1].lower()
+    if extensions is not None and ext not in extensions:
+        raise OutputError(f"{flag} {p}: cannot write {ext or 'files without an extension'}; use one of "
+                          f"{', '.join(sorted(extensions))}")
+    for q in protect or ():
+        if q is not None and same_file(p, q):
+            raise OutputError(f"{flag} {p}: is also an input; an input is never overwritten, choose another path")
+    if os.path.isdir(p):
+        raise OutputError(f"{flag} {p}: is a folder; give a file name")
+    if os.path.lexists(p) and not force:
+        raise OutputError(f"{flag} {p}: exists; pass --force to replace it")
+    folder = Path(os.path.abspath(p)).parent
+    base = _existing_ancestor(folder)
+    if not base.is_dir():
+        raise OutputError(f"{flag} {p}: {base} is a file, so the folder {folder} cannot be made")
+    if not os.access(base, os.W_OK | os.X_OK):
+        raise OutputError(f"{flag} {p}: folder {base} is not writable")
+    return ext
+
+
+def _alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError):
+        return True
+    return True
+
+
+def clean_stale(path):
+    """Remove temporary files for ``path`` left by killed runs (their process is gone)."""
+    folder, name = os.path.split(os.path.abspath(os.fspath(path)))
+    with contextlib.suppress(OSError):
+        for entry in os.scandir(folder):
+            m = _TEMP.fullmatch(entry.name)
+            if m and m["name"] == name and int(m["pid"]) != os.getpid() and not _alive(int(m["pid"])):
+                with contextlib.suppress(OSError):
+                    os.unlink(entry.path)
+
+
+def _umask():
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def publish(tmp, path, force=False):
+    """Move the finished ``tmp`` onto ``path``: ``os.replace`` with ``force``, else an exclusive
+    hard link (refused if ``path`` exists by then) followed by removing ``tmp``."""
+    if force:
+        os.replace(tmp, path)
+        return
+    try:
+        os.link(tmp, path)
+    except FileExistsError:
+        raise OutputError(f"{path}: appeared while this run was writing it (another run?); "
+                          f"nothing was replaced; pass --force to replace it") from None
+    except OSError as exc:  # file systems without hard links: create the name exclusively, then replace
+        if exc.errno not in (errno.EPERM, errno.EOPNOTSUPP, errno.ENOTSUP, errno.EMLINK, errno.EXDEV):
+            raise
+        try:
+            os.close(os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666))
+        except FileExistsError:
+            raise OutputError(f"{path}: appeared while this run was writing it (another run?); "
+                              f"nothing was replaced; pass --force to replace it") from None
+        os.replace(tmp, path)
+        return
+    os.unlink(tmp)
+
+
+class Batch:
+    """Write several files all-or-nothing.
+
+    ``reserve(path)`` returns a fresh temporary file beside ``path`` to write into; when the
+    ``with`` block ends without error, every reserved file is published (:func:`publish`), else
+    every temporary file and every folder this batch made is removed.
+
+    >>> import os, tempfile
+    >>> folder = tempfile.mkdtemp()
+    >>> with Batch() as batch:
+    ...     _ = open(batch.reserve(os.path.join(folder, "a.txt")), "w").write("a")
+    >>> sorted(os.listdir(folder))
+    ['a.txt']
+    """
+
+    def __init__(self):
+        self._pending = []  # (tmp, final, force)
+        self._made = []  # folders this batch created, outermost first
+
+    def reserve(self, path, suffix=None, force=False):
+        """A new empty temporary file for ``path`` (its name; ``suffix`` defaults to ``path``'s
+        extension), published with ``force`` at the end of the batch."""
+        p = os.fspath(path)
+        for _, final, _ in self._pending:
+            if same_file(final, p):
+                raise OutputError(f"{p}: two outputs of this run would be written to the same file")
+        folder = Path(os.path.abspath(p)).parent
+        missing = []
+        while not folder.exists() and folder != folder.parent:
+            missing.append(folder)
+            folder = folder.parent
+        for f in reversed(missing):
+            try:
+                f.mkdir()
+            except FileExistsError:
+                continue
+            except OSError as exc:
+                raise OutputError(f"{p}: cannot make the folder {f} ({exc.strerror or exc})") from None
+            self._made.append(f)
+        clean_stale(p)
+        base = os.path.basename(p)
+        suffix = os.path.splitext(p)[1] if suffix is None else suffix
+        try:
+            fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(p)), prefix=f".{base}.{os.getpid()}-",
+                                       suffix=TEMP_MARK + suffix)
+        except OSError as exc:
+            raise OutputError(f"{p}: cannot write into its folder ({exc.strerror or exc})") from None
+        os.close(fd)
+        with contextlib.suppress(OSError):  # mkstemp makes 0600 files; give the usual umask mode
+            os.chmod(tmp, 0o666 & ~_umask())
+        self._pending.append((tmp, p, bool(force)))
+        return tmp
+
+    def commit(self):
+        """Publish every reserved file; returns their paths. If one fails, the new files this
+        commit already made are removed again (a replaced file cannot be restored)."""
+        done = []
+        for tmp, final, force in self._pending:
+            try:
+                publish(tmp, final, force)
+            except OSError as exc:
+                for made, was_forced in done:
+                    if not was_forced:
+                        with contextlib.suppress(OSError):
+                            os.unlink(made)
+                self.abort()
+                if isinstance(exc, OutputError):
+                    raise
+                raise OutputError(f"{final}: cannot move the finished file into place ({exc.strerror or exc})") from None
+            done.append((final, force))
+        self._pending = []
+        return [final for final, _ in done]
+
+    def abort(self):
+        """Remove every temporary file and every folder this batch made (if empty)."""
+        for tmp, _, _ in self._pending:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+        self._pending = []
+        for folder in reversed(self._made):
+            with contextlib.suppress(OSError):
+                folder.rmdir()
+        self._made = []
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is None:
+            self.commit()
+        else:
+            self.abort()
+        return False
+
+
+def atomic_write(path, write, force=True):
+    """Call ``write(tmp_path)`` on a temporary file beside ``path``, then publish it onto ``path``
+    (``force=False``: refuse if ``path`` exists). Returns ``path``."""
+    with Batch() as batch:
+        write(batch.reserve(path, force=force))
+    return path
