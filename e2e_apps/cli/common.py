@@ -23,6 +23,7 @@ its ``main``, so ``--help`` is fast and Ctrl-C during start-up prints one line.
 import argparse
 import functools
 import os
+import signal
 import sys
 
 from ..errors import E2EError, InputError
@@ -97,6 +98,9 @@ def entry(fn):
 
     @functools.wraps(fn)
     def main(argv=None):
+        if signal.getsignal(signal.SIGINT) is not signal.default_int_handler and \
+                getattr(signal.getsignal(signal.SIGINT), "__module__", "") == "e2e_apps.cli":
+            signal.signal(signal.SIGINT, signal.default_int_handler)  # start-up is over (see e2e_apps.cli)
         argv = sys.argv[1:] if argv is None else list(argv)
         debug = "--traceback" in argv or os.environ.get("E2E_TRACEBACK") == "1"
         prog = "e2e-" + getattr(fn, "__module__", "e2e").rsplit(".", 1)[-1]

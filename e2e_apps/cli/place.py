@@ -73,7 +73,7 @@ def _check_outputs(args, inputs):
         name = "-o" if flag == "output" else f"--{flag}"
         if os.path.splitext(path)[1].lower() not in exts:
             raise InputError(f"{name} {path}: use a {' or '.join(exts)} file name")
-        check_output_path(path, protect=inputs, overwrite=args.force, extensions=exts)
+        check_output_path(path, protect=inputs, overwrite=args.force, extensions=exts, flag=name)
     return paths
 
 

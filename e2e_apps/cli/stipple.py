@@ -100,11 +100,12 @@ def _plan_outputs(args):
     check_output_path(out, protect=protect, overwrite=args.force, extensions=OUTPUTS)
     planned = [out]
     if args.points is not None:
-        check_output_path(args.points, protect=protect, overwrite=args.force, extensions=POINT_FORMATS)
+        check_output_path(args.points, protect=protect, overwrite=args.force, extensions=POINT_FORMATS,
+                          flag="--points")
         planned.append(args.points)
     preview = os.path.splitext(out)[0] + "_preview.png" if args.preview else None
     if preview is not None:
-        check_output_path(preview, protect=protect, overwrite=args.force)
+        check_output_path(preview, protect=protect, overwrite=args.force, flag="--preview")
         planned.append(preview)
     real = [os.path.realpath(p) for p in planned]
     if len(set(real)) < len(real):

@@ -62,8 +62,9 @@ def read_filter(path, expected_sha256=None):
     try:
         with np.load(path, allow_pickle=False) as data:
             arrays = {k: data[k] for k in data.files}
-    except (ValueError, OSError, zipfile.BadZipFile, EOFError) as exc:
-        raise FilterFileError(f"filter file {str(path)!r} is not a plain-array .npz ({type(exc).__name__}: {exc})") from None
+    except (ValueError, OSError, zipfile.BadZipFile, EOFError):
+        raise FilterFileError(f"filter file {str(path)!r} is not a plain-array .npz (corrupt, truncated, or it "
+                              f"holds pickled objects, which are never loaded)") from None
     if set(arrays) != {"weights", "config"}:
         raise FilterFileError(f"filter file {str(path)!r} must hold arrays 'weights' and 'config', has {sorted(arrays)}")
     try:

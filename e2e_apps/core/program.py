@@ -158,8 +158,8 @@ class Program:
             col = exc.offset or len(self.text)  # unexpected end of input has no offset
             raise ProgramError(f"program {self.text!r}: syntax error at col {col}: {exc.msg}") from None
         except (RecursionError, MemoryError):
-            raise ProgramError(f"program nests too deeply (at most about {MAX_DEPTH} levels of brackets are "
-                               f"accepted); write it flatter, e.g. 'bn(s) + proj(bn(s))'") from None
+            raise ProgramError(f"program nests too deeply (at most about {MAX_DEPTH} levels of calls, brackets or "
+                               f"operators are accepted); write it flatter, e.g. 'bn(s) + proj(bn(s))'") from None
         if kind != "loss":
             raise ProgramError(f"program {self.text!r} must be a loss such as bn(s), got a {kind} expression")
         self.fixed = tuple(sorted(self.fixed))

@@ -194,7 +194,7 @@ def resume_checkpoint(path, filt, opt, sched, cfg, restart=False):
             Path(path).unlink(missing_ok=True)
             return 0, 0.0
         raise FilterFileError(f"checkpoint {str(path)!r} is unreadable (truncated or corrupt: {type(exc).__name__}); "
-                              f"pass --force (restart=True) to discard it and start over") from None
+                              f"pass --force (library: restart=True) to discard it and start over") from None
     if state["config"] != json.dumps(asdict(cfg), sort_keys=True):
         raise InputError(f"checkpoint {str(path)!r} was made with another configuration; delete it or change the path")
     with torch.no_grad():  # the weights only: buffers (RBF means, table basis) are rebuilt from the config
