@@ -19,7 +19,7 @@ _LAZY = {  # public name -> module that defines it
     "sample": ".core.sampling", "load_filter": ".core.files", "known_filters": ".core.files",
     "Filter": ".core.filter", "parse": ".core.program", "train": ".core.train",
     "halftone": ".halftoning", "dither_mask": ".halftoning",
-    "adaptive_sample": ".stippling", "stipple": ".stippling",
+    "apply_filter": ".core.apply", "adaptive_sample": ".core.adaptive", "stipple": ".stippling",
     "place": ".placement", "Placement": ".placement",
 }
 __all__ = sorted(_LAZY) + ["analysis", "E2EError", "InputError", "ProgramError", "FilterFileError", "ImageError",

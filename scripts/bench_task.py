@@ -44,6 +44,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from e2e_apps.core.apply import apply_filter  # noqa: E402
 import e2e_apps  # noqa: E402
 from e2e_apps.core.files import register_filter  # noqa: E402
 from e2e_apps.io.outputs import atomic_write  # noqa: E402
@@ -70,7 +71,7 @@ def point_sets(method, n, sets, seed):
     if method in ("random", "jitter", "owen"):
         return initial_points(n, 2, method, seed=seed, batch=sets)
     filt = e2e_apps.load_filter(method)
-    return filt.apply(initial_points(n, 2, filt.init, seed=seed, batch=sets))
+    return apply_filter(filt, initial_points(n, 2, filt.init, seed=seed, batch=sets))
 
 
 def bootstrap_ratio(a, b, rng, draws=1000):

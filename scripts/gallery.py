@@ -29,6 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from e2e_apps.core.apply import apply_filter  # noqa: E402
 import e2e_apps  # noqa: E402
 from e2e_apps import analysis  # noqa: E402
 from e2e_apps.cli.common import entry, parser  # noqa: E402
@@ -94,7 +95,7 @@ def sheet_points(entry, n, r, seed):
     """``(r, n, D)`` held-out sets of a point filter (seeds ``seed + i``, never used in training)."""
     filt = e2e_apps.load_filter(entry["id"])
     x = initial_points(n, filt.dim, filt.init, seed=seed, batch=r)
-    return filt.apply(x)
+    return apply_filter(filt, x)
 
 
 def spectrum_panel(fig, ax, img, half, title):

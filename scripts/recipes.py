@@ -15,6 +15,7 @@ import torch
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from e2e_apps.core.apply import apply_filter  # noqa: E402
 import e2e_apps  # noqa: E402
 from e2e_apps import analysis  # noqa: E402
 from e2e_apps.core import losses  # noqa: E402
@@ -59,7 +60,7 @@ def fit_thomas(target, n=1024, fmax=8):
 def held_out_metrics(filt, target, n=1024, realisations=10, seed=10_000):
     """Metrics of the filter on ``realisations`` fresh point sets of size ``n``."""
     x = initial_points(n, filt.dim, filt.init, seed=seed, batch=realisations)
-    y = filt.apply(x)
+    y = apply_filter(filt, x)
     out = analysis.report(y)
     fmax = 63 if filt.dim <= 2 else losses.default_fmax(n, filt.dim)  # 2 N^(1/D) above 2D
     f, P = analysis.radial_spectrum(y, fmax)
@@ -74,7 +75,7 @@ def colour_metrics(filt, target, n=1024, realisations=128, seed=10_000, fmax=47)
     their ratio (the bar: <= 0.25). ``realisations`` sets average each spectrum: the periodogram
     at low ``f`` has few vectors per shell and a standard deviation equal to its mean."""
     ref = losses.resolve_target(target, filt.dim, n).values(n, filt.dim, fmax)
-    ours = filt.apply(initial_points(n, filt.dim, filt.init, seed=seed, batch=realisations))
+    ours = apply_filter(filt, initial_points(n, filt.dim, filt.init, seed=seed, batch=realisations))
     white = initial_points(n, filt.dim, "random", seed=seed, batch=realisations)
     l1 = {name: float(np.abs(analysis.radial_spectrum(x, fmax)[1] - ref).sum()) for name, x in
           (("ours", ours), ("white", white))}
@@ -122,7 +123,7 @@ def projection_metrics(filt, n=1024, realisations=10, seed=10_000):
     (:func:`low_power`; the bar: each <= 0.5) and the full-dimensional relative radius."""
     from e2e_apps.core.program import projections
 
-    y = filt.apply(initial_points(n, filt.dim, filt.init, seed=seed, batch=realisations))
+    y = apply_filter(filt, initial_points(n, filt.dim, filt.init, seed=seed, batch=realisations))
     proj = [low_power(p) for p in projections(y, 2)]
     rho_min, rho_avg = analysis.relative_radius(y)
     return {"projection_low_frequency_power": [round(p, 4) for p in proj],
@@ -135,7 +136,7 @@ def prefix_metrics(filt, n=1024, realisations=10, seed=10_000, fractions=(0.25, 
     sets (the bar: each <= 0.3)."""
     from e2e_apps.core.program import prefixes
 
-    y = filt.apply(initial_points(n, filt.dim, filt.init, seed=seed, batch=realisations))
+    y = apply_filter(filt, initial_points(n, filt.dim, filt.init, seed=seed, batch=realisations))
     return {f"prefix_{int(np.ceil(f * n))}_low_frequency_power": round(low_power(p), 4)
             for f, p in zip(fractions, prefixes(y, fractions))}
 
@@ -149,7 +150,7 @@ def pcf_error(points, target_g):
 
 def pcf_metrics(filt, n=1024, realisations=10, seed=10_000):
     """Held-out PCF error of the filter to the BNOT PCF (:func:`pcf_error`)."""
-    y = filt.apply(initial_points(n, filt.dim, filt.init, seed=seed, batch=realisations))
+    y = apply_filter(filt, initial_points(n, filt.dim, filt.init, seed=seed, batch=realisations))
     return {"pcf_rms_error_to_bnot": round(pcf_error(y, losses.resolve_pcf_target("bnot", filt.dim)), 5)}
 
 
@@ -161,7 +162,7 @@ def driver_args(filter_id, argv=None):
     return p.parse_args(argv)
 
 
-def train_stages(filter_id, stages, device="cpu", runs=None):
+def train_stages(filter_id, stages, device="cpu", runs=None, version=1):
     """Train ``stages`` (:func:`train` option dicts, each with ``program``) one after another: stage
     ``k > 0`` fine-tunes stage ``k - 1``; stage 0 starts from its own ``start`` (default: fresh).
     Finished stages are kept in ``runs/ID-stageK.npz`` (+ ``.json`` report) and skipped when rerun;
@@ -170,14 +171,15 @@ def train_stages(filter_id, stages, device="cpu", runs=None):
     runs.mkdir(exist_ok=True)
     reports, start = [], stages[0].get("start", "")
     for k, stage in enumerate(stages):
-        out, record = runs / f"{filter_id}-stage{k}.npz", runs / f"{filter_id}-stage{k}.json"
+        tag = filter_id if version == 1 else f"{filter_id}.v{version}"
+        out, record = runs / f"{tag}-stage{k}.npz", runs / f"{tag}-stage{k}.json"
         if out.exists() and record.exists():
             reports.append(json.loads(record.read_text()))
         else:
             options = dict(stage, start=start)
             program = options.pop("program")
-            filt, rep = train(program, checkpoint=runs / f"{filter_id}-stage{k}.ckpt", device=device,
-                              log=runs / f"{filter_id}-stage{k}.log.jsonl", **options)
+            filt, rep = train(program, checkpoint=runs / f"{tag}-stage{k}.ckpt", device=device,
+                              log=runs / f"{tag}-stage{k}.log.jsonl", **options)
             save_filter(filt, out)
             record.write_text(json.dumps(rep, indent=2))
             reports.append(rep)
@@ -185,7 +187,7 @@ def train_stages(filter_id, stages, device="cpu", runs=None):
     return read_filter(start), reports
 
 
-def run(filter_id, stages, provenance, argv=None, metrics=None):
+def run(filter_id, stages, provenance, argv=None, metrics=None, version=1):
     """Command-line driver: ``python scripts/train_X.py [--device cuda] [--dry-run]``.
 
     ``stages`` is a list of :func:`train` option dicts (each with ``program``); stage ``k > 0``
@@ -193,7 +195,7 @@ def run(filter_id, stages, provenance, argv=None, metrics=None):
     when the script is rerun; an interrupted stage resumes from its checkpoint. ``metrics(filt)``,
     if given, returns extra held-out metrics (a dict) for the manifest's evaluation."""
     args = driver_args(filter_id, argv)
-    filt, reports = train_stages(filter_id, stages, args.device)
+    filt, reports = train_stages(filter_id, stages, args.device, version=version)
     target = stages[-1]["target"]
     extra = metrics(filt) if metrics else {}
     metrics = {**held_out_metrics(filt, target), **extra}
@@ -214,6 +216,6 @@ def run(filter_id, stages, provenance, argv=None, metrics=None):
         "package_version": e2e_apps.__version__,
     }
     if not args.dry_run:
-        path = register_filter(filt, f"{filter_id}.v1", entry)
+        path = register_filter(filt, f"{filter_id}.v{version}", entry)
         print(f"wrote {path} (training {seconds:.0f} s)")
     return filt, entry

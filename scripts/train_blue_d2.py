@@ -1,18 +1,33 @@
 """Train the shipped 2D blue-noise filter ``blue-d2`` against the BNOT radial spectrum.
 
-Stage 1 learns the spectrum at N = 1024 with a Poisson-disk hinge (``separation``) that keeps
-pairs apart; stage 2 fine-tunes at N = 4096, where the rare close pairs that limit ρ_min at large N
-are four times as frequent per batch.
+v1 (``STAGES_V1``): stage 1 learns the spectrum at N = 1024 with a Poisson-disk hinge
+(``separation``) that keeps pairs apart; stage 2 fine-tunes at N = 4096, where the rare close pairs
+that limit ρ_min at large N are four times as frequent per batch. Its lowest frequencies stay at
+the initialisation's (a local filter cannot move them).
 
-    python scripts/train_blue_d2.py            # about 8 minutes on one CPU core; rerun to resume
+v2 (``STAGES_V2``, the default): v1's local iterations followed by the global stage (2
+Gauss–Newton steps on the modes ``|k| <= min(7, 0.25 √N)``, :mod:`e2e_apps.core.spectral`),
+fine-tuned end to end through the stage, with the lowest shells weighted in the loss
+(``bn(s, fmax=8)``: a mean over 8 shells instead of 63, so they count).
+
+    python scripts/train_blue_d2.py            # v2: a few minutes on one CPU core; rerun to resume
+    python scripts/train_blue_d2.py --v1       # the v1 recipe (about 8 minutes)
 """
+import sys
+
 from recipes import BNOT_SOURCE, run
 
 PROGRAM = "bn(s) + 100*separation(s, radius=0.85)"
 COMMON = dict(program=PROGRAM, target="bnot", dim=2, kernel="radial", init="stratified", iterations=12,
               rbfs=20, reach=[3.0], seed=0)
-STAGES = [dict(COMMON, n=1024, batch=4, steps=600, lr=3e-3, lr_final=3e-4),
-          dict(COMMON, n=4096, batch=2, steps=150, lr=1e-3, lr_final=3e-4)]
+STAGES_V1 = [dict(COMMON, n=1024, batch=4, steps=600, lr=3e-3, lr_final=3e-4),
+             dict(COMMON, n=4096, batch=2, steps=150, lr=1e-3, lr_final=3e-4)]
+STAGES_V2 = [dict(COMMON, program=PROGRAM + " + 10*bn(s, fmax=8)", start="blue-d2.v1", global_steps=2,
+                  n=1024, batch=4, steps=80, lr=5e-4, lr_final=1e-4, seed=2)]
 
 if __name__ == "__main__":
-    run("blue-d2", STAGES, BNOT_SOURCE)
+    if "--v1" in sys.argv:
+        sys.argv.remove("--v1")
+        run("blue-d2", STAGES_V1, BNOT_SOURCE)
+    else:
+        run("blue-d2", STAGES_V2, BNOT_SOURCE, version=2)

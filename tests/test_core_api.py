@@ -5,6 +5,7 @@ import sys
 import numpy as np
 import pytest
 
+from e2e_apps.core.apply import apply_filter
 import e2e_apps
 from e2e_apps import analysis
 from e2e_apps.cli import sample as sample_cli, train as train_cli
@@ -95,6 +96,6 @@ def test_applying_a_shipped_filter_to_any_points(n, seed, clustered):
     if n > 3:
         pts[1] = pts[0]  # an exact duplicate
     f = e2e_apps.load_filter("blue-d2")
-    a, b = f.apply(pts), f.apply(pts)
+    a, b = apply_filter(f, pts), apply_filter(f, pts)
     assert a.shape == pts.shape and np.all(np.isfinite(a)) and np.all((a >= 0) & (a < 1))
     assert np.array_equal(a, b)

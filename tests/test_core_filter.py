@@ -5,6 +5,7 @@ import pytest
 import torch
 from hypothesis import given, settings, strategies as st
 
+from e2e_apps.core.apply import apply_filter
 from e2e_apps.core.filter import Filter
 from e2e_apps.core.neighbours import pairs_adaptive, pairs_within
 from e2e_apps.core.points import PLAIN_INITS, initial_points
@@ -20,14 +21,14 @@ def random_filter(dim=2, kernel="rbf", seed=0, scale=0.3, **kw):
 
 def test_zero_weights_are_the_identity():
     x = initial_points(300, 2, "random", seed=1)
-    assert np.allclose(Filter(2).apply(x, dtype=torch.float64), x, atol=1e-12)
+    assert np.allclose(apply_filter(Filter(2), x), x, atol=1e-12)
 
 
 @pytest.mark.parametrize("kernel", ["rbf", "radial"])
 def test_output_in_domain_and_deterministic(kernel):
     f = random_filter(kernel=kernel, scale=2.0)
     x = initial_points(500, 2, "jitter", seed=3)
-    y1, y2 = f.apply(x), f.apply(x)
+    y1, y2 = apply_filter(f, x), apply_filter(f, x)
     assert y1.shape == x.shape and np.all((y1 >= 0) & (y1 < 1))
     assert np.array_equal(y1, y2)
 
@@ -46,7 +47,7 @@ def test_steps_are_bounded_by_the_radius():
     with torch.no_grad():
         f.weights.fill_(-50.0)
     x = initial_points(400, 2, "random", seed=2)
-    d = f.apply(x, dtype=torch.float64) - x
+    d = apply_filter(f, x) - x
     d -= np.round(d)
     assert np.max(np.linalg.norm(d, axis=1)) < 2.0 / np.sqrt(400)
 
@@ -61,17 +62,17 @@ def test_unit_channel_moves_by_the_radius_along_unit_directions():
         f = Filter(2, iterations=1, rbfs=8, reach=2.0, unit=unit)
         with torch.no_grad():
             f.weights[:, 8 if unit else 0:] = -1.0
-        y = f.apply(x, spacing=0.1, dtype=torch.float64)
+        y = apply_filter(f, x, spacing=0.1)
         gaps.append(np.linalg.norm(y[1] - y[0]))
     assert gaps[0] < 1e-4 < 0.01 < gaps[1] < 2 * 2.0 * 0.1
-    y = f.apply(x, spacing=0.1, dtype=torch.float64)
+    y = apply_filter(f, x, spacing=0.1)
     assert np.allclose((y[1] - y[0])[0], (y[1] - y[0])[1])  # along the pair's own direction
 
 
 def test_fixed_dimensions_do_not_move():
     f = random_filter(3, fixed=(0, 1), scale=1.0)
     x = initial_points(512, 3, "random", seed=4)
-    y = f.apply(x, spacing=(1 / 16, 1 / 16, 1 / 8))
+    y = apply_filter(f, x, spacing=(1 / 16, 1 / 16, 1 / 8))
     assert np.array_equal(y[:, :2], x[:, :2]) and not np.allclose(y[:, 2], x[:, 2])
 
 
@@ -81,16 +82,20 @@ def test_verlet_lists_match_rebuilding_every_iteration(monkeypatch):
 
     f = random_filter(2, kernel="radial", scale=1.0)
     x = initial_points(400, 2, "random", seed=6)
-    with_skin = f.apply(x, dtype=torch.float64)
+    def forward():
+        with torch.no_grad():
+            return f(torch.as_tensor(x[None]))[0].numpy()
+
+    with_skin = forward()
     monkeypatch.setattr(module, "SKIN", 0.0)
     monkeypatch.setattr(module, "_max_move", lambda *a: float("inf"))  # rebuild at every iteration
-    assert np.allclose(with_skin, f.apply(x, dtype=torch.float64), atol=1e-12)
+    assert np.allclose(with_skin, forward(), atol=1e-12)
 
 
 def test_adaptive_density_runs_and_stays_in_domain():
     f = random_filter(2)
     x = initial_points(600, 2, "random", seed=5)
-    y = f.apply(x, density=lambda p: 0.5 + p[..., 0] * 1.0)
+    y = apply_filter(f, x, density=lambda p: 0.5 + p[..., 0] * 1.0)
     assert np.all((y >= 0) & (y < 1)) and not np.allclose(x, y)
 
 
@@ -148,6 +153,6 @@ def test_bad_init_arguments(bad):
 def test_bad_points_are_rejected():
     f = Filter(2)
     with pytest.raises(InputError, match="NaN"):
-        f.apply(np.array([[0.1, np.nan], [0.2, 0.3]]))
+        apply_filter(f, np.array([[0.1, np.nan], [0.2, 0.3]]))
     with pytest.raises(InputError, match="shape"):
-        f.apply(np.zeros((10, 3)))
+        apply_filter(f, np.zeros((10, 3)))

@@ -150,9 +150,21 @@ def test_deterministic_whatever_the_threads():
 def test_tiny_and_empty_stages_are_no_ops():
     one = np.array([[0.25, 0.5]])
     assert np.array_equal(sp.global_stage(one), one)
-    few = initial_points(6, 2, "random", seed=8)  # default K = floor(0.4 sqrt(6)) = 0
-    assert sp.default_K(6, 2) == 0 and np.array_equal(sp.global_stage(few), few)
+    few = initial_points(15, 2, "random", seed=8)  # default K = floor(0.25 sqrt(15)) = 0
+    assert sp.default_K(15, 2) == 0 and sp.default_K(16, 2) == 1 and np.array_equal(sp.global_stage(few), few)
     x = initial_points(300, 2, "jitter", seed=9)
     assert np.array_equal(sp.global_stage(x, K=0), x)
     assert np.array_equal(sp.global_stage(x, steps=0), x)
     assert np.array_equal(sp.global_step(x, sp.low_modes(2, 0)), x)
+
+
+def test_bounded_region_clamps_instead_of_wrapping():
+    x = initial_points(1024, 2, "jitter", seed=10)
+    x[:8, 0] = 1e-9  # points on the left border
+    k = sp.low_modes(2, 7)
+    y = sp.global_stage(x, periodic=False, steps=4)
+    assert y.min() >= 0.0 and y.max() < 1.0 and np.all(np.abs(y - x) < 0.05)  # no jump across the box
+    assert sp.mode_energy(y, k) < 1e-5 * sp.mode_energy(x, k)  # measured 1.6e-7 (the column: 50× a step)
+    ours = sp.global_step(x, k, periodic=False)
+    theirs = sp.global_step_torch(torch.as_tensor(x[None]), k, torch.tensor(1.0, dtype=torch.float64), periodic=False)[0]
+    assert np.abs(ours - theirs.numpy()).max() < 1e-12

@@ -7,6 +7,7 @@ import pytest
 import torch
 
 import e2e_apps
+from e2e_apps.core.apply import apply_filter
 from e2e_apps.cli import train as train_cli
 from e2e_apps.core.points import initial_points
 from e2e_apps.core.program import parse
@@ -259,6 +260,6 @@ def test_shipped_task_filters(fid, n):
 def test_task_filters_beat_jitter_on_held_out_integrands(fid, n, family_of):
     """Measured: MSE/white ≈ 0.16 (font) and 0.25 (envmap) against jittered's ≈ 0.41 and 0.45."""
     filt, fam = e2e_apps.load_filter(fid), family_of()
-    ours = fam.loss(torch.as_tensor(filt.apply(initial_points(n, 2, filt.init, seed=50, batch=16))), seed=9, integrands=64)
+    ours = fam.loss(torch.as_tensor(apply_filter(filt, initial_points(n, 2, filt.init, seed=50, batch=16))), seed=9, integrands=64)
     jitter = fam.loss(torch.as_tensor(initial_points(n, 2, "jitter", seed=50, batch=16)), seed=9, integrands=64)
     assert ours.item() < 0.75 * jitter.item() and jitter.item() < 0.7

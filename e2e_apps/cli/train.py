@@ -83,6 +83,8 @@ def main(argv):
     options = dict(dim=args.dim, n=args.n, target=args.target, steps=args.steps, iterations=args.iterations,
                    kernel=args.kernel, reach=args.reach, init=args.init, batch=args.batch, lr=args.lr,
                    lr_final=args.lr_final, seed=args.seed, start=args.start)
+    if args.start:  # the start filter's global stage, if it has one
+        options.update({k: v for k, v in architecture.items() if k.startswith("global_")})
     filt, report = train(args.program, checkpoint=ckpt, device=args.device, progress=not args.quiet, log=log,
                          restart=args.force, **options)
     report["held_out_loss"] = evaluate(filt, args.program, n=args.n, init=args.init, target=args.target)

@@ -1,32 +1,41 @@
-"""Compiled (numba) no-gradient application of a free point :class:`~.filter.Filter`.
+"""Compiled (numba) no-gradient application of a point :class:`~.filter.Filter`.
 
 :func:`apply_fast` computes what ``Filter.forward`` computes — same iterations, kernels (tabulated
 ``rbf`` read like ``grid_sample(align_corners=True, padding_mode="zeros")``, ``radial`` hat
-functions moving along unit directions), unit channel, guarded denominator ``1 + Σ|k|`` and wrap —
-in float64, without building pair lists in torch. Each iteration sorts the points into a cell grid
-(:mod:`.cells`) whose cells are at least one kernel support wide, and every point gathers its own
-sums over the points of the ``3^D`` surrounding cells, so threads (``numba.prange``) never write
-the same point and the result does not depend on their number. With a ``density`` the pairs of
-:func:`.neighbours.pairs_adaptive` are searched each iteration (as forward does) and gathered
-from CSR lists.
+functions moving along unit directions), unit channel, fixed axes, guarded denominator
+``1 + Σ|k|`` and wrap — in float64, with no pair lists in torch.
 
-Differences from forward are float rounding, except one: forward reads its ``rbf`` table
-through a Verlet list, which can miss a pair in the thin shell ``1 <= |u| < 1 + δ√D`` (``δ`` the
-table step) where the interpolated table is still non-zero; here every such pair counts. ``rbf``
-filters with ``D > 3`` (no table) run the torch forward in float64.
+Uniform spacing: each iteration sorts the points into a cell grid (:mod:`.cells`) whose cells are
+at least one kernel support wide; every cell meets the later points of its own cell and its
+"forward" neighbour cells, so each pair is evaluated once and adds to both points. A row of cells
+(along axis 0) writes only to itself and the next row, so rows of one parity run in parallel
+(``numba.prange``) without races; the summation order, hence the result, does not depend on the
+number of threads. With a ``density`` the pairs of :func:`.neighbours.pairs_adaptive` are
+searched each iteration (as forward does) and every point gathers its own sums over CSR lists.
+
+Only the local iterations run: a filter's global stage (``global_steps``) is not applied here
+(:mod:`.apply` composes the two). Differences from forward are float rounding, except one: forward
+reads its ``rbf`` table through a Verlet list, which can miss a pair in the thin shell
+``1 <= |u| < 1 + δ√D`` (``δ`` the table step) where the interpolated table is still non-zero; here
+every such pair counts. ``rbf`` filters with ``D > 3`` (no table) run the torch forward in float64.
+2-D radial filters with both axes free (every shipped free 2-D filter) take an unrolled kernel.
+
+The kernels are compiled on first use (about a minute for all of them) and cached on disk
+(``cache=True``, next to the module in ``__pycache__``); loading the cache takes about a second.
 """
 import numba
 import numpy as np
 import torch
 
 from ..errors import InputError
-from .cells import CHUNK, cell_sort, gather_candidates, grid_shape, max_candidates, neighbour_lists_adaptive, \
+from .cells import counting_sort, gather_candidates, grid_shape, max_candidates, near_cells, neighbour_lists_adaptive, \
     stencil_offsets
 from .filter import TABLE_SIZE
 
 __all__ = ["apply_fast", "numpy_density"]
 
 RADIAL, RBF = 0, 1
+JIT = dict(fastmath=True, error_model="numpy", cache=True)  # numpy errors: lets sqrt/div vectorise
 
 
 def numpy_density(torch_density):
@@ -38,7 +47,9 @@ def numpy_density(torch_density):
     return density
 
 
-@numba.njit(fastmath=True, error_model="numpy", cache=True)
+# ----------------------------------------------------------------------------- per-pair kernels
+
+@numba.njit(**JIT)
 def _lerp(tab, size, u, dim, i0, fr):  # pragma: no cover (compiled)
     """Multilinear read of the flattened table ``tab`` (``size^dim``, axis 0 slowest) at kernel
     coordinates ``u`` ``(dim,)``: grid_sample with align_corners=True and zero padding."""
@@ -63,113 +74,268 @@ def _lerp(tab, size, u, dim, i0, fr):  # pragma: no cover (compiled)
     return val
 
 
-@numba.njit(fastmath=True, error_model="numpy", cache=True)
-def _point(i, xt, cand, cj, pinv, ncand, ax, cut2, kind, wts, tabs, size, unit, free, scr, hit, out):  # pragma: no cover
-    """One point's update from its ``ncand`` candidates (``cand`` ``(D, cap)`` positions, ``cj``
-    sorted indices, ``pinv`` per-pair inverse radius, ``ax`` per-axis inverse radius): kernel
-    coordinates ``u = d * ax * pinv``, pairs with ``|u|² < cut2`` (and ``j != i``) count; writes
-    ``out[:, i]`` (wrapped). ``scr`` ``(3 + 2D, cap)`` scratch rows."""
-    dim = xt.shape[0]
-    rho2 = scr[0]
-    rho2[:ncand] = 0.0
-    for a in range(dim):
-        xa, sa = xt[a, i], ax[a]
-        for e in range(ncand):
-            d = cand[a, e] - xa
-            u = (d - np.rint(d)) * sa * pinv[e]
-            rho2[e] += u * u
+@numba.njit(inline="always", **JIT)
+def _compact(rho2, first, ncand, cut2, hit, rh):  # pragma: no cover (compiled)
+    """Candidates ``e`` in ``first..ncand-1`` with ``rho2[e] < cut2`` into ``hit`` (their ``rho2``
+    into ``rh``), branch-free; returns how many."""
     nh = 0
-    for e in range(ncand):
+    for e in range(first, ncand):
         hit[nh] = e
-        nh += (rho2[e] < cut2) & (cj[e] != i)
-    step, den = scr[1], 1.0
-    if kind == RADIAL:
-        m = wts.shape[0]
-        for h in range(nh):
-            r2 = rho2[hit[h]]
-            pos = min(np.sqrt(r2 + 1e-18), 1.0) * (m - 1)
-            lo = min(int(pos), m - 2)
-            win = 1.0 - r2
-            k = win * win * (wts[lo] + (wts[lo + 1] - wts[lo]) * (pos - lo))
-            den += abs(k)
-            step[h] = k / np.sqrt(r2 + 1e-12)  # moves r d/|d| = d / |u|
-    else:
-        u, i0, fr = scr[2, :dim], np.empty(dim, np.int64), scr[3, :dim]
-        for h in range(nh):
-            e = hit[h]
-            free2 = 0.0
+        rh[nh] = rho2[e]
+        nh += rho2[e] < cut2
+    return nh
+
+
+@numba.njit(inline="always", **JIT)
+def _radial(rh, nh, wts, kf, fwd, pb, wb):  # pragma: no cover (compiled)
+    """Radial family for ``nh`` squared distances ``rh`` (``< 1``): ``kf = |k|`` and the move
+    factor ``fwd = k / |u|`` (moves ``r d/|d|``), as ``Filter._radial_values``."""
+    m = wts.shape[0]
+    for h in range(nh):  # vectorises (sqrt, div)
+        r2 = rh[h]
+        pb[h] = min(np.sqrt(r2 + 1e-18), 1.0) * (m - 1)
+        win = 1.0 - r2
+        wb[h] = win * win
+        fwd[h] = 1.0 / np.sqrt(r2 + 1e-12)
+    for h in range(nh):
+        pos = pb[h]
+        lo = min(int(pos), m - 2)
+        k = wb[h] * (wts[lo] + (wts[lo + 1] - wts[lo]) * (pos - lo))
+        kf[h] = abs(k)
+        fwd[h] *= k
+
+
+@numba.njit(**JIT)
+def _rbf(xi, cand, hit, nh, ax, pinv, tabs, size, unit, free, both, kf, kb, fwd, back, u, i0, fr):  # pragma: no cover
+    """Tabulated RBF family (and unit channel) for the hits of point ``xi`` ``(D,)``: ``kf = |k(u)|
+    (+ |k'(u)|)``, ``fwd = k(u) (+ k'(u) / |u_free|)``; with ``both`` also ``kb``, ``back`` at
+    ``-u`` (the partner's view). ``u = d * ax * pinv``."""
+    dim = xi.shape[0]
+    for h in range(nh):
+        e = hit[h]
+        free2 = 0.0
+        for a in range(dim):
+            d = cand[a, e] - xi[a]
+            u[a] = (d - np.rint(d)) * ax[a] * pinv[e]
+            free2 += u[a] * u[a] * free[a]
+        inv = 1.0 / np.sqrt(free2 + 1e-30)  # unit channel: moves r d̂ = d / |u_free|
+        k = _lerp(tabs[0], size, u, dim, i0, fr)
+        q = _lerp(tabs[1], size, u, dim, i0, fr) if unit else 0.0
+        kf[h], fwd[h] = abs(k) + abs(q), k + q * inv
+        if both:
             for a in range(dim):
-                d = cand[a, e] - xt[a, i]
-                u[a] = (d - np.rint(d)) * ax[a] * pinv[e]
-                free2 += u[a] * u[a] * free[a]
+                u[a] = -u[a]
             k = _lerp(tabs[0], size, u, dim, i0, fr)
-            den += abs(k)
-            if unit:  # unit channel: moves r d̂ = d / |u_free|
-                q = _lerp(tabs[1], size, u, dim, i0, fr)
-                den += abs(q)
-                k += q / np.sqrt(free2 + 1e-30)
-            step[h] = k
-    for a in range(dim):
-        xa = xt[a, i]
-        if not free[a]:
-            out[a, i] = xa
-            continue
-        acc = 0.0
-        for h in range(nh):
-            d = cand[a, hit[h]] - xa
-            acc += step[h] * (d - np.rint(d))
-        v = xa + acc / den
-        out[a, i] = v - np.floor(v)
+            q = _lerp(tabs[1], size, u, dim, i0, fr) if unit else 0.0
+            kb[h], back[h] = abs(k) + abs(q), k + q * inv
 
 
-@numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
-def _step_cells(xt, nc, start, stencil, ax, cut2, kind, wts, tabs, size, unit, free, cap, out):  # pragma: no cover
-    """One iteration over a cell grid: each point gathers from the cells of ``stencil`` around its
-    own (``xt`` ``(D, N)`` sorted by cell, ``start`` the cells' ranges); writes ``out`` ``(D, N)``."""
+@numba.njit(**JIT)
+def _sq_dist(xi, cand, first, ncand, ax, pinv, rho2):  # pragma: no cover (compiled)
+    """``rho2[e] = |u|²`` with ``u = wrap(cand[:, e] - xi) * ax * pinv[e]`` for ``e`` in ``first..``."""
+    rho2[first:ncand] = 0.0
+    for a in range(xi.shape[0]):
+        xa, sa = xi[a], ax[a]
+        for e in range(first, ncand):
+            d = cand[a, e] - xa
+            v = (d - np.rint(d)) * sa * pinv[e]
+            rho2[e] += v * v
+
+
+# ----------------------------------------------------------------------------- uniform spacing
+
+@numba.njit(**JIT)
+def _cell_row(row, xt, nc, start, stencil, ax, cut2, kind, wts, tabs, size, unit, free, cap, den, num):  # pragma: no cover
+    """The pairs of :func:`_step_cells` met from the cells of one row (axis-0 index ``row``)."""
     dim = xt.shape[0]
-    ncell = start.shape[0] - 1
-    for b in numba.prange((ncell + CHUNK - 1) // CHUNK):
-        cc = np.empty(dim, np.int64)
-        near = np.empty(stencil.shape[0], np.int64)
-        cand = np.empty((dim, cap))
-        cj = np.empty(cap, np.int64)
-        pinv = np.ones(cap)
-        scr = np.empty((4, max(cap, dim)))
-        hit = np.empty(cap, np.int64)
-        for c in range(b * CHUNK, min(ncell, (b + 1) * CHUNK)):
-            if start[c] == start[c + 1]:
-                continue
-            _near(c, nc, stencil, near, cc)
-            ncand = gather_candidates(xt, start, near, cand, cj)
-            for i in range(start[c], start[c + 1]):
-                _point(i, xt, cand, cj, pinv, ncand, ax, cut2, kind, wts, tabs, size, unit, free, scr, hit, out)
+    per_row = (start.shape[0] - 1) // nc[0]
+    cc, near = np.empty(dim, np.int64), np.empty(stencil.shape[0], np.int64)
+    cand, cj, pinv = np.empty((dim, cap)), np.empty(cap, np.int64), np.ones(cap)  # pinv: for _rbf
+    rho2, rh, hit = np.empty(cap), np.empty(cap), np.empty(cap, np.int64)
+    kf, kb, fwd, pb, wb = np.empty(cap), np.empty(cap), np.empty(cap), np.empty(cap), np.empty(cap)
+    back = fwd if kind == RADIAL else np.empty(cap)  # move factors of the partner
+    if kind == RADIAL:
+        kb = kf
+    xi, u, fr, i0 = np.empty(dim), np.empty(dim), np.empty(dim), np.empty(dim, np.int64)
+    for c in range(row * per_row, (row + 1) * per_row):
+        if start[c] == start[c + 1]:
+            continue
+        near_cells(c, nc, stencil, near, cc)
+        ncand = gather_candidates(xt, start, near, cand, cj)  # own cell first
+        for i in range(start[c], start[c + 1]):
+            first = i - start[c] + 1  # the own cell's later points, then the other cells
+            rho2[first:ncand] = 0.0
+            for a in range(dim):
+                xi[a] = xt[a, i]
+                for e in range(first, ncand):
+                    d = cand[a, e] - xi[a]
+                    v = (d - np.rint(d)) * ax[a]
+                    rho2[e] += v * v
+            nh = _compact(rho2, first, ncand, cut2, hit, rh)
+            if kind == RADIAL:
+                _radial(rh, nh, wts, kf, fwd, pb, wb)
+            else:
+                _rbf(xi, cand, hit, nh, ax, pinv, tabs, size, unit, free, True, kf, kb, fwd, back, u, i0, fr)
+            den_i = 0.0
+            for h in range(nh):
+                den_i += kf[h]
+                den[cj[hit[h]]] += kb[h]
+            den[i] += den_i
+            for a in range(dim):
+                if free[a] == 0.0:
+                    continue
+                acc = 0.0
+                for h in range(nh):
+                    e = hit[h]
+                    d = cand[a, e] - xi[a]
+                    d = d - np.rint(d)
+                    acc += fwd[h] * d
+                    num[a, cj[e]] -= back[h] * d
+                num[a, i] += acc
 
 
-@numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
-def _step_lists(xt, offs, nbr, h, reach, cut2, kind, wts, tabs, size, unit, free, cap, out):  # pragma: no cover
-    """One adaptive iteration: point ``i`` gathers its CSR neighbours ``nbr[offs[i]:offs[i+1]]``
-    with the pair radius ``reach (h_i + h_j) / 2``; writes ``out`` ``(D, N)``."""
-    dim, n = xt.shape
+@numba.njit(**JIT)
+def _radial_row_2d(row, xt, nc, start, stencil, ax, wts, cap, den, num):  # pragma: no cover (compiled)
+    """:func:`_cell_row` for the hot case, 2-D radial with both axes free: the same sums with the
+    axes unrolled and the hits' offsets gathered once."""
+    per_row = (start.shape[0] - 1) // nc[0]
+    m, ax0, ax1 = wts.shape[0], ax[0], ax[1]
+    cc, near = np.empty(2, np.int64), np.empty(stencil.shape[0], np.int64)
+    cand, cj = np.empty((2, cap)), np.empty(cap, np.int64)
+    rho2, hit, rh, hj = np.empty(cap), np.empty(cap, np.int64), np.empty(cap), np.empty(cap, np.int64)
+    hx, hy, kf, fwd, pb, wb = np.empty(cap), np.empty(cap), np.empty(cap), np.empty(cap), np.empty(cap), np.empty(cap)
+    for c in range(row * per_row, (row + 1) * per_row):
+        if start[c] == start[c + 1]:
+            continue
+        near_cells(c, nc, stencil, near, cc)
+        ncand = gather_candidates(xt, start, near, cand, cj)
+        cx, cy = cand[0], cand[1]
+        for i in range(start[c], start[c + 1]):
+            first, x0, x1 = i - start[c] + 1, xt[0, i], xt[1, i]
+            for e in range(first, ncand):
+                d0 = cx[e] - x0
+                d1 = cy[e] - x1
+                d0 = (d0 - np.rint(d0)) * ax0
+                d1 = (d1 - np.rint(d1)) * ax1
+                rho2[e] = d0 * d0 + d1 * d1
+            nh = 0
+            for e in range(first, ncand):
+                hit[nh] = e
+                nh += rho2[e] < 1.0
+            for h in range(nh):
+                e = hit[h]
+                d0 = cx[e] - x0
+                d1 = cy[e] - x1
+                rh[h], hx[h], hy[h], hj[h] = rho2[e], d0 - np.rint(d0), d1 - np.rint(d1), cj[e]
+            _radial(rh, nh, wts, kf, fwd, pb, wb)
+            den_i, a0, a1 = 0.0, 0.0, 0.0
+            for h in range(nh):
+                j, t0, t1 = hj[h], fwd[h] * hx[h], fwd[h] * hy[h]
+                den_i += kf[h]
+                den[j] += kf[h]
+                a0 += t0
+                a1 += t1
+                num[0, j] -= t0
+                num[1, j] -= t1
+            den[i] += den_i
+            num[0, i] += a0
+            num[1, i] += a1
+
+
+@numba.njit(parallel=True, cache=True)
+def _step_cells(xt, nc, start, stencil, rows, colours, ax, cut2, kind, wts, tabs, size, unit, free, cap, den, num):  # pragma: no cover
+    """One iteration's sums over a cell grid (``xt`` ``(D, N)`` sorted by cell), each pair once: adds
+    ``|k|`` to ``den`` ``(N,)`` and the moves to ``num`` ``(D, N)`` of both points. The rows of one
+    colour (``rows[colours[k]:colours[k + 1]]``, two or more apart) run in parallel."""
+    fast = xt.shape[0] == 2 and kind == RADIAL and free.min() > 0.0
+    for col in range(colours.shape[0] - 1):
+        for t in numba.prange(colours[col], colours[col + 1]):
+            if fast:
+                _radial_row_2d(rows[t], xt, nc, start, stencil, ax, wts, cap, den, num)
+            else:
+                _cell_row(rows[t], xt, nc, start, stencil, ax, cut2, kind, wts, tabs, size, unit, free, cap, den, num)
+
+
+def _colours(rows):
+    """Rows ``0..rows-1`` grouped so that rows of one group are two or more apart on the ring
+    (even, odd, and the last row alone when ``rows`` is odd): ``order``, group ``bounds``."""
+    colour = np.arange(rows) % 2
+    if rows % 2 and rows > 1:
+        colour[-1] = 2
+    order = np.argsort(colour, kind="stable")
+    return order.astype(np.int64), np.searchsorted(colour[order], np.arange(colour.max() + 2)).astype(np.int64)
+
+
+# ----------------------------------------------------------------------------- adaptive spacing
+
+@numba.njit(**JIT)
+def _gather_block(lo, hi, xt, offs, nbr, h, reach, cut2, kind, wts, tabs, size, unit, free, cap, den, num):  # pragma: no cover
+    """Points ``lo..hi-1`` of :func:`_step_lists`, each summing over its own CSR list."""
+    dim = xt.shape[0]
     ax = np.ones(dim)
+    cand, cj, pinv = np.empty((dim, cap)), np.empty(cap, np.int64), np.empty(cap)
+    rho2, rh, hit = np.empty(cap), np.empty(cap), np.empty(cap, np.int64)
+    kf, fwd, pb, wb = np.empty(cap), np.empty(cap), np.empty(cap), np.empty(cap)
+    xi, u, fr, i0 = np.empty(dim), np.empty(dim), np.empty(dim), np.empty(dim, np.int64)
+    for i in range(lo, hi):
+        ncand = offs[i + 1] - offs[i]
+        for e in range(ncand):
+            j = nbr[offs[i] + e]
+            for a in range(dim):
+                cand[a, e] = xt[a, j]
+            cj[e] = j
+            pinv[e] = 1.0 / (0.5 * reach * (h[i] + h[j]))
+        xi[:] = xt[:, i]
+        _sq_dist(xi, cand, 0, ncand, ax, pinv, rho2)
+        nh = _compact(rho2, 0, ncand, cut2, hit, rh)
+        if kind == RADIAL:
+            _radial(rh, nh, wts, kf, fwd, pb, wb)
+        else:
+            _rbf(xi, cand, hit, nh, ax, pinv, tabs, size, unit, free, False, kf, kf, fwd, fwd, u, i0, fr)
+        d_sum = 0.0
+        for k in range(nh):
+            d_sum += kf[k]
+        den[i] += d_sum
+        for a in range(dim):
+            acc = 0.0
+            for k in range(nh):
+                d = cand[a, hit[k]] - xi[a]
+                acc += fwd[k] * (d - np.rint(d))
+            num[a, i] += acc * free[a]
+
+
+@numba.njit(parallel=True, cache=True)
+def _step_lists(xt, offs, nbr, h, reach, cut2, kind, wts, tabs, size, unit, free, cap, den, num):  # pragma: no cover
+    """One adaptive iteration's sums: point ``i`` gathers over ``nbr[offs[i]:offs[i + 1]]`` with the
+    pair radius ``reach (h_i + h_j) / 2`` into its own ``den[i]``, ``num[:, i]``."""
+    n = xt.shape[1]
     for b in numba.prange((n + 255) // 256):
-        cand = np.empty((dim, cap))
-        cj = np.empty(cap, np.int64)
-        pinv = np.empty(cap)
-        scr = np.empty((4, max(cap, dim)))
-        hit = np.empty(cap, np.int64)
-        for i in range(b * 256, min(n, (b + 1) * 256)):
-            ncand = offs[i + 1] - offs[i]
-            for e in range(ncand):
-                j = nbr[offs[i] + e]
-                for a in range(dim):
-                    cand[a, e] = xt[a, j]
-                cj[e] = j
-                pinv[e] = 1.0 / (0.5 * reach * (h[i] + h[j]))
-            _point(i, xt, cand, cj, pinv, ncand, ax, cut2, kind, wts, tabs, size, unit, free, scr, hit, out)
+        _gather_block(b * 256, min(n, (b + 1) * 256), xt, offs, nbr, h, reach, cut2, kind, wts, tabs, size, unit, free,
+                      cap, den, num)
 
 
-from .cells import _near  # noqa: E402  (compiled helper shared with the pair search)
+@numba.njit(cache=True)
+def _permute(xt, perm, order):  # pragma: no cover (compiled)
+    """``xt[:, order]``, ``perm[order]`` (numpy's fancy indexing is several times slower)."""
+    out, p = np.empty_like(xt), np.empty_like(perm)
+    for k in range(order.shape[0]):
+        p[k] = perm[order[k]]
+        for a in range(xt.shape[0]):
+            out[a, k] = xt[a, order[k]]
+    return out, p
 
+
+@numba.njit(cache=True)
+def _finish(xt, den, num, free):  # pragma: no cover (compiled)
+    """``x + num / den`` on the free axes, wrapped (``x - floor(x)``), in place."""
+    for i in range(xt.shape[1]):
+        for a in range(xt.shape[0]):
+            if free[a] != 0.0:
+                v = xt[a, i] + num[a, i] / den[i]
+                xt[a, i] = v - np.floor(v)
+
+
+# ----------------------------------------------------------------------------- driver
 
 def _kernels(filt):
     """Per-iteration kernel data: ``kind``, radial weights ``(L, m)``, flattened tables
@@ -179,18 +345,9 @@ def _kernels(filt):
             return RADIAL, filt.weights.detach().double().cpu().numpy().copy(), np.zeros((filt.iterations, 1, 1)), 0, 1.0
         size = TABLE_SIZE[filt.dim]
         tabs = filt.kernel_tables(torch.float64).cpu().numpy().reshape(filt.iterations, -1, size ** filt.dim)
-    # non-zero only where some table node inside the unit ball is a corner: |u| < 1 + δ√D
+    # non-zero only where a table node inside the unit ball is a corner: |u| < 1 + δ√D
     cut = 1.0 + 2.0 / (size - 1) * np.sqrt(filt.dim) + 1e-9
     return RBF, np.zeros((filt.iterations, 2)), np.ascontiguousarray(tabs), size, cut * cut
-
-
-def _check(filt, points):
-    arr = np.asarray(points, dtype=np.float64)
-    if arr.ndim not in (2, 3) or arr.shape[-1] != filt.dim:
-        raise InputError(f"points must have shape (N, {filt.dim}), got {np.shape(points)}")
-    if not np.all(np.isfinite(arr)):
-        raise InputError("points contain NaN or Inf; pass finite coordinates in [0, 1)")
-    return arr
 
 
 def _wrap(x):
@@ -199,7 +356,7 @@ def _wrap(x):
 
 
 def apply_fast(filt, points, spacing=None, density=None):
-    """``Filter.forward`` without gradients, compiled: numpy in, numpy out.
+    """``Filter.forward``'s local iterations without gradients, compiled: numpy in, numpy out.
 
     Parameters
     ----------
@@ -208,15 +365,23 @@ def apply_fast(filt, points, spacing=None, density=None):
     spacing : None, float or sequence of ``D`` floats
         Mean spacing per axis (default ``N^(-1/D)``), as in forward.
     density : callable or None
-        **numpy** ``density(points (N, D) float64) -> (N,)`` importance (mean 1 over the torus);
-        spacing ``h_i = (N max(ρ_i, 1e-6))^(-1/D)`` per point, pair radius ``reach (h_i + h_j) / 2``.
-        Wrap a forward-style torch density with :func:`numpy_density`.
+        **numpy** ``density(points (N, D) float64) -> (N,)`` importance (mean 1 over the torus),
+        pointwise (it sees the points in another order);
+        spacing ``h_i = (N max(ρ_i, 1e-6))^(-1/D)`` per point, pair radius ``reach (h_i + h_j) / 2``
+        (``spacing`` is then unused, as in forward). Wrap a forward-style torch density with
+        :func:`numpy_density`.
 
     Returns
     -------
     ndarray float64 of the input's shape in ``[0, 1)``; fixed axes are the wrapped input, exactly.
+    Memory is O(N): about 100 bytes per 2-D point beyond the input, and with a density also the
+    pair lists, 12 bytes per pair (about 15 pairs per point).
     """
-    arr = _check(filt, points)
+    arr = np.asarray(points, dtype=np.float64)
+    if arr.ndim not in (2, 3) or arr.shape[-1] != filt.dim:
+        raise InputError(f"points must have shape (N, {filt.dim}), got {np.shape(points)}")
+    if not np.all(np.isfinite(arr)):
+        raise InputError("points contain NaN or Inf; pass finite coordinates in [0, 1)")
     if arr.ndim == 3:
         return np.stack([apply_fast(filt, p, spacing, density) for p in arr])
     n, dim = arr.shape
@@ -226,45 +391,46 @@ def apply_fast(filt, points, spacing=None, density=None):
     if filt.kernel == "rbf" and dim not in TABLE_SIZE:
         return _torch_forward(filt, x0, spacing, density)
     kind, wts, tabs, size, cut2 = _kernels(filt)
-    free = np.ones(dim, np.bool_)
-    free[list(filt.fixed)] = False
+    free = np.ones(dim)
+    free[list(filt.fixed)] = 0.0
     spacing = np.broadcast_to(np.asarray(n ** (-1.0 / dim) if spacing is None else spacing, dtype=np.float64), (dim,))
-    scale = 1.0 / spacing
-    xt = np.ascontiguousarray(x0.T)  # (D, N), reordered with `perm` (current → input index)
+    scale = 1.0 / spacing  # kernel-space metric: distances in mean spacings
+    xt = np.ascontiguousarray(x0.T)  # (D, N), kept sorted by cell; perm: its rows' input indices
     perm = np.arange(n)
     for level in range(filt.iterations):
         reach = float(filt.reach[level])
         args = (cut2, kind, wts[level], tabs[level], size, filt.unit, free)
+        den, num = np.ones(n), np.zeros((dim, n))
         if density is None:
             nc = grid_shape(reach * np.sqrt(cut2), scale, n)
-            order, start = cell_sort(xt.T, nc)
-            xt, perm = np.ascontiguousarray(xt[:, order]), perm[order]
-            stencil = stencil_offsets(nc)
-            out = np.empty_like(xt)
-            _step_cells(xt, nc, start, stencil, scale / reach, *args, max_candidates(nc, start, stencil), out)
+            order, start = counting_sort(xt, nc)
+            xt, perm = _permute(xt, perm, order)
+            stencil = stencil_offsets(nc, half=True)
+            _step_cells(xt, nc, start, stencil, *_colours(nc[0]), scale / reach, *args,
+                        max_candidates(start, stencil), den, num)
         else:
             rho = np.asarray(density(np.ascontiguousarray(xt.T)), dtype=np.float64).reshape(n)
             h = (n * np.maximum(rho, 1e-6)) ** (-1.0 / dim)
             order, offs, nbr = neighbour_lists_adaptive(xt.T, reach * h)
-            xt, perm, h = np.ascontiguousarray(xt[:, order]), perm[order], h[order]
-            out = np.empty_like(xt)
-            cap = int(np.diff(offs).max()) if n else 0
-            _step_lists(xt, offs, nbr, h, reach, *args, max(cap, 1), out)
-        xt = out
-    res = np.empty((n, dim))
-    res[perm] = _wrap(xt.T)
-    res[:, ~free] = x0[:, ~free]
-    return res
+            (xt, perm), h = _permute(xt, perm, order), h[order]
+            _step_lists(xt, offs, nbr, h, reach, *args, max(int(np.diff(offs).max()), 1), den, num)
+        _finish(xt, den, num, free)
+    out = np.empty((n, dim))
+    out[perm] = _wrap(xt.T)
+    out[:, list(filt.fixed)] = x0[:, list(filt.fixed)]
+    return out
 
 
 def _torch_forward(filt, x, spacing, density):
-    """Fallback: the torch forward in float64 (``rbf`` with ``D > 3``)."""
+    """Fallback: the torch forward's local iterations in float64 (``rbf`` with ``D > 3``)."""
     dens = None
     if density is not None:
         def dens(t):
             return torch.as_tensor(np.asarray(density(t[0].numpy()), dtype=np.float64))[None]
+    module = filt.exact_copy()
+    module.global_steps = 0
     with torch.no_grad():
-        out = filt.exact_copy()(torch.as_tensor(x)[None], spacing=spacing, density=dens)[0].numpy()
+        out = module(torch.as_tensor(x)[None], spacing=spacing, density=dens)[0].numpy()
     res = _wrap(out)
     res[:, list(filt.fixed)] = x[:, list(filt.fixed)]
     return res

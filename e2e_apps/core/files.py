@@ -98,15 +98,17 @@ def known_filters():
 
 
 def load_filter(name="blue-d2"):
-    """A shipped filter by id (``"blue-d2"``, ``"step-d2"`` or a full ``…v1`` id), or a ``.npz`` path.
+    """A shipped filter by id, or a ``.npz`` path. A short id (``"blue-d2"``) names its newest
+    version; a full id (``"blue-d2.v1"``) that version, so old outputs stay reproducible.
 
     An unknown id raises :class:`InputError` listing the known ids."""
     if isinstance(name, Filter):
         return name
     name = str(name)
-    for entry in manifest()["filters"]:
-        if name in (entry["id"], entry["id"].rsplit(".v", 1)[0]):
-            return read_filter(filters_dir() / entry["file"], entry["sha256"])
+    matches = [e for e in manifest()["filters"] if name in (e["id"], e["id"].rsplit(".v", 1)[0])]
+    if matches:
+        entry = max(matches, key=lambda e: int(e["id"].rsplit(".v", 1)[1]))
+        return read_filter(filters_dir() / entry["file"], entry["sha256"])
     if name.endswith(".npz") or Path(name).is_file():
         return read_filter(name)
     raise InputError(unknown_filter_message(name))
@@ -117,7 +119,7 @@ def unknown_filter_message(name):
     whether the pattern (e.g. a colour of noise) is unknown or only shipped in other dimensions."""
     import re
 
-    ids = [i.rsplit(".v", 1)[0] for i in known_filters()]
+    ids = sorted({i.rsplit(".v", 1)[0] for i in known_filters()})
     dims = {}  # pattern -> dimensions it is shipped in
     for i in ids:
         pattern, _, dim = i.rpartition("-d")

@@ -33,10 +33,20 @@ table is ``Φ @ w_l``, so it stays differentiable in the weights) and read with 
 interpolation; this makes the cost per neighbour pair independent of ``m``. The error against
 the direct sum is below 2e-3 of the kernel's peak in 1D/2D and 1e-2 in 3D (see the tests). ``D > 3`` evaluates the sum directly.
 
+Global stage (``global_steps > 0``): after local iteration ``global_at`` (default: after the last),
+that many Gauss–Newton steps drive the lowest Fourier modes ``0 < |k| <= K`` of the set to zero
+(:mod:`.spectral`): what no local move can reach, the density fluctuations at wavelengths beyond
+the reach. ``K = min(global_K, global_fraction √N)`` per 2-D projection; a set of ``D > 2``
+dimensions is driven in every 2-D projection (its axis pairs), so projective filters get blue
+projections at low frequencies too. The stage is exact and needs no weights; it runs only on the
+torus with uniform density (``density=None``).
+
 Gridded patterns: dimensions in ``fixed`` enter ``u`` but are never moved (e.g. pixel centres of a
 dither mask). Adaptive density: pass ``density`` (a function of positions) and the local spacing
 becomes ``h_i = (N ρ(x_i))^(-1/D)`` with the symmetric radius ``r_ij = reach (h_i + h_j) / 2``.
 """
+import itertools
+
 import numpy as np
 import torch
 import torch.nn.functional as F
@@ -45,6 +55,7 @@ from torch import nn
 from ..errors import InputError
 from .neighbours import pairs_adaptive, pairs_within
 from .points import hammersley, wrap
+from .spectral import global_step_torch, stage_modes
 
 KERNELS = ("rbf", "radial")
 MAX_DIM = 10  # dimensions a filter supports (its RBF means are a Hammersley set)
@@ -55,14 +66,6 @@ CHUNK = 1 << 18  # neighbour pairs per chunk of an iteration
 
 def _window(rho2):
     return torch.clamp(1.0 - rho2, min=0.0) ** 2
-
-
-def _spatial_order(points, cells=64):
-    """Permutation ``(B, N)`` sorting each set by a coarse grid cell (row-major over the first two
-    axes), which keeps neighbours close in memory."""
-    c = np.floor(np.clip(points[..., :2], 0, 1 - 1e-12) * cells).astype(np.int64)
-    key = c[..., 0] * cells + (c[..., 1] if points.shape[-1] > 1 else 0)
-    return np.argsort(key, axis=-1, kind="stable")
 
 
 def _per_axis(inv_r, dim):
@@ -100,10 +103,19 @@ class Filter(nn.Module):
     unit : bool
         Add the unit channel (module docstring): ``weights`` is then ``(L, 2m)``, the offset
         kernel's ``m`` weights first (``rbf`` only).
+    global_steps : int
+        Gauss–Newton steps of the global stage after the local iterations (0: none; module
+        docstring). Free patterns only.
+    global_K : int
+        Highest mode radius of the global stage.
+    global_fraction : float
+        The stage's mode radius is at most ``global_fraction √N`` (2-D modes).
+    global_at : int or None
+        Local iterations before the stage (default: all of them).
     """
 
     def __init__(self, dim, iterations=12, rbfs=20, reach=3.0, width=0.35, kernel="rbf", fixed=(), init="jitter",
-                 unit=False):
+                 unit=False, global_steps=0, global_K=7, global_fraction=0.25, global_at=None):
         super().__init__()
         if not (isinstance(dim, (int, np.integer)) and 1 <= dim <= MAX_DIM):
             raise InputError(f"dim must be an integer in 1..{MAX_DIM}, got {dim!r} (e.g. dim=2)")
@@ -117,6 +129,16 @@ class Filter(nn.Module):
         fixed = tuple(sorted({int(f) for f in fixed}))
         if any(f < 0 or f >= dim for f in fixed) or len(fixed) >= dim:
             raise InputError(f"fixed dims must be distinct axes in 0..{dim - 1} leaving one free, got {fixed}")
+        if not (int(global_steps) == global_steps >= 0 and int(global_K) == global_K >= 1):
+            raise InputError(f"global_steps must be an integer >= 0 and global_K >= 1, got {global_steps!r}, {global_K!r}")
+        if global_steps and fixed:
+            raise InputError("the global stage is for free patterns; a gridded filter (fixed axes) cannot have one")
+        global_at = iterations if global_at is None else global_at
+        if not (int(global_at) == global_at and 0 <= global_at <= iterations and 0 < global_fraction <= 1):
+            raise InputError(f"global_at must be in 0..{iterations} and global_fraction in (0, 1], got "
+                             f"{global_at!r}, {global_fraction!r}")
+        self.global_steps, self.global_K, self.global_at = int(global_steps), int(global_K), int(global_at)
+        self.global_fraction = float(global_fraction)
         self.dim, self.kernel, self.width, self.fixed, self.init = int(dim), kernel, float(width), fixed, str(init)
         self.reach, self.rbfs, self.unit = reach, int(rbfs), bool(unit)
         self.weights = nn.Parameter(torch.zeros(iterations, rbfs * (2 if unit else 1), dtype=torch.float64))
@@ -143,9 +165,28 @@ class Filter(nn.Module):
 
     def config(self):
         """Hyper-parameters as plain values (what a filter file stores besides the weights)."""
-        return dict(dim=self.dim, iterations=self.iterations, rbfs=self.rbfs,
-                    reach=self.reach.tolist(), width=self.width, kernel=self.kernel, fixed=list(self.fixed),
-                    init=self.init, unit=self.unit)
+        cfg = dict(dim=self.dim, iterations=self.iterations, rbfs=self.rbfs,
+                   reach=self.reach.tolist(), width=self.width, kernel=self.kernel, fixed=list(self.fixed),
+                   init=self.init, unit=self.unit)
+        if self.global_steps:  # only then: files and manifests of filters without a stage stay as they were
+            cfg.update(global_steps=self.global_steps, global_K=self.global_K, global_fraction=self.global_fraction,
+                       global_at=self.global_at)
+        return cfg
+
+    def stage_modes(self, n):
+        """The global stage's integer modes ``(M, D)`` for ``n`` points (empty without a stage)."""
+        if not self.global_steps or n < 2:
+            return np.zeros((0, self.dim), np.int64)
+        pairs = None if self.dim <= 2 else list(itertools.combinations(range(self.dim), 2))
+        return stage_modes(n, self.dim, axes_list=pairs, K_max=self.global_K, fraction=self.global_fraction)
+
+    def part(self, lo, hi):
+        """Iterations ``lo..hi-1`` as a filter of their own, without the global stage (a copy)."""
+        cfg = {k: v for k, v in self.config().items() if not k.startswith("global_")}
+        out = Filter(**{**cfg, "iterations": hi - lo, "reach": cfg["reach"][lo:hi]})
+        with torch.no_grad():
+            out.weights.copy_(self.weights.detach()[lo:hi].to(out.weights))
+        return out
 
     def exact_copy(self):
         """A float64 CPU copy rebuilt from the config and the weights: the filter exactly as it loads
@@ -277,7 +318,14 @@ class Filter(nn.Module):
         spacing = np.broadcast_to(np.asarray(n ** (-1.0 / dim) if spacing is None else spacing, dtype=np.float64), (dim,))
         scale = 1.0 / spacing  # kernel-space metric: distances in mean spacings
         ref, list_reach = None, 0.0
-        for level in range(self.iterations):
+        modes = self.stage_modes(n) if density is None else np.zeros((0, dim))
+        for level in range(self.iterations + 1):
+            if level == self.global_at and len(modes):
+                for _ in range(self.global_steps):
+                    x = global_step_torch(x, modes, 1.0)
+                ref = None  # points moved: rebuild the pair list
+            if level == self.iterations:
+                break
             reach = float(self.reach[level])
             pts = x.detach().cpu().numpy()
             if density is None:
@@ -304,26 +352,3 @@ class Filter(nn.Module):
             new = [c if nm is None else c + nm / den for c, nm in zip(cols, num)]
             x = wrap(torch.stack(new, -1)).reshape(bsz, n, dim)
         return x
-
-    def apply(self, points, spacing=None, density=None, device="cpu", dtype=torch.float32):
-        """Numpy in, numpy out: filter ``points`` ``(N, D)`` (or ``(B, N, D)``) without gradients.
-
-        Returns float64 points in ``[0, 1)`` of the same shape."""
-        arr = np.asarray(points, dtype=np.float64)
-        single = arr.ndim == 2
-        if single:
-            arr = arr[None]
-        if arr.ndim != 3 or arr.shape[-1] != self.dim:
-            raise InputError(f"points must have shape (N, {self.dim}), got {np.shape(points)}")
-        if not np.all(np.isfinite(arr)):
-            raise InputError("points contain NaN or Inf; pass finite coordinates in [0, 1)")
-        order = _spatial_order(arr)  # neighbours close in memory: faster search and gathers
-        sorted_pts = np.take_along_axis(wrap(arr), order[..., None], axis=1)
-        with torch.no_grad():
-            module = self.to(device=device, dtype=dtype)
-            out = module(torch.as_tensor(sorted_pts, device=device, dtype=dtype), spacing=spacing, density=density)
-            self.to(dtype=torch.float64)
-        out = wrap(out.cpu().double().numpy())
-        np.put_along_axis(out, order[..., None], out.copy(), axis=1)  # back to the input order
-        out[..., list(self.fixed)] = wrap(arr)[..., list(self.fixed)]  # exact, not via float32
-        return out[0] if single else out

@@ -2,6 +2,7 @@
 import os
 
 from ..errors import InputError, check_count
+from .apply import apply_filter
 from .files import load_filter
 from .memory import BYTES_PER_POINT, check_memory
 from .points import initial_points
@@ -42,4 +43,4 @@ def sample(n, filter="blue-d2", seed=0, device="cpu"):
                          f"draws free point sets, e.g. filter='blue-d2' — for masks use e2e_apps.dither_mask")
     check_memory(n, BYTES_PER_POINT * max(1.0, filt.dim / 2), what=f"n={n}")
     x = initial_points(n, filt.dim, filt.init, seed=seed)
-    return filt.apply(x, device=device) if n > 1 else x
+    return apply_filter(filt, x, device=device)

@@ -13,6 +13,9 @@ field above this is ``-2πi Σ_k (q·k) [a_k S_{q-k} + conj(a_k) S_{q+k}]``. For
 a step with ``s = 1`` zeroes the residual to first order (the Gauss–Newton step with the Gram
 matrix replaced by its diagonal). The remainder, the off-diagonal coupling of order ``|S|/N``, is
 removed by iterating; a backtracking check halves ``s`` when the energy ``Σ_k |S_k - T_k|²`` grows.
+Where the coupling is not small (a strongly varying density: ``S_{q-k} ≈ N ρ̂(q-k)``), ``solve="gram"``
+takes the exact minimum-norm Gauss–Newton step instead: it also measures the modes ``q ± k`` and
+solves the ``2M × 2M`` real system (Newton-fast convergence, about 2.5× the cost per pass).
 
 Targets: ``T_k = 0`` for uniform density; ``T_k = N ρ̂(k)`` for an importance density ``ρ``
 (integrating to 1 over the torus), see :func:`mode_target`. Projections: modes supported only on
@@ -23,6 +26,11 @@ Cost per step O(N M) with ``M ≈ π K²/2`` modes in 2D (no neighbour search). 
 ``e^{-2πi k·x}`` from products of the 1-D powers ``e^{-2πi k_d x_d}``, ``|k_d| <= K``; it threads
 over fixed chunks of points whose partial sums are added in a fixed order, so the result does not
 depend on the number of threads.
+
+Measured on ``blue-d2`` output (``scripts/proto_global_stage.py``): the defaults (``K = min(7,
+0.25 √N)``, 2 diagonal steps, ``s = 1``) take the mean power over 1.5 < |k| < 6.5 from ~5e-3 to
+<= 1e-9 for N = 1024…65536 and the smooth-Gaussian (σ = 0.08) integration MSE to <= 1e-4 of jittered
+sampling's; moves stay below 0.1 mean spacings. 2 steps at 10^6 points: ~1.8 s on one thread.
 """
 import math
 from functools import lru_cache
@@ -34,18 +42,21 @@ import torch
 from ..errors import InputError
 from .points import wrap
 
-__all__ = ["low_modes", "default_K", "measure", "mode_energy", "mode_target", "global_step", "global_stage",
+__all__ = ["low_modes", "default_K", "stage_modes", "measure", "mode_energy", "mode_target", "global_step", "global_stage",
            "global_step_torch"]
 
 K_MAX = 7  # highest |k| constrained by default (modes above it barely weigh in smooth integrands)
-K_FRACTION = 0.4  # K <= 0.4 N^(1/a) for a-dimensional modes: far fewer constraints than points
+K_FRACTION = 0.25  # K <= 0.25 N^(1/a) for a-dimensional modes: far fewer constraints than points, and
+# small sets keep their spacing (blue-d2, N = 256: ρ_min 0.83 → 0.81 at K = 4, → 0.77 at K = 7)
 CHUNK = 1024  # points per partial sum (fixed: threads never change the summation order)
+BELOW_ONE = float(np.nextafter(1.0, 0.0))  # clamp bound of non-periodic moves
 
 
-def default_K(n, naxes, K_max=K_MAX):
+def default_K(n, naxes, K_max=K_MAX, fraction=K_FRACTION):
     """Default mode radius for ``n`` points and ``naxes``-dimensional modes:
-    ``min(K_max, floor(0.4 n^(1/naxes)))`` (2D: 0 below 7 points, 7 from N = 307 on)."""
-    return int(max(0, min(K_max, math.floor(K_FRACTION * n ** (1.0 / naxes) + 1e-9))))
+    ``min(K_max, floor(fraction n^(1/naxes)))`` (2D, fraction 0.25: 0 below 16 points, 4 at 256, 7
+    from 784 on)."""
+    return int(max(0, min(K_max, math.floor(fraction * n ** (1.0 / naxes) + 1e-9))))
 
 
 @lru_cache(maxsize=64)
@@ -58,8 +69,8 @@ def _low_modes(dim, K, axes):
     grid = np.indices((2 * K + 1,) * a).reshape(a, -1).T - K  # (G, a)
     r2 = (grid * grid).sum(1)
     nz = grid != 0
-    first = grid[np.arange(len(grid)), nz.argmax(1)]
-    grid, r2 = grid[(r2 > 0) & (r2 <= K * K) & (first > 0)], r2[(r2 > 0) & (r2 <= K * K) & (first > 0)]
+    keep = (r2 > 0) & (r2 <= K * K) & (grid[np.arange(len(grid)), nz.argmax(1)] > 0)  # half-space
+    grid, r2 = grid[keep], r2[keep]
     order = np.lexsort(tuple(grid[:, c] for c in reversed(range(a))) + (r2,))  # by |k|², then lexicographic
     out = np.zeros((len(grid), dim), np.int64)
     out[:, list(axes)] = grid[order]
@@ -77,11 +88,12 @@ def low_modes(dim, K, axes=None):
     return _low_modes(int(dim), int(K), axes).copy()
 
 
-def _modes_for(n, dim, K, axes_list, K_max):
-    """Union of the modes of every projection in ``axes_list`` (duplicates, e.g. single-axis modes
-    shared by two projections, once)."""
+def stage_modes(n, dim, K=None, axes_list=None, K_max=K_MAX, fraction=K_FRACTION):
+    """The stage's modes ``(M, dim)`` for ``n`` points: the union of :func:`low_modes` over every
+    axis tuple of ``axes_list`` (default: all axes), each with ``K`` or :func:`default_K`
+    (duplicates, e.g. single-axis modes shared by two projections, once)."""
     axes_list = [tuple(range(dim))] if axes_list is None else [tuple(a) for a in axes_list]
-    parts = [low_modes(dim, default_K(n, len(set(a)), K_max) if K is None else K, a) for a in axes_list]
+    parts = [low_modes(dim, default_K(n, len(set(a)), K_max, fraction) if K is None else K, a) for a in axes_list]
     modes = np.unique(np.concatenate(parts), axis=0) if parts else np.zeros((0, dim), np.int64)
     return modes[np.lexsort(tuple(modes.T[::-1]) + ((modes * modes).sum(1),))] if len(modes) else modes
 
@@ -127,9 +139,9 @@ def _mode(pr, pi, idx, q):  # pragma: no cover (compiled)
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
-def _move_measure(x, idx, kT, K, cr, ci, move, out, sr, si):  # pragma: no cover (compiled)
+def _move_measure(x, idx, kT, K, cr, ci, move, periodic, out, sr, si):  # pragma: no cover (compiled)
     """If ``move``: ``out_j = wrap(x_j + 2 Re Σ_q (cr + i ci)_q conj(e_q(x_j)) k_q)`` over the first
-    ``len(cr)`` modes, else ``out = x``; then ``(sr + i si)[c, q] = Σ_{j in chunk c} e_q(out_j)`` over
+    ``len(cr)`` modes (not ``periodic``: clamped to ``[0, 1)`` instead), else ``out = x``; then ``(sr + i si)[c, q] = Σ_{j in chunk c} e_q(out_j)`` over
     all modes, ``e_q(x) = exp(-2πi k_q·x)``."""
     n, dim = x.shape
     m, mc = idx.shape[0], cr.shape[0]
@@ -149,8 +161,11 @@ def _move_measure(x, idx, kT, K, cr, ci, move, out, sr, si):  # pragma: no cover
                     for q in range(mc):
                         disp += t[q] * kT[d, q]
                     y = x[j, d] + disp
-                    y -= math.floor(y)
-                    out[j, d] = 0.0 if y >= 1.0 else y
+                    if periodic:
+                        y -= math.floor(y)
+                        out[j, d] = 0.0 if y >= 1.0 else y
+                    else:
+                        out[j, d] = min(max(y, 0.0), BELOW_ONE)
             else:
                 out[j, :] = x[j, :]
             _powers(out[j], K, pr, pi)
@@ -162,7 +177,7 @@ def _move_measure(x, idx, kT, K, cr, ci, move, out, sr, si):  # pragma: no cover
         si[c, :] = ai
 
 
-def _run(x, modes, coef=None):
+def _run(x, modes, coef=None, periodic=True):
     """Move by the field of ``coef`` (on the first ``len(coef)`` modes; None: no move), then measure
     all ``modes``: returns ``(points (N, D), S (M,) complex128)``."""
     n = x.shape[0]
@@ -172,7 +187,7 @@ def _run(x, modes, coef=None):
     coef = np.zeros(0, np.complex128) if coef is None else np.asarray(coef, np.complex128)
     kT = np.ascontiguousarray(modes[:len(coef)].T, np.float64)
     _move_measure(x, _factors(modes, K), kT, K, np.ascontiguousarray(coef.real), np.ascontiguousarray(coef.imag),
-                  bool(np.any(coef != 0)), out, sr, si)
+                  bool(np.any(coef != 0)), bool(periodic), out, sr, si)
     return out, sr.sum(0) + 1j * si.sum(0)
 
 
@@ -316,7 +331,7 @@ def _check_density(rho):
 
 # ----------------------------------------------------------------------------- steps and the stage
 
-def global_step(points, modes, target=None, step=1.0):
+def global_step(points, modes, target=None, step=1.0, periodic=True):
     """One Gauss–Newton step on the modes (module docstring).
 
     Parameters
@@ -325,6 +340,7 @@ def global_step(points, modes, target=None, step=1.0):
     modes : ``(M, D)`` integer wavevectors, one of each ``±k`` pair (e.g. :func:`low_modes`).
     target : ``(M,)`` complex ``T_k`` or None (0: uniform); e.g. :func:`mode_target`.
     step : float, the factor ``s`` (1: full Gauss–Newton step).
+    periodic : bool, wrap moved points (torus); False: clamp them to ``[0, 1)`` (a bounded region).
 
     Returns
     -------
@@ -336,18 +352,18 @@ def global_step(points, modes, target=None, step=1.0):
         return x
     S = _run(x, modes)[1]
     T = np.zeros(len(modes)) if target is None else np.asarray(target, np.complex128)
-    return _run(x, modes, _coefficients(S, T, modes, len(x), step))[0]
+    return _run(x, modes, _coefficients(S, T, modes, len(x), step), periodic)[0]
 
 
 def global_stage(points, K=None, steps=2, step=1.0, density=None, axes_list=None, K_max=K_MAX, solve="auto",
-                 backtrack=True, return_energy=False):
+                 periodic=True, backtrack=True, return_energy=False):
     """Drive the low modes of ``points`` to their target with ``steps`` Gauss–Newton steps.
 
     Parameters
     ----------
     points : ``(N, D)`` in ``[0, 1)`` (torus).
     K : int or None
-        Mode radius; default :func:`default_K` per projection (``min(K_max, 0.4 N^(1/a))``).
+        Mode radius; default :func:`default_K` per projection (``min(K_max, 0.25 N^(1/a))``).
         ``K = 0`` (or ``N < 2``, ``steps = 0``) is a no-op.
     steps : int
         Gauss–Newton steps (each one compiled pass that moves and re-measures, O(N M)).
@@ -366,6 +382,11 @@ def global_stage(points, K=None, steps=2, step=1.0, density=None, axes_list=None
         modes ``q ± k`` (``|k| <= 2K``, about 4× the cost per pass) and solves a ``2M × 2M`` system;
         needed when the density varies strongly (its coefficients couple the modes). ``auto``:
         ``gram`` with a density, ``diag`` without.
+    periodic : bool
+        True: the torus (moved points wrap). False: a bounded region such as an image, ``[0, 1)^D``
+        with the same modes (a basis there too) and targets, moved points clamped to the box; the
+        field is still periodic, so its normal component at the border is not 0 (the few points
+        within a step of the border are held at it).
     backtrack : bool
         If a step raises ``Σ |S_k - T_k|²``, undo it and retry with half the step (up to 4 times).
     return_energy : bool
@@ -379,7 +400,7 @@ def global_stage(points, K=None, steps=2, step=1.0, density=None, axes_list=None
         raise InputError(f"solve must be 'auto', 'diag' or 'gram', got {solve!r}")
     x = _as_points(points)
     n, dim = x.shape
-    modes = _modes_for(n, dim, K, axes_list, K_max)
+    modes = stage_modes(n, dim, K, axes_list, K_max)
     if len(modes) == 0 or n < 2 or steps < 1:
         return (x, np.zeros(1)) if return_energy else x
     m, T = len(modes), mode_target(modes, n, density)
@@ -392,7 +413,7 @@ def global_stage(points, K=None, steps=2, step=1.0, density=None, axes_list=None
     for _ in range(int(steps)):
         coef = _gram_coefficients(S, T, modes, plan, n, 1.0) if gram else _coefficients(S[:m], T, modes, n, 1.0)
         for _try in range(5 if backtrack else 1):
-            new, S_new = _run(x, measured, s * coef)
+            new, S_new = _run(x, measured, s * coef, periodic)
             e_new = float(np.sum(np.abs(S_new[:m] - T) ** 2))
             if not backtrack or e_new <= energy[-1]:
                 break
@@ -406,12 +427,13 @@ def global_stage(points, K=None, steps=2, step=1.0, density=None, axes_list=None
 
 # ----------------------------------------------------------------------------- torch (differentiable)
 
-def global_step_torch(x, modes, step, target=None):
+def global_step_torch(x, modes, step, target=None, periodic=True):
     """Differentiable :func:`global_step` for batches: ``x`` ``(B, N, D)`` tensor, ``modes`` ``(M, D)``
     integers, ``step`` a tensor broadcastable to ``(B, M)`` (a scalar, or one factor per mode, e.g.
     per shell; learnable), ``target`` ``(M,)`` or ``(B, M)`` complex ``T_k`` or None.
 
-    Returns ``wrap(x + δ)`` ``(B, N, D)``, differentiable in ``x`` and ``step``. Memory O(B N M)."""
+    Returns ``wrap(x + δ)`` ``(B, N, D)`` (not ``periodic``: clamped to ``[0, 1)``), differentiable in
+    ``x`` and ``step``. Memory O(B N M)."""
     bsz, n, dim = x.shape
     k = torch.as_tensor(np.asarray(modes), dtype=x.dtype, device=x.device)  # (M, D)
     phase = (-2.0 * math.pi) * (x @ k.T)  # (B, N, M): e = cos + i sin = exp(-2πi k·x)
@@ -424,4 +446,5 @@ def global_step_torch(x, modes, step, target=None):
     scale = step / (2.0 * math.pi * n * (k * k).sum(1))  # (M,) · step
     ar, ai = scale * Si, -scale * Sr  # a = s (S - T) / (2πi N |k|²)
     t = 2.0 * (ar[:, None, :] * c + ai[:, None, :] * s)  # 2 Re(a conj(e)), (B, N, M)
-    return wrap(x + t @ k)
+    y = x + t @ k
+    return wrap(y) if periodic else y.clamp(0.0, BELOW_ONE)

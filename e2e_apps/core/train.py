@@ -37,6 +37,10 @@ class TrainConfig:
     lr: float = 3e-3
     lr_final: float = 3e-4
     seed: int = 0
+    global_steps: int = 0  # Gauss–Newton steps of the filter's global stage (Filter docstring)
+    global_K: int = 7
+    global_fraction: float = 0.25
+    global_at: int = None  # local iterations before the stage (None: all)
     start: str = ""  # warm start: weights of this filter (shipped id or .npz path); "" = zeros
     dtype: str = "float64"  # float32 training is not bitwise reproducible across runs with threads
 
@@ -57,7 +61,8 @@ class TrainConfig:
 
 def make_filter(cfg, fixed=()):
     return Filter(cfg.dim, cfg.iterations, cfg.rbfs, cfg.reach if len(cfg.reach) > 1 else cfg.reach[0],
-                  cfg.width, cfg.kernel, fixed, cfg.init)
+                  cfg.width, cfg.kernel, fixed, cfg.init, global_steps=cfg.global_steps, global_K=cfg.global_K,
+                  global_fraction=cfg.global_fraction, global_at=cfg.global_at)
 
 
 def _batch(cfg, step, dtype, device):
@@ -113,7 +118,8 @@ def train(program, *, checkpoint=None, device="cpu", progress=True, log=None, re
         from .files import load_filter
 
         begin = load_filter(cfg.start)
-        if begin.config() != filt.config():
+        local = lambda c: {k: v for k, v in c.items() if k not in ("global_steps", "global_K")}  # noqa: E731
+        if local(begin.config()) != local(filt.config()):  # a global stage may be added or dropped
             raise InputError(f"start filter {cfg.start!r} has another configuration: {begin.config()} vs {filt.config()}")
         filt.load_state_dict(begin.state_dict())
     filt = filt.to(device=device, dtype=dtype)

@@ -161,7 +161,7 @@ def adaptive_points(n, region, weights, fill, seed=0, device="cpu"):
     :func:`weighted_points`): the weights are rasterised on a grid of near-square cells of a quarter
     of the spacing at the densest (at most ``MAX_GRID`` cells) and sampled with
     :func:`e2e_apps.stippling.adaptive_sample`, the ``blue-d2`` filter with a local receptive field."""
-    from ..stippling import adaptive_sample
+    from ..core.adaptive import adaptive_sample
 
     width, height = region
     spacing = math.sqrt(width * height * fill / n)  # the spacing where the weight is 1 (the densest)

@@ -1,0 +1,156 @@
+"""The numba cell-list search (core.cells) and the compiled filter application (core.fastpath)."""
+import numba
+import numpy as np
+import pytest
+import torch
+
+import e2e_apps
+from e2e_apps.core.cells import neighbour_lists, neighbour_lists_adaptive, pairs_adaptive_cells, pairs_within_cells
+from e2e_apps.core.fastpath import apply_fast, numpy_density
+from e2e_apps.core.filter import Filter
+from e2e_apps.core.neighbours import pairs_adaptive, pairs_within
+from e2e_apps.errors import InputError
+
+
+def _set(i, j):
+    return set(zip(np.asarray(i).tolist(), np.asarray(j).tolist()))
+
+
+def _brute(x, bound, scale=None, strict=False):
+    """All pairs ``i < j`` on the torus with distance ``<= bound`` (``< bound`` if strict);
+    ``bound`` scalar or ``(N, N)``."""
+    d = x[None, :, :] - x[:, None, :]
+    d -= np.round(d)
+    if scale is not None:
+        d = d * np.asarray(scale)
+    dist = np.sqrt((d * d).sum(-1))
+    ok = dist < bound if strict else dist <= bound
+    i, j = np.nonzero(np.triu(ok, 1))
+    return _set(i, j)
+
+
+def _torus_diff(a, b):
+    d = a - b
+    return np.abs(d - np.round(d)).max()
+
+
+def _forward64(filt, x, spacing=None, density=None, dtype=torch.float64):
+    """``Filter.forward`` on a float64 copy (local iterations only), numpy in and out, wrapped."""
+    ref = filt.exact_copy()
+    ref.global_steps = 0
+    with torch.no_grad():
+        out = ref.to(dtype)(torch.as_tensor(x, dtype=dtype)[None], spacing=spacing, density=density)[0]
+    out = out.double().numpy()
+    out = out - np.floor(out)
+    out[:, list(filt.fixed)] = x[:, list(filt.fixed)]
+    return out
+
+
+@pytest.mark.parametrize("n, dim, radius, scale", [
+    (2, 2, 0.3, None), (2, 2, 0.6, None), (3, 1, 0.45, None), (100, 1, 0.02, None), (400, 2, 0.08, None),
+    (300, 2, 0.49, None), (300, 2, 0.5, None), (200, 2, 0.8, None), (300, 3, 0.2, None), (150, 4, 0.45, None),
+    (120, 5, 0.6, None), (500, 2, 3.0, [30.0, 12.0]), (400, 3, 1.5, [6.0, 6.0, 40.0]), (50, 2, 1e-4, None),
+])
+def test_pairs_within_cells(n, dim, radius, scale):
+    x = np.random.default_rng(n + dim).random((n, dim))
+    want = _brute(x, radius, scale)
+    got = pairs_within_cells(x, radius, scale)
+    assert got[0].dtype == np.int64 and np.all(got[0] < got[1])
+    assert len(got[0]) == len(want) and _set(*got) == want
+    assert _set(*pairs_within(x, radius, scale)) == want
+    order, offs, nbr = neighbour_lists(x, radius, scale)  # CSR, both directions, sorted frame
+    i = np.repeat(order, np.diff(offs))
+    j = order[nbr]
+    assert np.all(i != j) and _set(np.minimum(i, j), np.maximum(i, j)) == want and len(i) == 2 * len(want)
+
+
+@pytest.mark.parametrize("n, dim, ratio", [(2, 2, 3.0), (600, 2, 100.0), (300, 3, 30.0), (80, 5, 10.0), (200, 1, 100.0)])
+def test_pairs_adaptive_cells(n, dim, ratio):
+    rng = np.random.default_rng(n)
+    x = rng.random((n, dim))
+    r = 1.5 * n ** (-1.0 / dim) * np.exp(rng.uniform(0, np.log(ratio), n)) / ratio ** (0.5 / dim)
+    r[: n // 10] = r[0]  # ties
+    want = _brute(x, np.maximum(r[:, None], r[None, :]), strict=True)
+    assert _set(*pairs_adaptive_cells(x, r)) == want
+    assert _set(*pairs_adaptive(x, r)) == want
+    order, offs, nbr = neighbour_lists_adaptive(x, r)
+    i, j = np.repeat(order, np.diff(offs)), order[nbr]
+    assert _set(np.minimum(i, j), np.maximum(i, j)) == want and len(i) == 2 * len(want)
+
+
+def _random_filter(dim, kernel, unit=False, fixed=(), iterations=3, seed=0):
+    filt = Filter(dim, iterations=iterations, rbfs=8, kernel=kernel, unit=unit, fixed=fixed, reach=[2.5, 3.0, 2.0][:iterations])
+    with torch.no_grad():
+        filt.weights.copy_(torch.as_tensor(np.random.default_rng(seed).normal(0.0, 0.3, filt.weights.shape)))
+    return filt
+
+
+def _density_np(p):
+    return 0.1 + 1.8 * (0.5 + 0.5 * np.sin(2 * np.pi * p[:, 0]))
+
+
+def _density_torch(x):
+    return 0.1 + 1.8 * (0.5 + 0.5 * torch.sin(2 * np.pi * x[..., 0]))
+
+
+@pytest.mark.parametrize("kernel, unit, dim", [("rbf", False, 2), ("rbf", True, 2), ("rbf", True, 3), ("rbf", False, 1),
+                                               ("radial", False, 2), ("radial", False, 3), ("radial", False, 4),
+                                               ("rbf", False, 4)])
+@pytest.mark.parametrize("adaptive", [False, True])
+def test_apply_fast_matches_forward(kernel, unit, dim, adaptive):
+    filt = _random_filter(dim, kernel, unit, seed=dim)
+    x = np.random.default_rng(dim).random((600 if dim < 3 else 300, dim))
+    kw = dict(density=_density_torch) if adaptive else {}
+    want = _forward64(filt, x, **kw)
+    got = apply_fast(filt, x, density=_density_np if adaptive else None)
+    assert got.shape == x.shape and got.dtype == np.float64 and np.all((got >= 0) & (got < 1))
+    assert _torus_diff(got, want) < 1e-10
+
+
+def test_apply_fast_fixed_axes_and_spacing():
+    filt = _random_filter(3, "rbf", unit=True, fixed=(0, 1), iterations=2)
+    yy, xx = np.mgrid[0:16, 0:16]
+    x = np.column_stack([(xx.ravel() + 0.5) / 16, (yy.ravel() + 0.5) / 16, np.random.default_rng(0).random(256)])
+    spacing = [1 / 16, 1 / 16, 0.25]
+    got = apply_fast(filt, x, spacing=spacing)
+    assert np.array_equal(got[:, :2], x[:, :2])
+    assert _torus_diff(got, _forward64(filt, x, spacing=spacing)) < 1e-10
+
+
+def test_apply_fast_shipped_filter():
+    filt = e2e_apps.load_filter("blue-d2")
+    x = np.random.default_rng(0).random((3000, 2))
+    got = apply_fast(filt, x)
+    assert _torus_diff(got, _forward64(filt, x)) < 1e-10
+    assert _torus_diff(got, _forward64(filt, x, dtype=torch.float32)) < 1e-5  # torch in float32
+    adaptive = apply_fast(filt, x, density=numpy_density(_density_torch))
+    assert _torus_diff(adaptive, _forward64(filt, x, density=_density_torch)) < 1e-10
+
+
+def test_apply_fast_deterministic_and_thread_independent():
+    filt = e2e_apps.load_filter("blue-d2")
+    x = np.random.default_rng(1).random((4000, 2))
+    threads = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one = [apply_fast(filt, x), apply_fast(filt, x, density=_density_np), pairs_within_cells(x, 0.05)[0]]
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+        many = [apply_fast(filt, x), apply_fast(filt, x, density=_density_np), pairs_within_cells(x, 0.05)[0]]
+    finally:
+        numba.set_num_threads(threads)
+    for a, b in zip(one, many):
+        assert np.array_equal(a, b)
+    assert np.array_equal(apply_fast(filt, x), one[0])
+
+
+def test_apply_fast_edges():
+    filt = e2e_apps.load_filter("blue-d2")
+    assert np.array_equal(apply_fast(filt, np.array([[1.25, -0.5]])), [[0.25, 0.5]])
+    two = np.array([[0.1, 0.2], [0.15, 0.2]])
+    assert _torus_diff(apply_fast(filt, two), _forward64(filt, two)) < 1e-12
+    batch = np.random.default_rng(2).random((2, 50, 2))
+    assert np.array_equal(apply_fast(filt, batch)[1], apply_fast(filt, batch[1]))
+    with pytest.raises(InputError):
+        apply_fast(filt, np.zeros((5, 3)))
+    with pytest.raises(InputError):
+        apply_fast(filt, np.full((5, 2), np.nan))
