@@ -102,7 +102,8 @@ def main():
             rows[f"{what}-{n}"] = dict(old=old, new=new, imports_rss_mb=base["rss_mb"])
             extra = f"  max diff {new['max_diff']:.1e}" if "max_diff" in new else ""
             print(f"{what:<8}{n:>9} | {old['wall']:>8.2f}s{old['cpu']:>8.2f}s{old['rss_mb']:>6.0f} MB | "
-                  f"{new['wall']:>8.2f}s{new['cpu']:>8.2f}s{new['rss_mb']:>6.0f} MB | {old['cpu'] / new['cpu']:>8.1f}x{extra}")
+                  f"{new['wall']:>8.2f}s{new['cpu']:>8.2f}s{new['rss_mb']:>6.0f} MB | "
+                  f"{old['cpu'] / new['cpu']:>8.1f}x{extra}")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(rows, indent=2))

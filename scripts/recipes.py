@@ -219,3 +219,38 @@ def run(filter_id, stages, provenance, argv=None, metrics=None, version=1):
         path = register_filter(filt, f"{filter_id}.v{version}", entry)
         print(f"wrote {path} (training {seconds:.0f} s)")
     return filt, entry
+
+
+PROJECTIVE_STAGE = dict(global_steps=4, global_K=16, global_fraction=0.5, global_step_size=0.5)
+
+
+def add_stage(filter_id, start, stage, version, before_last=0, argv=None, metrics=None):
+    """Command-line driver for a filter that is ``start``'s trained local iterations plus a global
+    stage (``stage``: the ``global_*`` options of :class:`~e2e_apps.core.filter.Filter`; the stage
+    has no weights) placed before the last ``before_last`` iterations: builds it, evaluates it on
+    held-out sets like :func:`run` and registers ``{filter_id}.v{version}``. No training step is
+    taken; the manifest says so."""
+    from e2e_apps.core.filter import Filter
+
+    args = driver_args(filter_id, argv)
+    base = e2e_apps.load_filter(start)
+    stage = dict(stage, global_at=base.iterations - before_last)
+    filt = Filter(**{**base.config(), **stage})
+    filt.load_state_dict(base.state_dict())
+    base_entry = next(e for e in e2e_apps.core.files.manifest()["filters"] if e["id"] == start)
+    metrics = {**held_out_metrics(filt, base_entry["target"]), **(metrics(filt) if metrics else {})}
+    print(json.dumps(metrics, indent=2))
+    entry = {key: base_entry[key] for key in ("program", "target", "target_provenance", "licence", "N_train",
+                                               "dimensions")}
+    entry.update({
+        "training": {"seconds": 0, "steps": 0, "weights_from": start, "stage": stage,
+                     "script": f"scripts/train_{filter_id.replace('-', '_')}.py",
+                     "note": f"the local iterations are {start}'s (trained as its manifest entry says); the global "
+                             f"stage has no weights, so nothing is trained"},
+        "evaluation": {"realisations": 10, "n": 1024, "seeds": "10000 (held out)", **metrics},
+        "package_version": e2e_apps.__version__,
+    })
+    if not args.dry_run:
+        print(f"wrote {register_filter(filt, f'{filter_id}.v{version}', entry)}")
+    return filt, entry
+

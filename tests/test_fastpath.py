@@ -64,7 +64,8 @@ def test_pairs_within_cells(n, dim, radius, scale):
     assert np.all(i != j) and _set(np.minimum(i, j), np.maximum(i, j)) == want and len(i) == 2 * len(want)
 
 
-@pytest.mark.parametrize("n, dim, ratio", [(2, 2, 3.0), (600, 2, 100.0), (300, 3, 30.0), (80, 5, 10.0), (200, 1, 100.0)])
+@pytest.mark.parametrize("n, dim, ratio", [(2, 2, 3.0), (600, 2, 100.0), (300, 3, 30.0), (80, 5, 10.0),
+                                           (200, 1, 100.0)])
 def test_pairs_adaptive_cells(n, dim, ratio):
     rng = np.random.default_rng(n)
     x = rng.random((n, dim))
@@ -79,7 +80,8 @@ def test_pairs_adaptive_cells(n, dim, ratio):
 
 
 def _random_filter(dim, kernel, unit=False, fixed=(), iterations=3, seed=0):
-    filt = Filter(dim, iterations=iterations, rbfs=8, kernel=kernel, unit=unit, fixed=fixed, reach=[2.5, 3.0, 2.0][:iterations])
+    filt = Filter(dim, iterations=iterations, rbfs=8, kernel=kernel, unit=unit, fixed=fixed,
+                  reach=[2.5, 3.0, 2.0][:iterations])
     with torch.no_grad():
         filt.weights.copy_(torch.as_tensor(np.random.default_rng(seed).normal(0.0, 0.3, filt.weights.shape)))
     return filt
@@ -99,8 +101,8 @@ def _density_torch(x):
 @pytest.mark.parametrize("adaptive", [False, True])
 def test_apply_fast_matches_forward(kernel, unit, dim, adaptive):
     filt = _random_filter(dim, kernel, unit, seed=dim)
-    x = np.random.default_rng(dim).random((600 if dim < 3 else 300, dim))
-    kw = dict(density=_density_torch) if adaptive else {}
+    x = np.random.default_rng(dim).random(({1: 600, 2: 600, 3: 300}.get(dim, 150), dim))
+    kw = {"density": _density_torch} if adaptive else {}
     want = _forward64(filt, x, **kw)
     got = apply_fast(filt, x, density=_density_np if adaptive else None)
     assert got.shape == x.shape and got.dtype == np.float64 and np.all((got >= 0) & (got < 1))

@@ -58,7 +58,7 @@ def apply_filter(filt, points, spacing=None, density=None, device="cpu"):
         out = apply_fast(filt.part(0, filt.global_at), x, spacing)
         modes = filt.stage_modes(len(x))
         for _ in range(filt.global_steps if len(modes) else 0):
-            out = global_step(out, modes)
+            out = global_step(out, modes, step=filt.global_step_size)
         out = apply_fast(filt.part(filt.global_at, filt.iterations), out, spacing)
     out[:, list(filt.fixed)] = x[:, list(filt.fixed)]
     return out

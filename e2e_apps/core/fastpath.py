@@ -28,14 +28,14 @@ import numpy as np
 import torch
 
 from ..errors import InputError
-from .cells import counting_sort, gather_candidates, grid_shape, max_candidates, near_cells, neighbour_lists_adaptive, \
-    stencil_offsets
+from .cells import (counting_sort, gather_candidates, grid_shape, max_candidates, near_cells,
+                    neighbour_lists_adaptive, stencil_offsets)
 from .filter import TABLE_SIZE
 
 __all__ = ["apply_fast", "numpy_density"]
 
 RADIAL, RBF = 0, 1
-JIT = dict(fastmath=True, error_model="numpy", cache=True)  # numpy errors: lets sqrt/div vectorise
+JIT = {"fastmath": True, "error_model": "numpy", "cache": True}  # numpy errors: lets sqrt/div vectorise
 
 
 def numpy_density(torch_density):
@@ -106,7 +106,8 @@ def _radial(rh, nh, wts, kf, fwd, pb, wb):  # pragma: no cover (compiled)
 
 
 @numba.njit(**JIT)
-def _rbf(xi, cand, hit, nh, ax, pinv, tabs, size, unit, free, both, kf, kb, fwd, back, u, i0, fr):  # pragma: no cover
+def _rbf(xi, cand, hit, nh, ax, pinv, tabs, size, unit, free, both, kf, kb, fwd, back, u, i0,
+         fr):  # pragma: no cover (compiled)
     """Tabulated RBF family (and unit channel) for the hits of point ``xi`` ``(D,)``: ``kf = |k(u)|
     (+ |k'(u)|)``, ``fwd = k(u) (+ k'(u) / |u_free|)``; with ``both`` also ``kb``, ``back`` at
     ``-u`` (the partner's view). ``u = d * ax * pinv``."""
@@ -145,7 +146,8 @@ def _sq_dist(xi, cand, first, ncand, ax, pinv, rho2):  # pragma: no cover (compi
 # ----------------------------------------------------------------------------- uniform spacing
 
 @numba.njit(**JIT)
-def _cell_row(row, xt, nc, start, stencil, ax, cut2, kind, wts, tabs, size, unit, free, cap, den, num):  # pragma: no cover
+def _cell_row(row, xt, nc, start, stencil, ax, cut2, kind, wts, tabs, size, unit, free, cap, den,
+              num):  # pragma: no cover (compiled)
     """The pairs of :func:`_step_cells` met from the cells of one row (axis-0 index ``row``)."""
     dim = xt.shape[0]
     per_row = (start.shape[0] - 1) // nc[0]
@@ -199,7 +201,7 @@ def _radial_row_2d(row, xt, nc, start, stencil, ax, wts, cap, den, num):  # prag
     """:func:`_cell_row` for the hot case, 2-D radial with both axes free: the same sums with the
     axes unrolled and the hits' offsets gathered once."""
     per_row = (start.shape[0] - 1) // nc[0]
-    m, ax0, ax1 = wts.shape[0], ax[0], ax[1]
+    ax0, ax1 = ax[0], ax[1]
     cc, near = np.empty(2, np.int64), np.empty(stencil.shape[0], np.int64)
     cand, cj = np.empty((2, cap)), np.empty(cap, np.int64)
     rho2, hit, rh, hj = np.empty(cap), np.empty(cap, np.int64), np.empty(cap), np.empty(cap, np.int64)
@@ -243,7 +245,8 @@ def _radial_row_2d(row, xt, nc, start, stencil, ax, wts, cap, den, num):  # prag
 
 
 @numba.njit(parallel=True, cache=True)
-def _step_cells(xt, nc, start, stencil, rows, colours, ax, cut2, kind, wts, tabs, size, unit, free, cap, den, num):  # pragma: no cover
+def _step_cells(xt, nc, start, stencil, rows, colours, ax, cut2, kind, wts, tabs, size, unit, free, cap, den,
+                num):  # pragma: no cover (compiled)
     """One iteration's sums over a cell grid (``xt`` ``(D, N)`` sorted by cell), each pair once: adds
     ``|k|`` to ``den`` ``(N,)`` and the moves to ``num`` ``(D, N)`` of both points. The rows of one
     colour (``rows[colours[k]:colours[k + 1]]``, two or more apart) run in parallel."""
@@ -269,7 +272,8 @@ def _colours(rows):
 # ----------------------------------------------------------------------------- adaptive spacing
 
 @numba.njit(**JIT)
-def _gather_block(lo, hi, xt, offs, nbr, h, reach, cut2, kind, wts, tabs, size, unit, free, cap, den, num):  # pragma: no cover
+def _gather_block(lo, hi, xt, offs, nbr, h, reach, cut2, kind, wts, tabs, size, unit, free, cap, den,
+                  num):  # pragma: no cover (compiled)
     """Points ``lo..hi-1`` of :func:`_step_lists`, each summing over its own CSR list."""
     dim = xt.shape[0]
     ax = np.ones(dim)
@@ -305,7 +309,8 @@ def _gather_block(lo, hi, xt, offs, nbr, h, reach, cut2, kind, wts, tabs, size, 
 
 
 @numba.njit(parallel=True, cache=True)
-def _step_lists(xt, offs, nbr, h, reach, cut2, kind, wts, tabs, size, unit, free, cap, den, num):  # pragma: no cover
+def _step_lists(xt, offs, nbr, h, reach, cut2, kind, wts, tabs, size, unit, free, cap, den,
+                num):  # pragma: no cover (compiled)
     """One adaptive iteration's sums: point ``i`` gathers over ``nbr[offs[i]:offs[i + 1]]`` with the
     pair radius ``reach (h_i + h_j) / 2`` into its own ``den[i]``, ``num[:, i]``."""
     n = xt.shape[1]
@@ -342,7 +347,8 @@ def _kernels(filt):
     ``(L, C, S^D)``, table size ``S`` and the squared support ``cut2`` in kernel coordinates."""
     with torch.no_grad():
         if filt.kernel == "radial":
-            return RADIAL, filt.weights.detach().double().cpu().numpy().copy(), np.zeros((filt.iterations, 1, 1)), 0, 1.0
+            wts = filt.weights.detach().double().cpu().numpy().copy()
+            return RADIAL, wts, np.zeros((filt.iterations, 1, 1)), 0, 1.0
         size = TABLE_SIZE[filt.dim]
         tabs = filt.kernel_tables(torch.float64).cpu().numpy().reshape(filt.iterations, -1, size ** filt.dim)
     # non-zero only where a table node inside the unit ball is a corner: |u| < 1 + δ√D
@@ -423,14 +429,13 @@ def apply_fast(filt, points, spacing=None, density=None):
 
 def _torch_forward(filt, x, spacing, density):
     """Fallback: the torch forward's local iterations in float64 (``rbf`` with ``D > 3``)."""
-    dens = None
-    if density is not None:
-        def dens(t):
-            return torch.as_tensor(np.asarray(density(t[0].numpy()), dtype=np.float64))[None]
+    def dens(t):
+        return torch.as_tensor(np.asarray(density(t[0].numpy()), dtype=np.float64))[None]
+
     module = filt.exact_copy()
     module.global_steps = 0
     with torch.no_grad():
-        out = module(torch.as_tensor(x)[None], spacing=spacing, density=dens)[0].numpy()
+        out = module(torch.as_tensor(x)[None], spacing=spacing, density=None if density is None else dens)[0].numpy()
     res = _wrap(out)
     res[:, list(filt.fixed)] = x[:, list(filt.fixed)]
     return res

@@ -112,10 +112,14 @@ class Filter(nn.Module):
         The stage's mode radius is at most ``global_fraction √N`` (2-D modes).
     global_at : int or None
         Local iterations before the stage (default: all of them).
+    global_step_size : float
+        Factor of every Gauss–Newton step (1: the full step; smaller for many coupled modes, as in
+        the projections of a high-dimensional set).
     """
 
     def __init__(self, dim, iterations=12, rbfs=20, reach=3.0, width=0.35, kernel="rbf", fixed=(), init="jitter",
-                 unit=False, global_steps=0, global_K=7, global_fraction=0.25, global_at=None):
+                 unit=False, global_steps=0, global_K=7, global_fraction=0.25, global_at=None,
+                 global_step_size=1.0):
         super().__init__()
         if not (isinstance(dim, (int, np.integer)) and 1 <= dim <= MAX_DIM):
             raise InputError(f"dim must be an integer in 1..{MAX_DIM}, got {dim!r} (e.g. dim=2)")
@@ -138,7 +142,7 @@ class Filter(nn.Module):
             raise InputError(f"global_at must be in 0..{iterations} and global_fraction in (0, 1], got "
                              f"{global_at!r}, {global_fraction!r}")
         self.global_steps, self.global_K, self.global_at = int(global_steps), int(global_K), int(global_at)
-        self.global_fraction = float(global_fraction)
+        self.global_fraction, self.global_step_size = float(global_fraction), float(global_step_size)
         self.dim, self.kernel, self.width, self.fixed, self.init = int(dim), kernel, float(width), fixed, str(init)
         self.reach, self.rbfs, self.unit = reach, int(rbfs), bool(unit)
         self.weights = nn.Parameter(torch.zeros(iterations, rbfs * (2 if unit else 1), dtype=torch.float64))
@@ -170,7 +174,7 @@ class Filter(nn.Module):
                    init=self.init, unit=self.unit)
         if self.global_steps:  # only then: files and manifests of filters without a stage stay as they were
             cfg.update(global_steps=self.global_steps, global_K=self.global_K, global_fraction=self.global_fraction,
-                       global_at=self.global_at)
+                       global_at=self.global_at, global_step_size=self.global_step_size)
         return cfg
 
     def stage_modes(self, n):
@@ -322,7 +326,7 @@ class Filter(nn.Module):
         for level in range(self.iterations + 1):
             if level == self.global_at and len(modes):
                 for _ in range(self.global_steps):
-                    x = global_step_torch(x, modes, 1.0)
+                    x = global_step_torch(x, modes, self.global_step_size)
                 ref = None  # points moved: rebuild the pair list
             if level == self.iterations:
                 break

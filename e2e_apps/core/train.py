@@ -41,6 +41,7 @@ class TrainConfig:
     global_K: int = 7
     global_fraction: float = 0.25
     global_at: int = None  # local iterations before the stage (None: all)
+    global_step_size: float = 1.0
     start: str = ""  # warm start: weights of this filter (shipped id or .npz path); "" = zeros
     dtype: str = "float64"  # float32 training is not bitwise reproducible across runs with threads
 
@@ -62,7 +63,8 @@ class TrainConfig:
 def make_filter(cfg, fixed=()):
     return Filter(cfg.dim, cfg.iterations, cfg.rbfs, cfg.reach if len(cfg.reach) > 1 else cfg.reach[0],
                   cfg.width, cfg.kernel, fixed, cfg.init, global_steps=cfg.global_steps, global_K=cfg.global_K,
-                  global_fraction=cfg.global_fraction, global_at=cfg.global_at)
+                  global_fraction=cfg.global_fraction, global_at=cfg.global_at,
+                  global_step_size=cfg.global_step_size)
 
 
 def _batch(cfg, step, dtype, device):
