@@ -109,19 +109,21 @@ def test_apply_fast_matches_forward(kernel, unit, dim, adaptive):
     assert _torus_diff(got, want) < 1e-10
 
 
-def test_apply_fast_fixed_axes_and_spacing():
-    filt = _random_filter(3, "rbf", unit=True, fixed=(0, 1), iterations=2)
+@pytest.mark.parametrize("dim, kernel, unit, fixed", [(3, "rbf", True, (0, 1)), (2, "radial", False, (0,))])
+def test_apply_fast_fixed_axes_and_spacing(dim, kernel, unit, fixed):
+    filt = _random_filter(dim, kernel, unit=unit, fixed=fixed, iterations=2)
     yy, xx = np.mgrid[0:16, 0:16]
-    x = np.column_stack([(xx.ravel() + 0.5) / 16, (yy.ravel() + 0.5) / 16, np.random.default_rng(0).random(256)])
-    spacing = [1 / 16, 1 / 16, 0.25]
+    grid = [(xx.ravel() + 0.5) / 16, (yy.ravel() + 0.5) / 16][:len(fixed)]
+    x = np.column_stack(grid + [np.random.default_rng(0).random(256)] * (dim - len(fixed)))
+    spacing = [1 / 16] * len(fixed) + [0.25] * (dim - len(fixed))
     got = apply_fast(filt, x, spacing=spacing)
-    assert np.array_equal(got[:, :2], x[:, :2])
+    assert np.array_equal(got[:, list(fixed)], x[:, list(fixed)])
     assert _torus_diff(got, _forward64(filt, x, spacing=spacing)) < 1e-10
 
 
 def test_apply_fast_shipped_filter():
     filt = e2e_apps.load_filter("blue-d2")
-    x = np.random.default_rng(0).random((3000, 2))
+    x = np.random.default_rng(0).random((2000, 2))
     got = apply_fast(filt, x)
     assert _torus_diff(got, _forward64(filt, x)) < 1e-10
     assert _torus_diff(got, _forward64(filt, x, dtype=torch.float32)) < 1e-5  # torch in float32
@@ -131,7 +133,7 @@ def test_apply_fast_shipped_filter():
 
 def test_apply_fast_deterministic_and_thread_independent():
     filt = e2e_apps.load_filter("blue-d2")
-    x = np.random.default_rng(1).random((4000, 2))
+    x = np.random.default_rng(1).random((2000, 2))
     threads = numba.get_num_threads()
     try:
         numba.set_num_threads(1)

@@ -19,7 +19,7 @@ import numba
 import numpy as np
 
 __all__ = ["pairs_within_cells", "pairs_adaptive_cells", "neighbour_lists", "neighbour_lists_adaptive", "grid_shape",
-           "cell_sort", "stencil_offsets", "near_cells", "max_candidates", "gather_candidates"]
+           "cell_sort", "counting_sort", "stencil_offsets", "near_cells", "max_candidates", "gather_candidates"]
 
 ADAPTIVE_QUANTILE = 0.05  # the adaptive grid's cell side: this quantile of the radii
 
