@@ -19,6 +19,10 @@ which shows as bumps in its curves),
 fixed BNOT sets in ``<targets>/pointsets/bnot-d2-n*``: only at the N they exist for, 256 and
 1024 at the time of writing, 10 sets each) and ``ours`` (``e2e_apps.sample(N, --filter)``).
 
+Seeds: realisation ``i`` of a sampler uses the seed ``--seed + i`` (default 1000, at every N), held
+out from training (whose sets came from the seed lists ``(0, step)`` and ``(2, step)``); the
+integrands use ``--integrand-seed``.
+
 Tables: the MSE of each sampler as a ratio to the exact white-noise expectation
 ``mean Var(f) / N`` (so white noise ≈ 1; lower is better) at every N, the convergence slope
 (least-squares fit of log MSE against log N; white noise: -1), and ``ours / jitter`` and
@@ -26,10 +30,26 @@ Tables: the MSE of each sampler as a ratio to the exact white-noise expectation
 noise loses. Writes ``<out>/integration.png`` (MSE against N, log-log, one panel per integrand
 family) and ``<out>/bench_integration.json``.
 
+Then the "Core v2" bar (``--bar-ns``, N = 256 … 65536; skip with ``--bar-ns``): periodic Gaussians of
+one width σ = 0.08 at 1024 random centres (random shifts), for ``--filter`` (``blue-d2``, now v2),
+``--compare`` (``blue-d2.v1``), jittered and BNOT, on the seeds ``--seed + i`` and, beside them, a
+second held-out set ``--seed2 + i`` (default 5000); 32 sets per N up to 16384, 16 at 32768, 8 at
+65536. Bars: ours <= 0.2× jittered's MSE at every N (goal 0.05×), <= 30× BNOT's at N = 1024 (goal
+3×). Spread: min..max over the sets of each set's MSE over jittered's mean. Up to 65536 points the
+direct evaluation (N × integrands × images) is too slow, so the same integrands (the
+:class:`~e2e_apps.analysis.IntegrandFamily` with its centres and σ) are evaluated through their
+Fourier series, exactly: with ``S_k = Σ_j exp(-2πi k·x_j)`` and ``ĝ(k) = 2πσ² exp(-2π²σ²|k|²)``
+the error of the sample mean at centre ``c`` is ``(2/N) Re Σ_k ĝ(k) e^{-2πi k·c} conj(S_k)`` over
+one of each ``±k``, ``0 < |k| <= 15`` (``ĝ`` at 15 is 4e-13 of ``ĝ(0)``); the run checks this against
+the direct evaluation at N = 1024. ``exact`` is the same MSE averaged over all shifts,
+``(2/N²) Σ_k ĝ(k)² |S_k|²`` (no integrand noise).
+
 Usage::
 
     python scripts/bench_integration.py --out docs
     python scripts/bench_integration.py --realisations 8 --integrands 64 --out out   # quicker
+    python scripts/bench_integration.py --quick --out out     # smoke run: few sets, bar up to N = 16384
+    python scripts/bench_integration.py --ns --out out        # only the Core v2 bar
 """
 import math
 import sys
@@ -45,7 +65,7 @@ if str(ROOT) not in sys.path:
 import e2e_apps  # noqa: E402
 from e2e_apps import analysis  # noqa: E402
 from e2e_apps.cli.common import entry, parser  # noqa: E402
-from e2e_apps.core import losses  # noqa: E402
+from e2e_apps.core import files, losses  # noqa: E402
 from e2e_apps.core.points import initial_points  # noqa: E402
 from e2e_apps.errors import InputError  # noqa: E402
 
@@ -59,6 +79,126 @@ FAMILIES = [
     ("heavi-np", "Heaviside (half-planes), non-periodic", "heaviside", False, None),
 ]
 METHODS = ("white", "jitter", "owen", "bnot", "ours")
+BAR_SIGMA, BAR_K = 0.08, 15  # Core v2 bar: width of its Gaussians; highest |k| of their Fourier series
+BAR_JITTER, BAR_JITTER_GOAL, BAR_BNOT, BAR_BNOT_GOAL, BAR_BNOT_N = 0.2, 0.05, 30.0, 3.0, 1024
+
+
+def bar_realisations(n):
+    """Sets per N in the bar: 32 up to N = 16384, then halving (8 at 65536)."""
+    return int(min(32, max(8, 2**19 // n)))
+
+
+class ShiftedGaussians:
+    """The periodic Gaussians of an :class:`analysis.IntegrandFamily` (width ``BAR_SIGMA``, random
+    centres) integrated through their Fourier series (module docstring): ``mse(x)`` is the MC
+    MSE over the integrands, ``exact(x)`` its average over all shifts, both from one set of mode sums."""
+
+    def __init__(self, count, seed):
+        self.family = analysis.IntegrandFamily("gaussian", 2, count, seed, True, (BAR_SIGMA, BAR_SIGMA))
+        K = BAR_K
+        k = np.indices((2 * K + 1, K + 1)).reshape(2, -1).T - [K, 0]  # kx in -K..K, ky in 0..K
+        self.half = ((k[:, 1] > 0) | (k[:, 0] > 0)) & ((k * k).sum(1) <= K * K)  # one of each ±k, 0 < |k| <= K
+        k = k[self.half]
+        s2 = self.family.sigma[:, None] ** 2
+        self.coef = (2 * math.pi * s2 * np.exp(-2 * math.pi**2 * s2 * (k * k).sum(1))
+                     * np.exp(-2j * math.pi * self.family.centre @ k.T))  # (integrands, modes)
+        self.weight = (2 * math.pi * BAR_SIGMA**2) ** 2 * np.exp(-4 * math.pi**2 * BAR_SIGMA**2 * (k * k).sum(1))
+
+    def mode_sums(self, x):
+        """``S_k`` at the modes, direct sums in float64 (separable: ``E_x^T E_y``)."""
+        ex = np.exp(-2j * math.pi * np.outer(x[:, 0], np.arange(-BAR_K, BAR_K + 1)))
+        ey = np.exp(-2j * math.pi * np.outer(x[:, 1], np.arange(0, BAR_K + 1)))
+        return (ex.T @ ey).ravel()[self.half]
+
+    def __call__(self, x):
+        """``(mse, exact)`` of one set ``(N, 2)``."""
+        S, n = self.mode_sums(x), len(x)
+        err = 2 / n * (self.coef * np.conj(S)).real.sum(1)
+        return float(np.mean(err**2)), float(2 / n**2 * np.sum(self.weight * np.abs(S) ** 2))
+
+    def direct(self, x):
+        """The MC MSE by evaluating the integrands at the points (the cross-check)."""
+        return float(((self.family(x).mean(1) - self.family.integrals) ** 2).mean())
+
+
+def core_bar(args, labels, filters, bnot):
+    """The Core v2 integration bar: per N, method and seed set, the per-set ``(mse, exact)``."""
+    gauss = ShiftedGaussians(args.bar_integrands, args.integrand_seed)
+    seeds = [args.seed] + ([args.seed2] if args.seed2 >= 0 else [])
+    rows = []
+    for n in tqdm(args.bar_ns, desc="Core v2 bar: N", disable=args.quiet):
+        r = bar_realisations(n) if args.bar_realisations is None else args.bar_realisations
+        row = {"n": n, "realisations": r, "sets": {}}
+        for s in seeds:
+            for m in (*labels, "jitter"):
+                x = (np.stack([e2e_apps.sample(n, filter=filters[m], seed=s + i) for i in range(r)]) if m in filters
+                     else initial_points(n, 2, "jitter", seed=s, batch=r))
+                row["sets"][f"{m} @{s}"] = [gauss(a) for a in x]
+                if n == BAR_BNOT_N and s == seeds[0]:
+                    row.setdefault("direct_check", {})[m] = [(gauss(a)[0], gauss.direct(a)) for a in x[:4]]
+        if n in bnot:
+            row["sets"]["bnot"] = [gauss(a) for a in np.mod(bnot[n], 1.0)]
+        rows.append(row)
+    return rows, gauss.family.white_noise_mse
+
+
+def bar_report(rows, labels, seeds, white_mse):
+    """Print the bar tables; returns the bars, each a dict with its verdict (``reference``: a
+    ``--compare`` filter, shown but not held to the bar)."""
+    main, checks = labels[0], []
+
+    def stats(row, key, col=0):  # per-set MSE (col 0) or shift-averaged MSE (col 1); None if absent
+        return np.array([t[col] for t in row["sets"][key]]) if key in row["sets"] else None
+
+    print(f"\n## Core v2 bar: periodic Gaussians σ = {BAR_SIGMA}, random centres; MSE as a ratio to jittered's "
+          f"(mean [min..max over the sets] of set MSE / jitter mean MSE, same seeds); exact = averaged over all shifts")
+    cols = [f"{m} @{s}" for m in labels for s in seeds]
+    print("| N | sets | jitter MSE | jitter / white | " + " | ".join(f"{c} / jitter" for c in cols)
+          + f" | {main} exact / jitter | bnot / jitter | {main} / bnot |")
+    print("|---:|---:|---:|---:|" + "---:|" * (len(cols) + 3))
+    for row in rows:
+        n, cells = row["n"], []
+        jit = {s: stats(row, f"jitter @{s}").mean() for s in seeds}
+        for c in cols:
+            v = stats(row, c) / jit[int(c.rsplit("@", 1)[1])]
+            cells.append(f"{v.mean():.2e} [{v.min():.1e}..{v.max():.1e}]")
+        exact = stats(row, f"{main} @{seeds[0]}", 1).mean() / stats(row, f"jitter @{seeds[0]}", 1).mean()
+        b = stats(row, "bnot")
+        vb = "—" if b is None else f"{b.mean() / jit[seeds[0]]:.3g}"
+        ob = stats(row, f"{main} @{seeds[0]}") / b.mean() if b is not None else None
+        ob_cell = "—" if ob is None else f"{ob.mean():.3g} [{ob.min():.2g}..{ob.max():.2g}]"
+        print(f"| {n} | {row['realisations']} | {jit[seeds[0]]:.3g} | {jit[seeds[0]] / white_mse(n):.3g} | "
+              + " | ".join(cells) + f" | {exact:.2e} | {vb} | {ob_cell} |")
+        for m in labels:
+            ref = m != main
+            for s in seeds:
+                v = stats(row, f"{m} @{s}").mean() / jit[s]
+                checks.append((f"N={n} {m} @{s} MSE / jitter <= {BAR_JITTER}", v, "<=", BAR_JITTER, BAR_JITTER_GOAL, ref))
+            if b is not None and n == BAR_BNOT_N:
+                v = stats(row, f"{m} @{seeds[0]}").mean() / b.mean()
+                checks.append((f"N={n} {m} @{seeds[0]} MSE / bnot <= {BAR_BNOT}", v, "<=", BAR_BNOT, BAR_BNOT_GOAL, ref))
+    for row in rows:
+        if "direct_check" in row:
+            dev = max(abs(a / d - 1) for pairs in row["direct_check"].values() for a, d in pairs)
+            print(f"\nFourier-series MSE against direct evaluation of the same integrands at N = {row['n']} "
+                  f"(first 4 sets of each method): largest relative difference {dev:.1e}")
+    print("\n| bar | value | limit | verdict | goal |")
+    print("|---|---:|---:|---|---|")
+    out = []
+    for name, v, op, bar, goal, ref in checks:
+        ok = v <= bar
+        met = v <= goal
+        print(f"| {name}{' (reference)' if ref else ''} | {v:.3g} | {op} {bar:g} | {'PASS' if ok else 'FAIL'} | "
+              f"{op} {goal:g}: {'met' if met else 'not met'} |")
+        out.append({"bar": name, "value": float(v), "op": op, "limit": bar, "goal": goal, "pass": bool(ok),
+                    "goal_met": bool(met), "reference": ref})
+    return out
+
+
+def full_id(name):
+    """The shipped id a filter name resolves to (``blue-d2`` -> ``blue-d2.v2``); a file: its stem."""
+    ids = [e["id"] for e in files.manifest()["filters"] if str(name) in (e["id"], e["id"].rsplit(".v", 1)[0])]
+    return max(ids, key=lambda i: int(i.rsplit(".v", 1)[1])) if ids else Path(str(name)).stem
 
 
 def bnot_sets():
@@ -95,14 +235,39 @@ def fmt(v, spec=".3f"):
     return "—" if v is None or not np.isfinite(v) else format(v, spec)
 
 
-def plot(results, ns, path):
+def plot(results, ns, path, bar_rows, labels, seed):
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(13, 7.5), dpi=90)
-    axes = fig.subplots(2, 3).T.ravel()  # columns: narrow, wide, Heaviside; rows: periodic, not
+    fig = Figure(figsize=(17, 7.5), dpi=90)
+    grid = fig.subplots(2, 4)
+    axes = grid[:, :3].T.ravel()  # columns: narrow, wide, Heaviside; rows: periodic, not
     styles = {"white": ("0.5", "o"), "jitter": ("C0", "s"), "owen": ("C2", "^"), "bnot": ("C1", "D"), "ours": ("C3", "*")}
+    if bar_rows:  # last column: the Core v2 bar (MSE, and the ratio to jittered)
+        top, bottom = grid[:, 3]
+        bns = [row["n"] for row in bar_rows]
+        mean = {m: [np.mean([t[0] for t in row["sets"][f"{m} @{seed}"]]) for row in bar_rows] for m in (*labels, "jitter")}
+        for m, (c, mk) in zip((*labels, "jitter"), (("C3", "*"), ("C4", "v"), ("C0", "s"))):
+            top.loglog(bns, mean[m], color=c, marker=mk, ms=4, lw=1.2, label=m)
+            if m != "jitter":
+                bottom.loglog(bns, np.array(mean[m]) / mean["jitter"], color=c, marker=mk, ms=4, lw=1.2, label=f"{m} / jitter")
+        b = [(row["n"], np.mean([t[0] for t in row["sets"]["bnot"]])) for row in bar_rows if "bnot" in row["sets"]]
+        if b:
+            top.loglog(*zip(*b), "D", color="C1", label="bnot")
+        bottom.axhline(BAR_JITTER, color="k", ls="--", lw=0.8, label=f"bar {BAR_JITTER}")
+        bottom.axhline(BAR_JITTER_GOAL, color="k", ls=":", lw=0.8, label=f"goal {BAR_JITTER_GOAL}")
+        top.set(title=f"Core v2 bar: periodic Gaussian σ = {BAR_SIGMA}", xlabel="N", ylabel="MSE")
+        bottom.set(title="MSE / jittered's", xlabel="N", ylabel="ratio")
+        for ax in (top, bottom):
+            ax.grid(True, which="major", lw=0.3)
+            ax.legend(fontsize=7)
+    else:
+        for ax in grid[:, 3]:
+            ax.set_visible(False)
     for ax, (key, label, *_rest) in zip(axes, FAMILIES):
         res = results[key]
+        if not ns:
+            ax.set_visible(False)
+            continue
         for m in METHODS:
             mse = np.array([np.nan if v is None else v for v in res[m]["mse"]])
             if not np.isfinite(mse).any():
@@ -123,31 +288,59 @@ def plot(results, ns, path):
 def run(argv):
     ap = parser("bench_integration", __doc__.split("\n\n")[0])
     ap.add_argument("--filter", default="blue-d2", help="shipped filter id or .npz file ('ours')")
-    ap.add_argument("--ns", type=int, nargs="+", default=[64, 128, 256, 512, 1024, 2048, 4096], help="point counts")
+    ap.add_argument("--compare", default="blue-d2.v1", help="a second filter beside --filter in the Core v2 bar ('': none)")
+    ap.add_argument("--ns", type=int, nargs="*", default=[64, 128, 256, 512, 1024, 2048, 4096],
+                    help="point counts of the six families (none: skip them)")
     ap.add_argument("--realisations", type=int, default=32, help="sets per sampler and N (BNOT: all its sets)")
     ap.add_argument("--integrands", type=int, default=256, help="random integrands per family")
-    ap.add_argument("--seed", type=int, default=0, help="seed of the samplers and the integrands")
+    ap.add_argument("--bar-ns", type=int, nargs="*", default=[2**e for e in range(8, 17)],
+                    help="point counts of the Core v2 bar (none: skip it)")
+    ap.add_argument("--bar-realisations", type=int, default=None,
+                    help="sets per N and seed set in the bar (default: 32 up to N = 16384, 16 at 32768, 8 at 65536)")
+    ap.add_argument("--bar-integrands", type=int, default=1024, help="random shifts (integrands) in the bar")
+    ap.add_argument("--seed", type=int, default=1000, help="first held-out seed of the samplers (realisation i: seed + i)")
+    ap.add_argument("--seed2", type=int, default=5000, help="first seed of the bar's second held-out set (-1: none)")
+    ap.add_argument("--integrand-seed", type=int, default=0, help="seed of the random integrands")
+    ap.add_argument("--quick", action="store_true",
+                    help="smoke run: 4 sets and 64 integrands per family, bar up to N = 16384 with 4 sets")
     ap.add_argument("--out", default="out", help="output folder (integration.png, bench_integration.json)")
     ap.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     args = ap.parse_args(argv)
-    for name in ("realisations", "integrands"):
+    if args.quick:  # smaller defaults; options given explicitly stay as given
+        quick = {"realisations": 4, "integrands": 64, "bar_ns": [256, 1024, 4096, 16384], "bar_realisations": 4}
+        for name, value in quick.items():
+            if getattr(args, name) == ap.get_default(name):
+                setattr(args, name, value)
+    for name in ("realisations", "integrands", "bar_integrands"):
         if getattr(args, name) < 1:
-            raise InputError(f"--{name} must be >= 1, got {getattr(args, name)}")
-    if min(args.ns) < 4:
-        raise InputError(f"--ns must all be >= 4, got {args.ns}")
+            raise InputError(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
+    if args.bar_realisations is not None and args.bar_realisations < 1:
+        raise InputError(f"--bar-realisations must be >= 1, got {args.bar_realisations}")
+    if min(args.ns + args.bar_ns, default=4) < 4:
+        raise InputError(f"--ns and --bar-ns must all be >= 4, got {args.ns} and {args.bar_ns}")
+    most = max([args.realisations] + [args.bar_realisations or bar_realisations(n) for n in args.bar_ns])
+    if args.seed2 >= 0 and abs(args.seed2 - args.seed) < most:
+        raise InputError(f"--seed2 {args.seed2} overlaps the seeds from --seed {args.seed}; choose a disjoint range (e.g. 5000)")
     ns = sorted(set(args.ns))
-    filt = e2e_apps.load_filter(args.filter)
-    if filt.dim != 2:
-        raise InputError(f"--filter {args.filter!r} is {filt.dim}D; this benchmark is 2D (e.g. --filter blue-d2)")
+    filters = {}
+    for name in [args.filter] + ([args.compare] if args.compare else []):
+        f = e2e_apps.load_filter(name)
+        if f.dim != 2:
+            raise InputError(f"filter {name!r} is {f.dim}D; this benchmark is 2D (e.g. --filter blue-d2)")
+        filters[full_id(name)] = f
+    labels = list(filters)
+    filt = filters[labels[0]]
+    for f in filters.values():
+        e2e_apps.sample(256, filter=f, seed=0)  # warm-up (compiled kernels); not measured
     bnot = bnot_sets()
-    families = {key: analysis.IntegrandFamily(kind, 2, args.integrands, args.seed, periodic, widths)
+    families = {key: analysis.IntegrandFamily(kind, 2, args.integrands, args.integrand_seed, periodic, widths)
                 for key, _, kind, periodic, widths in FAMILIES}
     results = {key: {m: {"mse": [], "stderr": []} for m in METHODS} for key, *_ in FAMILIES}
     white_expect = {key: [fam.white_noise_mse(n) for n in ns] for key, fam in families.items()}
     bar = tqdm(total=len(ns) * len(METHODS), desc="samplers × N", disable=args.quiet)
-    for i, n in enumerate(ns):
+    for n in ns:
         for m in METHODS:
-            x = generate(m, n, args.realisations, args.seed + 1000 * i, filt, bnot)
+            x = generate(m, n, args.realisations, args.seed, filt, bnot)
             for key, fam in families.items():
                 if x is None:
                     results[key][m]["mse"].append(None)
@@ -163,6 +356,28 @@ def run(argv):
             results[key][m]["slope"] = slope(ns, [np.nan if v is None else v for v in results[key][m]["mse"]])
 
     bnot_ns = sorted(k for k in bnot if k in ns)
+    lines = family_report(results, ns, args, bnot, bnot_ns, white_expect) if ns else []
+    bar_rows, bar_checks = [], []
+    if args.bar_ns:
+        bar_rows, white_mse = core_bar(args, labels, filters, bnot)
+        seeds = [args.seed] + ([args.seed2] if args.seed2 >= 0 else [])
+        bar_checks = bar_report(bar_rows, labels, seeds, white_mse)
+
+    out = Path(args.out)
+    plot(results, ns, out / "integration.png", bar_rows, labels, args.seed)
+    analysis.write_json({"ns": ns, "filter": args.filter, "compare": args.compare or None, "labels": labels,
+                         "realisations": args.realisations, "integrands": args.integrands, "seed": args.seed,
+                         "seed2": args.seed2, "integrand_seed": args.integrand_seed, "bnot_n": bnot_ns,
+                         "families": {k: {"label": lab, "kind": kd, "periodic": p, "widths": w}
+                                      for k, lab, kd, p, w in FAMILIES},
+                         "white_noise_mse": white_expect, "results": results, "verdict": lines,
+                         "core_v2_bar": {"sigma": BAR_SIGMA, "fourier_kmax": BAR_K, "integrands": args.bar_integrands,
+                                         "rows": bar_rows, "checks": bar_checks}},
+                        out / "bench_integration.json")
+    print(f"\nwrote {out / 'integration.png'} and {out / 'bench_integration.json'}", file=sys.stderr)
+
+
+def family_report(results, ns, args, bnot, bnot_ns, white_expect):
     print(f"# MC integration MSE / exact white-noise MSE (lower is better); {args.integrands} integrands per family, "
           f"{args.realisations} sets per sampler and N; BNOT: fixed sets at N = {', '.join(map(str, bnot_ns)) or 'none found'}"
           f" ({', '.join(f'{len(bnot[k])} sets' for k in bnot_ns)}); ours = {args.filter}; slope = least-squares fit "
@@ -184,16 +399,7 @@ def run(argv):
     lines = verdict(results, ns)
     for line in lines:
         print(f"- {line}")
-
-    out = Path(args.out)
-    plot(results, ns, out / "integration.png")
-    analysis.write_json({"ns": ns, "filter": args.filter, "realisations": args.realisations,
-                         "integrands": args.integrands, "seed": args.seed, "bnot_n": bnot_ns,
-                         "families": {k: {"label": lab, "kind": kd, "periodic": p, "widths": w}
-                                      for k, lab, kd, p, w in FAMILIES},
-                         "white_noise_mse": white_expect, "results": results, "verdict": lines},
-                        out / "bench_integration.json")
-    print(f"\nwrote {out / 'integration.png'} and {out / 'bench_integration.json'}", file=sys.stderr)
+    return lines
 
 
 def _where(ns, mask):

@@ -97,8 +97,12 @@ def main():
     entry = max((e for e in manifest()["filters"] if e["id"].rsplit(".v", 1)[0] == args.filter or e["id"] == args.filter),
                 key=lambda e: int(e["id"].rsplit(".v", 1)[1]), default=None)
     rows["filter"] = entry["id"] if entry else args.filter
-    rows["training"] = {"seconds": entry["training"]["seconds"] if entry else None,
-                        "steps": entry["training"]["steps"] if entry else None}
+    trained = entry
+    while trained and trained["training"].get("weights_from"):  # a stage added to another filter's weights
+        trained = next(e for e in manifest()["filters"] if e["id"] == trained["training"]["weights_from"])
+    rows["training"] = {"seconds": trained["training"]["seconds"] if trained else None,
+                        "steps": trained["training"]["steps"] if trained else None,
+                        "trained_as": trained["id"] if trained else None}
 
     print(f"{rows['filter']}, one thread, load {rows['load']:.2f}")
     print(f"{'case':<36}{'ours':>10}{'alternative':>14}{'ratio':>10}")
@@ -111,7 +115,7 @@ def main():
             print(f"{'sample ' + key + ' pts (time, peak RSS)':<36}{r['ours_s']:>9.1f}s{r['peak_rss_gb']:>12.2f}GB"
                   f"   global stage {r['global_stage_s']:.1f} s of it")
     t = rows["training"]
-    print(f"{'training ' + rows['filter']:<36}{(t['seconds'] or float('nan')) / 60:>8.1f}min  ({t['steps']} steps)")
+    print(f"{'training ' + str(t['trained_as']):<36}{(t['seconds'] or float('nan')) / 60:>8.1f}min  ({t['steps']} steps)")
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     Path(args.json).write_text(json.dumps(rows, indent=2) + "\n")
 
