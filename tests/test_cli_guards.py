@@ -146,15 +146,16 @@ def test_bad_input_is_refused_cleanly(corpus, cli, argv, capsys, monkeypatch):
     assert _tree(corpus) == before
 
 
-def test_every_cli_has_the_shared_flags():
+def test_every_cli_has_the_shared_flags(capsys):
     for name, fn in MAINS.items():
-        for flag in ("--force", "--seed", "--traceback", "-q"):
-            rc = None
-            try:
-                fn([flag, "--help"] if flag != "--seed" else ["--help"])
-            except SystemExit as exc:
-                rc = exc.code
-            assert rc == 0, (name, flag)
+        with pytest.raises(SystemExit) as exc:
+            fn(["--help"])
+        usage = capsys.readouterr().out
+        assert exc.value.code == 0
+        for flag in ("--force", "--seed", "--traceback", "--quiet"):
+            assert flag in usage, (name, flag)
+        if "-n N" in usage:
+            assert "--max-points" in usage, name
 
 
 def test_cli_constants_match_the_library():

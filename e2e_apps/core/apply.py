@@ -6,8 +6,6 @@ neighbour search and one pass over each point's neighbours per iteration, thread
 cells), then the global stage (:mod:`.spectral`) if the filter has one. With ``device="cuda"`` the
 torch forward runs on a float32 copy on that device. Both compute :meth:`Filter.forward`.
 """
-import itertools
-
 import numpy as np
 import torch
 
@@ -15,7 +13,7 @@ from ..errors import InputError
 from .fastpath import apply_fast
 from .filter import TABLE_SIZE, Filter
 from .points import wrap
-from .spectral import default_K, global_stage
+from .spectral import descend
 
 
 def apply_filter(filt, points, spacing=None, density=None, device="cpu"):
@@ -58,10 +56,7 @@ def apply_filter(filt, points, spacing=None, density=None, device="cpu"):
         out = apply_fast(filt, x, spacing, density)
     else:  # local iterations, the global stage, the remaining local iterations
         out = apply_fast(filt.part(0, filt.global_at), x, spacing)
-        pairs = None if filt.dim <= 2 else list(itertools.combinations(range(filt.dim), 2))
-        K = default_K(len(x), min(filt.dim, 2), filt.global_K, filt.global_fraction)  # as Filter.stage_modes
-        out = global_stage(out, K=K, steps=filt.global_steps, step=filt.global_step_size, axes_list=pairs,
-                           solve="diag", backtrack=False)  # one measuring pass, then one pass per step
+        out = descend(out, filt.stage_modes(len(x)), filt.global_steps, filt.global_step_size)
         out = apply_fast(filt.part(filt.global_at, filt.iterations), out, spacing)
     out[:, list(filt.fixed)] = x[:, list(filt.fixed)]
     return out

@@ -42,7 +42,7 @@ import torch
 from ..errors import InputError
 from .points import wrap
 
-__all__ = ["low_modes", "default_K", "stage_modes", "measure", "mode_energy", "mode_target", "global_step", "global_stage",
+__all__ = ["low_modes", "default_K", "stage_modes", "descend", "measure", "mode_energy", "mode_target", "global_step", "global_stage",
            "global_step_torch"]
 
 K_MAX = 7  # highest |k| constrained by default (modes above it barely weigh in smooth integrands)
@@ -353,6 +353,22 @@ def global_step(points, modes, target=None, step=1.0, periodic=True):
     S = _run(x, modes)[1]
     T = np.zeros(len(modes)) if target is None else np.asarray(target, np.complex128)
     return _run(x, modes, _coefficients(S, T, modes, len(x), step), periodic)[0]
+
+
+def descend(points, modes, steps, step=1.0):
+    """The stage as a filter runs it: ``steps`` diagonal Gauss–Newton steps of factor ``step`` on
+    ``modes`` toward ``T = 0`` on the torus, without backtracking (what ``global_step_torch`` does
+    ``steps`` times). One measuring pass, then one pass per step that moves and re-measures.
+
+    ``points`` ``(N, D)``, ``modes`` ``(M, D)``; returns float64 ``(N, D)`` in ``[0, 1)``."""
+    x = _as_points(points)
+    modes = _as_modes(modes, x.shape[1])
+    if len(modes) == 0 or len(x) < 2:
+        return x
+    S = _run(x, modes)[1]
+    for _ in range(int(steps)):
+        x, S = _run(x, modes, _coefficients(S, np.zeros(len(modes)), modes, len(x), step))
+    return x
 
 
 def global_stage(points, K=None, steps=2, step=1.0, density=None, axes_list=None, K_max=K_MAX, solve="auto",
