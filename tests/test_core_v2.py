@@ -83,3 +83,13 @@ def test_stage_config_round_trips_through_a_file(tmp_path):
 def test_gridded_filters_have_no_stage():
     with pytest.raises(e2e_apps.InputError, match="free patterns"):
         Filter(3, fixed=(0, 1), global_steps=1)
+
+
+def test_the_torch_path_used_on_accelerators_equals_the_compiled_path():
+    """``device="cuda"`` runs the torch forward on a copy (float32 there); here in float64 on the CPU."""
+    from e2e_apps.core.apply import _torch_forward
+
+    filt = load_filter("blue-d2")
+    x = initial_points(500, 2, filt.init, seed=12)
+    out = _torch_forward(filt, x, None, None, "cpu")
+    assert np.abs((out - apply_filter(filt, x) + 0.5) % 1 - 0.5).max() < 1e-9
