@@ -38,7 +38,7 @@ numba.set_num_threads(1); torch.set_num_threads(1)
 import e2e_apps
 from e2e_apps.core.apply import apply_filter
 from e2e_apps.core.points import initial_points
-from e2e_apps.core.spectral import global_step
+from e2e_apps.core.spectral import descend
 filt = e2e_apps.load_filter({filt!r})
 e2e_apps.sample(4096, filter=filt)  # warm: load the cached kernels
 t = time.perf_counter()
@@ -47,11 +47,9 @@ total = time.perf_counter() - t
 rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024 ** 2
 stage = 0.0
 if filt.global_steps:
-    local = apply_filter(filt.part(0, filt.iterations), initial_points({n}, filt.dim, filt.init, seed=0))
-    modes = filt.stage_modes({n})
-    t = time.perf_counter()
-    for _ in range(filt.global_steps):
-        local = global_step(local, modes, step=filt.global_step_size)
+    local = apply_filter(filt.part(0, filt.global_at), initial_points({n}, filt.dim, filt.init, seed=0))
+    t = time.perf_counter()  # the stage exactly as apply_filter runs it
+    descend(local, filt.stage_modes({n}), filt.global_steps, filt.global_step_size)
     stage = time.perf_counter() - t
 print(total, rss, x.shape[0], stage)
 """
