@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from clitools import bad_image
-from e2e_apps.cli import analyze, halftone, place, sample, stipple, train
+from e2e_apps.cli import analyze, halftone, mask, place, sample, stipple, train
 
 MAINS = {"sample": sample.main, "train": train.main, "analyze": analyze.main, "halftone": halftone.main,
-         "mask": halftone.mask_main, "stipple": stipple.main, "place": place.main}
+         "mask": mask.main, "stipple": stipple.main, "place": place.main}
 P100K = "bn(s)+" * 16_667 + "bn(s)"  # 10^5 characters
 NESTED = "bn(s)+" + "-" * 1990 + "bn(s)"  # a RecursionError in the parser, before the limit
 BRACKETS = "(" * 300 + "bn(s)" + ")" * 300
@@ -166,9 +166,9 @@ def test_cli_constants_match_the_library():
     cfg = TrainConfig()
     for key, value in train.DEFAULTS.items():
         assert getattr(cfg, key) == (value if key != "reach" else [value]), key
-    assert halftone.MASK_NAMES == masks.mask_names()
-    assert (halftone.DEFAULT_MASK, halftone.DEFAULT_MASK_SIZE) == (masks.DEFAULT_MASK, masks.DEFAULT_MASK_SIZE)
-    assert tuple(halftone.EXPORT_EXTENSIONS) == tuple(export.EXPORT_EXTENSIONS)
+    assert mask.MASK_NAMES == masks.mask_names()
+    assert (mask.DEFAULT_MASK, mask.DEFAULT_MASK_SIZE) == (masks.DEFAULT_MASK, masks.DEFAULT_MASK_SIZE)
+    assert tuple(mask.EXPORT_EXTENSIONS) == tuple(export.EXPORT_EXTENSIONS)
     assert place.NOISES == tuple(NOISES)
 
 

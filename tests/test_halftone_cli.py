@@ -9,7 +9,8 @@ import pytest
 
 from clitools import assert_clean_failure, bad_image, listing, run, sha
 
-from e2e_apps.cli.halftone import main, mask_main
+from e2e_apps.cli.halftone import main
+from e2e_apps.cli.mask import main as mask_main
 from e2e_apps.halftoning import halftone, learned, masks
 from e2e_apps.io.images import read_image, srgb_to_linear, write_image
 

@@ -1,4 +1,4 @@
-"""``e2e-halftone`` (halftone images) and ``e2e-mask`` (write a dither mask).
+"""``e2e-halftone``: halftone images (``e2e-mask``, which writes a dither mask, is :mod:`.mask`).
 
 e2e-halftone IN... [-o OUT|DIR] [--levels K] [--mask NAME|FILE] [--method ordered|floyd-steinberg]
              [--linear/--no-linear] [--size N] [--seed S] [--export-mask PATH] [--max-pixels N]
@@ -21,9 +21,6 @@ Colour handling (``--linear``, the default): 8/16-bit inputs are taken as sRGB, 
 linear light (see :mod:`e2e_apps.io.images`); the dither preserves linear light; the output holds K
 codes uniformly spaced in sRGB (tagged sRGB), or their linear values in an EXR. ``--no-linear``:
 the stored numbers are dithered as if they were linear intensities and written as is.
-
-e2e-mask WIDTH [HEIGHT] -o mask.png|.tif|.exr|.npy|.xml [--method ...] [--seed S] [--sigma S]
-         [--name NAME] [--force] [-q]
 """
 import argparse
 import os
@@ -33,13 +30,10 @@ import time
 from ..errors import InputError
 from ..io.images import DEFAULT_MAX_PIXELS, READ_EXTENSIONS, WRITE_FORMATS
 from .common import add_common, check_shared, entry, number, parser
+from .mask import DEFAULT_MASK, DEFAULT_MASK_SIZE, EXPORT_EXTENSIONS, MASK_NAMES, map_name
 
 SUFFIX = "_halftone"
 METHODS = ("ordered", "floyd-steinberg")
-# the names of e2e_apps.halftoning (repeated so that --help loads no numba; a test keeps them equal)
-MASK_NAMES = ("learned", "void-and-cluster", "bayer", "white")
-DEFAULT_MASK, DEFAULT_MASK_SIZE = "void-and-cluster", 128
-EXPORT_EXTENSIONS = (".png", ".tif", ".tiff", ".exr", ".npy", ".xml")
 
 _int = number(int, "an integer")
 
@@ -248,98 +242,13 @@ def _write_all(args, inputs, outputs, protect, mask_name, mask, report):
             report.append((src, dst, info, notes, time.perf_counter() - t0))
         if args.export_mask is not None:
             export_mask(mask, args.export_mask, protect=protect + list(outputs), overwrite=args.force, batch=bw,
-                        name=_map_name(mask_name, mask.shape))
+                        name=map_name(mask_name, mask.shape))
 
 
-def _map_name(mask_name, shape):
-    short = {"learned": "bn", "void-and-cluster": "vac", "white": "white"}.get(mask_name or "", None)
-    if short is None:
-        if mask_name and mask_name.lower().startswith("bayer"):
-            short = "bayer"
-        else:
-            short = "mask"
-    return f"{short}{shape[1]}x{shape[0]}"
-
-
-# ------------------------------------------------------------------------------------------------
-# e2e-mask
-# ------------------------------------------------------------------------------------------------
-def _build_mask_parser():
-    p = parser("e2e-mask", "Write a tileable dither mask (exact uniform levels) as a 16-bit PNG/TIFF, "
-                           "EXR, .npy or ImageMagick threshold map (.xml).")
-    p.add_argument("width", type=_int, metavar="WIDTH", help="mask width in pixels")
-    p.add_argument("height", type=_int, nargs="?", default=None, metavar="HEIGHT",
-                   help="mask height (default: WIDTH)")
-    p.add_argument("-o", "--output", required=True, help="mask.png|.tif|.exr|.npy|.xml")
-    p.add_argument("--method", default=DEFAULT_MASK, metavar="METHOD",
-                   help=f"{'|'.join(MASK_NAMES)}|bayerN (N a power of two)")
-    p.add_argument("--sigma", type=float, default=None, help="void-and-cluster Gaussian std (default 1.5)")
-    p.add_argument("--name", default=None, help="ImageMagick map name for .xml (default e.g. vac64x64)")
-    add_common(p, n=None, filter_default=None, output=False, device=False)
-    return p
-
-
-def _mask_cli(argv):
-    args = _build_mask_parser().parse_args(argv)
-    from ..halftoning.export import export_mask
-    from ..halftoning.masks import load_mask, parse_size
-    from ..io.images import check_output_path
-
-    say = (lambda *a: None) if args.quiet else (lambda msg: print(msg, file=sys.stdout))
-    hw = parse_size((args.height or args.width, args.width), "WIDTH HEIGHT", "e2e-mask 256 -o mask.png")
-    check_shared(args)
-    method = args.method.strip().lower()
-    is_bayer = method.startswith("bayer") and (method == "bayer" or method[5:].isdigit())
-    if method not in MASK_NAMES + ("vac",) and not is_bayer:
-        raise InputError(f"--method must be one of {', '.join(MASK_NAMES)} or bayerN, got {args.method!r}")
-    if args.sigma is not None and method not in ("void-and-cluster", "vac"):
-        raise InputError("--sigma applies to --method void-and-cluster only")
-    if args.name is not None and not args.output.lower().endswith(".xml"):
-        raise InputError("--name applies to .xml (ImageMagick) outputs only")
-    ext = os.path.splitext(args.output)[1].lower()
-    if ext not in EXPORT_EXTENSIONS:
-        raise InputError(f"-o {args.output}: use one of {', '.join(EXPORT_EXTENSIONS)}")
-    check_output_path(args.output, overwrite=args.force, extensions=(ext,))
-    t0 = time.perf_counter()
-    if method in ("void-and-cluster", "vac"):
-        mask = _vac_with_progress(hw, args.seed, 1.5 if args.sigma is None else args.sigma, args.quiet)
-    else:
-        try:
-            mask = load_mask(method, size=hw, seed=args.seed)
-        except NotImplementedError as exc:
-            raise InputError(f"--method {method}: the learned mask is not available in this build ({exc}); "
-                             f"use --method void-and-cluster") from None
-    dt = time.perf_counter() - t0
-    export_mask(mask, args.output, name=args.name or _map_name(method if method != "vac" else "void-and-cluster",
-                                                                 hw), overwrite=args.force)
-    say(f"{method} mask {hw[1]}x{hw[0]} -> {args.output} ({dt:.2f}s)")
-
-
-def _vac_with_progress(hw, seed, sigma, quiet):
-    from ..halftoning.masks import void_and_cluster
-
-    if quiet or hw[0] * hw[1] < 128 * 128:
-        return void_and_cluster(hw, seed=seed, sigma=sigma)
-    from tqdm import tqdm
-
-    with tqdm(total=100, desc="void-and-cluster", unit="%", file=sys.stderr, leave=False) as bar:
-        last = [0]
-
-        def progress(frac):
-            pct = int(frac * 100)
-            if pct > last[0]:
-                bar.update(pct - last[0])
-                last[0] = pct
-
-        return void_and_cluster(hw, seed=seed, sigma=sigma, progress=progress)
-
-
-# ``entry`` names the program in error messages after the function's module: pin the names (both
-# commands live here, and ``python -m`` would say ``__main__``).
+# ``entry`` names the program in error messages after the function's module; pin it (``python -m``
+# would say ``__main__``).
 _halftone_cli.__module__ = "e2e_apps.cli.halftone"
-_mask_cli.__module__ = "e2e_apps.cli.mask"
 main = entry(_halftone_cli)
-mask_main = entry(_mask_cli)
 
 
 if __name__ == "__main__":  # python -m e2e_apps.cli.halftone ...
