@@ -65,12 +65,35 @@ def test_sample_cli_bad_input_is_one_line_exit_2(tmp_path, argv, needle):
     assert not out.exists()
 
 
-def test_train_cli_trains_and_resumes(tmp_path):
+def test_train_cli_trains_and_resumes(tmp_path, monkeypatch):
+    """Ctrl-C at step 27 exits 130 and keeps the step-25 checkpoint; rerunning the same command
+    resumes from it and writes the filter an uninterrupted run writes."""
+    from e2e_apps.core import train as train_module
+
+    def argv(out):
+        return ["bn(s)", "--target", "step", "-n", "128", "--steps", "30", "--iterations", "2", "--kernel", "radial",
+                "--batch", "2", "-o", str(out), "-q"]
+
+    train_cli.main(argv(tmp_path / "whole.npz"))
+    batch, steps = train_module._batch, []
+
+    def watched(cfg, step, dtype, device):
+        if step == 27 and not steps[:1] == [25]:
+            raise KeyboardInterrupt
+        steps.append(step)
+        return batch(cfg, step, dtype, device)
+
+    monkeypatch.setattr(train_module, "_batch", watched)
     out = tmp_path / "mine.npz"
-    argv = ["bn(s)", "--target", "step", "-n", "128", "--steps", "3", "--iterations", "2", "--kernel", "radial",
-            "--batch", "2", "-o", str(out), "-q"]
-    train_cli.main(argv)
+    with pytest.raises(SystemExit) as info:
+        train_cli.main(argv(out))
+    assert info.value.code == 130 and not out.exists() and (tmp_path / "mine.npz.ckpt").exists()
+    steps.clear()
+    train_cli.main(argv(out))
+    assert steps == [25, 26, 27, 28, 29]
     assert out.exists() and not (tmp_path / "mine.npz.ckpt").exists()
+    a, b = e2e_apps.load_filter(str(out)), e2e_apps.load_filter(str(tmp_path / "whole.npz"))
+    assert np.array_equal(a.weights.detach().numpy(), b.weights.detach().numpy())
     assert e2e_apps.sample(50, filter=str(out)).shape == (50, 2)
 
 

@@ -91,16 +91,42 @@ def test_shipped_filters_pass_their_hash():
             assert key in e
 
 
-def test_training_resumes_from_checkpoint(tmp_path):
-    opts = dict(n=128, steps=4, iterations=2, rbfs=6, kernel="radial", batch=2, progress=False)
+def watch_steps(monkeypatch, stop=None):
+    """Record the steps training runs; raise KeyboardInterrupt (as Ctrl-C would) at step ``stop``."""
+    from e2e_apps.core import train as train_module
+
+    batch, steps = train_module._batch, []
+
+    def watched(cfg, step, dtype, device):
+        if step == stop:
+            raise KeyboardInterrupt
+        steps.append(step)
+        return batch(cfg, step, dtype, device)
+
+    monkeypatch.setattr(train_module, "_batch", watched)
+    return steps
+
+
+def test_training_resumes_from_checkpoint(tmp_path, monkeypatch):
+    """A run interrupted at step 27 resumes from its step-25 checkpoint and ends bit-identical to a
+    run that was never interrupted."""
+    opts = dict(n=128, steps=30, iterations=2, rbfs=6, kernel="radial", batch=2, progress=False)
     full, _ = train("bn(s, target='step')", **opts)
     ckpt = tmp_path / "run.ckpt"
-    train("bn(s, target='step')", checkpoint=ckpt, **{**opts, "steps": 2})  # interrupted run: 2 of 4 steps
+    with monkeypatch.context() as m:
+        watch_steps(m, stop=27)
+        with pytest.raises(KeyboardInterrupt):
+            train("bn(s, target='step')", checkpoint=ckpt, **opts)
     state = torch.load(ckpt, weights_only=True)
-    assert state["step"] == 2
+    assert state["step"] == 25
     assert set(state["filter"]) == {"weights"}  # buffers are rebuilt from the config, not stored
+    with monkeypatch.context() as m:
+        steps = watch_steps(m)
+        resumed, _ = train("bn(s, target='step')", checkpoint=ckpt, **opts)
+    assert steps == [25, 26, 27, 28, 29]  # it continued, it did not start over
+    assert torch.equal(resumed.weights, full.weights)
     with pytest.raises(InputError, match="another configuration"):
-        train("bn(s, target='step')", checkpoint=ckpt, **opts)
+        train("bn(s, target='step')", checkpoint=ckpt, **{**opts, "steps": 40})
 
 
 def test_training_is_deterministic_and_lowers_the_loss():
