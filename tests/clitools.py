@@ -1,7 +1,11 @@
 """Helpers shared by the CLI tests: run a ``main``, fingerprint files, check clean failures, and
 make the bad inputs every image-reading CLI must reject."""
 import hashlib
+import json
+import shutil
 import struct
+import subprocess
+import tempfile
 import zlib
 from pathlib import Path
 
@@ -75,3 +79,32 @@ def bad_image(tmp_path, kind, grey):
         out.write_image(a)
         out.close()
     return p
+
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def gltf_validator_available():
+    """Whether ``node`` and the Khronos ``gltf-validator`` package (``npm install gltf-validator`` in
+    the repository) are installed."""
+    return shutil.which("node") is not None and (REPO / "node_modules" / "gltf-validator").is_dir()
+
+
+def validate_glb(data):
+    """Validate ``.glb`` bytes (or a path) with the Khronos glTF validator when it is installed:
+    no errors, no warnings, no empty nodes. Returns the report, or None when the validator is absent."""
+    if not gltf_validator_available():
+        return None
+    if isinstance(data, (str, Path)):
+        data = Path(data).read_bytes()
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "scene.glb"
+        path.write_bytes(data)
+        proc = subprocess.run(["node", str(REPO / "tests" / "gltf_validate.cjs"), str(path)], capture_output=True,
+                              text=True, cwd=REPO, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(proc.stdout)
+    codes = [m["code"] for m in report["messages"]]
+    assert report["numErrors"] == 0 and report["numWarnings"] == 0, report["messages"][:5]
+    assert "NODE_EMPTY" not in codes, codes[:5]
+    return report

@@ -8,6 +8,7 @@ import pytest
 import trimesh
 from scipy.spatial import cKDTree
 
+from clitools import validate_glb
 from e2e_apps import analysis
 from e2e_apps.errors import InputError
 from e2e_apps.io.images import read_image, write_image
@@ -191,6 +192,7 @@ def test_bad_meshes_are_refused(tmp_path):
 def test_glb_nodes_instance_one_mesh_per_type():
     p = place(120, "blue", region=(3, 2), objects=["tree", "rock"], seed=0)
     data = p.to_gltf()
+    validate_glb(data)
     doc, _ = gltf.read_glb(data)
     assert [m["name"] for m in doc["meshes"]] == ["tree", "rock"]
     scene = trimesh.load(io.BytesIO(data), file_type="glb")
@@ -207,7 +209,9 @@ def test_glb_nodes_instance_one_mesh_per_type():
 
 def test_glb_gpu_instancing_accessors_hold_every_instance():
     p = place(200, "white", region=(2, 2), objects=["flower", "tree"], seed=1)
-    doc, binary = gltf.read_glb(p.to_gltf(gpu_instancing=True))
+    data = p.to_gltf(gpu_instancing=True)
+    validate_glb(data)
+    doc, binary = gltf.read_glb(data)
     assert doc["extensionsRequired"] == ["EXT_mesh_gpu_instancing"]
     nodes = [n for n in doc["nodes"] if "extensions" in n]
     assert len(nodes) == 2
@@ -264,6 +268,7 @@ def test_generated_assets(tmp_path):
     sprite, info = read_image(tmp_path / "flower.png")
     assert info.alpha is not None and 0.2 < sprite[..., 3].mean() < 0.8 and sprite[0, 0, 3] == 0
     for name in ("flower", "tree", "rock"):
+        validate_glb(tmp_path / f"{name}.glb")
         mesh = trimesh.load(tmp_path / f"{name}.glb", force="mesh")
         lo, hi = mesh.bounds
         assert max(hi[0] - lo[0], hi[2] - lo[2]) == pytest.approx(1.0, abs=1e-6)
@@ -283,9 +288,42 @@ def test_mesh_and_sprite_files_as_objects(tmp_path):
     assert (crate.name, crate.weight, dot.mesh) == ("crate", 2.0, None)
     lo, hi = crate.mesh.bounds  # normalised: footprint diameter 1, base on the ground
     assert np.allclose([hi[0] - lo[0], hi[2] - lo[2], lo[1]], [1.0, 0.75, 0.0])
-    doc, _ = gltf.read_glb(p.to_gltf())
-    assert len(doc["meshes"]) == 1 and sum("mesh" in n for n in doc["nodes"]) == (p.object_ids == 0).sum()
-    assert len(doc["nodes"]) == 61  # the sprite-only type is written as empty nodes
+    data = p.to_gltf()
+    validate_glb(data)
+    doc, binary = gltf.read_glb(data)
+    assert [m["name"] for m in doc["meshes"]] == ["crate", "dot"]
+    assert len(doc["nodes"]) == 61 and all("mesh" in n for n in doc["nodes"][1:])  # no empty nodes
+    scene = trimesh.load(io.BytesIO(data), file_type="glb")  # a mixed scene: every instance loads
+    assert len(scene.graph.nodes_geometry) == 60 and set(scene.geometry) == {"crate", "dot"}
+
+
+def test_a_sprite_is_a_flat_textured_quad_in_gltf():
+    """Sprite-only types are textured, alpha-blended quads lying just above the ground, the
+    longer side spanning the footprint, the sprite embedded as an sRGB PNG and rows in the
+    preview's orientation (row 0 at the far edge, -z in glTF)."""
+    arrow = np.zeros((20, 40, 4), np.float32)  # 40 wide, 20 tall; an opaque top half
+    arrow[:10, :, :3], arrow[:10, :, 3] = 0.5, 1.0
+    p = place(30, "blue", region=(2, 1), objects=[ObjectType("arrow", sprite=arrow)], seed=0)
+    data = p.to_gltf()
+    report = validate_glb(data)
+    doc, binary = gltf.read_glb(data)
+    assert report is None or not any(m["code"] == "NODE_EMPTY" for m in report["messages"])
+    (prim,) = doc["meshes"][0]["primitives"]
+    material = doc["materials"][prim["material"]]
+    assert material["alphaMode"] == "BLEND" and material["doubleSided"]
+    image = doc["images"][doc["textures"][material["pbrMetallicRoughness"]["baseColorTexture"]["index"]]["source"]]
+    view = doc["bufferViews"][image["bufferView"]]
+    from PIL import Image
+
+    png = np.asarray(Image.open(io.BytesIO(binary[view["byteOffset"]:view["byteOffset"] + view["byteLength"]])))
+    assert png.shape == (20, 40, 4) and (png[:10, :, 3] == 255).all() and (png[10:, :, 3] == 0).all()
+    assert abs(int(png[0, 0, 0]) - 188) <= 1  # linear 0.5 stored as sRGB 188
+    pos = gltf.accessor_array(doc, binary, prim["attributes"]["POSITION"])
+    uv = gltf.accessor_array(doc, binary, prim["attributes"]["TEXCOORD_0"])
+    assert np.allclose(np.ptp(pos, 0), [1.0, 0.0, 0.5]) and np.allclose(pos[:, 1], gltf.SPRITE_LIFT)
+    assert np.allclose(uv[:, 1], (pos[:, 2] + 0.25) / 0.5)  # v = 0 (image row 0) at -z, the far edge
+    scene = trimesh.load(io.BytesIO(data), file_type="glb")
+    assert len(scene.graph.nodes_geometry) == 30
 
 
 def test_blue_noise_with_a_density_map_stays_blue_where_the_density_is_low():

@@ -4,8 +4,11 @@ Default: one node per instance, ``{"mesh": type, "translation", "rotation", "sca
 of a root node ``placement``; every glTF reader understands it. With ``gpu_instancing=True`` each
 type is one node carrying ``EXT_mesh_gpu_instancing`` (``TRANSLATION``/``ROTATION``/``SCALE``
 accessors, one entry per instance), which engines draw in one call; the extension is then listed
-as required, since a reader without it would draw each type once. A type without a mesh is
-written as empty nodes (locators) in both modes.
+as required, since a reader without it would draw each type once.
+
+A type with a sprite and no mesh becomes a textured quad: the top-down sprite lies flat, just
+above the ground (``y = 0.002`` footprints, clear of a flat terrain), its longer side spanning the
+footprint, double-sided and alpha-blended; the sprite is embedded as an sRGB PNG.
 
 Coordinates: a placement's plane ``(x, y)`` and height ``z`` (right-handed, ``z`` up) become glTF's
 ``+y``-up frame as ``(x, z, -y)``; a rotation by ``θ`` about ``z`` becomes the quaternion
@@ -19,6 +22,7 @@ import struct
 import numpy as np
 
 FLOAT, UINT32, UBYTE = 5126, 5125, 5121
+SPRITE_LIFT = 0.002  # height of a sprite quad above the ground, in footprints
 ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER = 34962, 34963
 
 
@@ -28,8 +32,8 @@ class _Buffer:
     def __init__(self):
         self.parts, self.length, self.views, self.accessors = [], 0, [], []
 
-    def add(self, array, component, kind, target=None, normalized=False, bounds=False):
-        data = np.ascontiguousarray(array).tobytes()
+    def view(self, data, target=None):
+        """Append ``data`` (bytes) as a buffer view; return its index."""
         view = {"buffer": 0, "byteOffset": self.length, "byteLength": len(data)}
         if target is not None:
             view["target"] = target
@@ -37,8 +41,11 @@ class _Buffer:
         pad = (-len(data)) % 4
         self.parts += [data, b"\0" * pad]
         self.length += len(data) + pad
-        acc = {"bufferView": len(self.views) - 1, "componentType": component, "count": int(len(array)),
-               "type": kind}
+        return len(self.views) - 1
+
+    def add(self, array, component, kind, target=None, normalized=False, bounds=False):
+        acc = {"bufferView": self.view(np.ascontiguousarray(array).tobytes(), target), "componentType": component,
+               "count": int(len(array)), "type": kind}
         if normalized:
             acc["normalized"] = True
         if bounds:
@@ -58,6 +65,39 @@ def _mesh_entry(buf, mesh, name, material):
         attributes["COLOR_0"] = buf.add(np.asarray(colours, np.uint8), UBYTE, "VEC4", ARRAY_BUFFER, normalized=True)
     indices = buf.add(mesh.faces.astype(np.uint32).ravel(), UINT32, "SCALAR", ELEMENT_ARRAY_BUFFER)
     return {"name": name, "primitives": [{"attributes": attributes, "indices": indices, "material": material}]}
+
+
+def _sprite_entry(buf, doc, sprite, name):
+    """A flat quad textured with ``sprite`` (rows, cols, 4 linear RGB + straight alpha): a mesh
+    entry whose material and texture are appended to ``doc``."""
+    from io import BytesIO
+
+    from PIL import Image
+
+    from ..io.images import linear_to_srgb
+
+    rows, cols = sprite.shape[:2]
+    rgba = np.concatenate([linear_to_srgb(np.clip(sprite[..., :3], 0, 1)), np.clip(sprite[..., 3:], 0, 1)], -1)
+    png = BytesIO()
+    Image.fromarray(np.round(rgba * 255).astype(np.uint8), "RGBA").save(png, "PNG")
+    doc.setdefault("images", []).append({"name": name, "mimeType": "image/png", "bufferView": buf.view(png.getvalue())})
+    doc.setdefault("samplers", [{"magFilter": 9729, "minFilter": 9987, "wrapS": 33071, "wrapT": 33071}])
+    doc.setdefault("textures", []).append({"sampler": 0, "source": len(doc["images"]) - 1})
+    doc["materials"].append({"name": name, "alphaMode": "BLEND", "doubleSided": True, "pbrMetallicRoughness": {
+        "baseColorTexture": {"index": len(doc["textures"]) - 1}, "metallicFactor": 0.0, "roughnessFactor": 1.0}})
+    half = 0.5 * np.array([cols, rows]) / max(rows, cols)
+    # plane (x, y) -> glTF (x, -z); image row 0 is the far edge (y maximal), i.e. z minimal, v = 0
+    corners = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], np.float32) * half
+    position = np.column_stack([corners[:, 0], np.full(4, SPRITE_LIFT), corners[:, 1]]).astype(np.float32)
+    normal = np.tile(np.float32([0, 1, 0]), (4, 1))
+    uv = np.float32([[0, 0], [1, 0], [1, 1], [0, 1]])
+    faces = np.uint32([0, 2, 1, 0, 3, 2])  # counter-clockwise seen from +y
+    attributes = {"POSITION": buf.add(position, FLOAT, "VEC3", ARRAY_BUFFER, bounds=True),
+                  "NORMAL": buf.add(normal, FLOAT, "VEC3", ARRAY_BUFFER),
+                  "TEXCOORD_0": buf.add(uv, FLOAT, "VEC2", ARRAY_BUFFER)}
+    indices = buf.add(faces, UINT32, "SCALAR", ELEMENT_ARRAY_BUFFER)
+    return {"name": name, "primitives": [{"attributes": attributes, "indices": indices,
+                                          "material": len(doc["materials"]) - 1}]}
 
 
 def instance_transforms(positions, rotations, scales):
@@ -80,16 +120,18 @@ def glb_bytes(placement, gpu_instancing=False):
                "baseColorFactor": [1, 1, 1, 1], "metallicFactor": 0.0, "roughnessFactor": 0.9}}]}
     mesh_of = {}
     for k, obj in enumerate(placement.objects):
+        mesh_of[k] = len(doc["meshes"])
         if obj.mesh is not None:
-            mesh_of[k] = len(doc["meshes"])
             doc["meshes"].append(_mesh_entry(buf, obj.mesh, obj.name, 0))
+        else:
+            doc["meshes"].append(_sprite_entry(buf, doc, obj.sprite, obj.name))
     t, q, s = instance_transforms(placement.positions, placement.rotations, placement.scales)
     nodes, children = doc["nodes"], doc["nodes"][0]["children"]
     ids = np.asarray(placement.object_ids)
     per_node = []  # (type, instance indices) written as one node each
     for k, obj in enumerate(placement.objects):
         which = np.flatnonzero(ids == k)
-        if gpu_instancing and k in mesh_of and len(which):
+        if gpu_instancing and len(which):
             ext = {"attributes": {"TRANSLATION": buf.add(t[which], FLOAT, "VEC3"),
                                   "ROTATION": buf.add(q[which], FLOAT, "VEC4"),
                                   "SCALE": buf.add(s[which], FLOAT, "VEC3")}}
@@ -105,8 +147,6 @@ def glb_bytes(placement, gpu_instancing=False):
     with _gc_paused():
         instance_text = _instance_nodes(placement, per_node, mesh_of, t, q, s)
     children.extend(range(len(nodes), len(nodes) + len(instance_text)))
-    if not doc["meshes"]:
-        del doc["meshes"], doc["materials"]
     binary = b"".join(buf.parts)
     if binary:
         doc["buffers"] = [{"byteLength": len(binary)}]
@@ -137,8 +177,7 @@ def _instance_nodes(placement, per_node, mesh_of, t, q, s):
     out = []
     for k, which in per_node:
         name = json.dumps(placement.objects[k].name)[1:-1].replace("%", "%%")
-        mesh = f'"mesh":{mesh_of[k]},' if k in mesh_of else ""
-        template = ('{"name":"' + name + '.%d",' + mesh + '"translation":[%.9g,%.9g,%.9g],'
+        template = ('{"name":"' + name + '.%d","mesh":' + str(mesh_of[k]) + ',"translation":[%.9g,%.9g,%.9g],'
                     '"rotation":[%.9g,%.9g,%.9g,%.9g],"scale":[%.9g,%.9g,%.9g]}')
         table = np.column_stack([which, t[which], q[which], s[which]]).tolist()
         out += [template % (int(row[0]), *row[1:]) for row in table]
@@ -164,6 +203,6 @@ def accessor_array(doc, binary, index):
     acc = doc["accessors"][index]
     view = doc["bufferViews"][acc["bufferView"]]
     dtype = {FLOAT: np.float32, UINT32: np.uint32, UBYTE: np.uint8}[acc["componentType"]]
-    width = {"SCALAR": 1, "VEC3": 3, "VEC4": 4}[acc["type"]]
+    width = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4}[acc["type"]]
     start = view.get("byteOffset", 0) + acc.get("byteOffset", 0)
     return np.frombuffer(binary, dtype, acc["count"] * width, start).reshape(acc["count"], width)

@@ -3,8 +3,8 @@
 An object is named by a built-in (``flower``, ``tree``, ``rock``), a sprite image with alpha (``.png``,
 ``.tif``, ``.exr``, …) or a mesh file (``.obj``, ``.glb``, ``.gltf``, ``.ply``, ``.stl``, ``.off``). Mesh files
 are taken as glTF does, ``+y`` up, and are normalised to the asset frame of :mod:`.assets`
-(footprint diameter 1, base at ``y = 0``). A sprite-only type is written to glTF as empty nodes
-(locators); a mesh-only type is previewed as a shaded blob in the mesh's mean colour.
+(footprint diameter 1, base at ``y = 0``). A sprite-only type is written to glTF as a flat textured quad
+(see :mod:`.gltf`); a mesh-only type is previewed as a shaded blob in the mesh's mean colour.
 """
 import dataclasses
 import math
