@@ -79,7 +79,8 @@ def parse_training(entry):
     programs = entry.get("program")
     programs = list(dict.fromkeys(programs)) if isinstance(programs, list) else [programs]
     tr = entry.get("training", {})
-    return programs, tr.get("seconds"), tr.get("steps"), tr.get("script")
+    script = " ".join(filter(None, (tr.get("script"), tr.get("recipe")))) or None
+    return programs, tr.get("seconds"), tr.get("steps"), script
 
 
 def duration(seconds):
@@ -323,7 +324,7 @@ def run(argv):
         raise InputError(f"need -n >= 64 and --realisations >= 1, got -n {args.n} --realisations {args.realisations}")
     entries = manifest()["filters"]
     if not entries:
-        raise InputError("filters/manifest.json lists no filters; train one with a scripts/train_*.py recipe first")
+        raise InputError("filters/manifest.json lists no filters; train one with scripts/train.py first")
     known = {base_id(e["id"]) for e in entries} | {e["id"] for e in entries}
     if args.only:
         unknown = [i for i in args.only if i not in known]

@@ -1,18 +1,21 @@
-"""Training recipes of the shipped filters (shared by the per-filter scripts ``train_*.py``).
+"""The training driver of the shipped point filters: reads ``scripts/recipes.toml`` (the recipes as
+data; ``scripts/train.py`` is the command) and holds the held-out metrics the recipes name.
 
 Each recipe trains, evaluates on held-out realisations (seeds never used in training) and writes
-the filter plus its manifest entry into ``filters/``. Rerunning resumes from ``runs/ID.ckpt``.
+the filter plus its manifest entry into ``filters/``; the entry names its recipe. Rerunning
+resumes from the checkpoints in ``runs/``.
 """
-import argparse
 import json
 import platform
 import sys
+import tomllib
 from pathlib import Path
 
 import numpy as np
 import torch
 
 ROOT = Path(__file__).resolve().parents[1]
+RECIPES = ROOT / "scripts" / "recipes.toml"
 sys.path.insert(0, str(ROOT))
 
 from e2e_apps.core.apply import apply_filter  # noqa: E402
@@ -154,12 +157,9 @@ def pcf_metrics(filt, n=1024, realisations=10, seed=10_000):
     return {"pcf_rms_error_to_bnot": round(pcf_error(y, losses.resolve_pcf_target("bnot", filt.dim)), 5)}
 
 
-def driver_args(filter_id, argv=None):
-    """The flags of every ``scripts/train_X.py``: ``--device`` and ``--dry-run``."""
-    p = argparse.ArgumentParser(description=f"Train the shipped filter {filter_id}.")
-    p.add_argument("--device", default="cpu")
-    p.add_argument("--dry-run", action="store_true", help="train and evaluate, but do not write filters/")
-    return p.parse_args(argv)
+def _relative(path):
+    path = Path(path).resolve()
+    return str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path)
 
 
 def train_stages(filter_id, stages, device="cpu", runs=None, version=1):
@@ -180,6 +180,8 @@ def train_stages(filter_id, stages, device="cpu", runs=None, version=1):
             program = options.pop("program")
             filt, rep = train(program, checkpoint=runs / f"{tag}-stage{k}.ckpt", device=device,
                               log=runs / f"{tag}-stage{k}.log.jsonl", **options)
+            if k:  # the manifest records the previous stage relative to the repository
+                rep["config"]["start"] = _relative(start)
             save_filter(filt, out)
             record.write_text(json.dumps(rep, indent=2))
             reports.append(rep)
@@ -187,70 +189,116 @@ def train_stages(filter_id, stages, device="cpu", runs=None, version=1):
     return read_filter(start), reports
 
 
-def run(filter_id, stages, provenance, argv=None, metrics=None, version=1):
-    """Command-line driver: ``python scripts/train_X.py [--device cuda] [--dry-run]``.
+def load_recipes(path=RECIPES):
+    """``{name: recipe}`` from ``recipes.toml``; each recipe gets ``id`` (the filter version it
+    makes; default its name) and ``shipped`` (default true)."""
+    recipes = tomllib.loads(Path(path).read_text())
+    for name, recipe in recipes.items():
+        recipe.setdefault("id", name)
+        recipe.setdefault("shipped", True)
+    return recipes
 
-    ``stages`` is a list of :func:`train` option dicts (each with ``program``); stage ``k > 0``
-    fine-tunes the result of stage ``k - 1``. Finished stages are kept in ``runs/`` and skipped
-    when the script is rerun; an interrupted stage resumes from its checkpoint. ``metrics(filt)``,
-    if given, returns extra held-out metrics (a dict) for the manifest's evaluation."""
-    args = driver_args(filter_id, argv)
-    filt, reports = train_stages(filter_id, stages, args.device, version=version)
+
+def stages_of(recipe):
+    """The :func:`train` option dicts of a ``train`` or ``task`` recipe: ``common`` merged into each
+    of ``stages``, ``init = "fit-thomas:T"`` resolved by :func:`fit_thomas`."""
+    stages = [dict(recipe["common"], **stage) for stage in recipe.get("stages", [{}])]
+    for stage in stages:
+        if stage.get("init", "").startswith("fit-thomas:"):
+            stage["init"] = fit_thomas(stage["init"].split(":", 1)[1])
+    return stages
+
+
+def provenance_of(recipe):
+    """The manifest's ``target_provenance``: ``bnot``, ``colour:C``, ``projective:D`` or the text itself."""
+    text = recipe.get("provenance", "")
+    if text == "bnot":
+        return BNOT_SOURCE
+    if text.startswith("colour:"):
+        return colour_source(text.split(":", 1)[1])
+    if text.startswith("projective:"):
+        return projective_source(int(text.split(":", 1)[1]))
+    return text
+
+
+def extra_metrics(recipe):
+    """``metrics(filt) -> dict`` named by the recipe's ``metrics``, or None."""
+    name = recipe.get("metrics")
+    if name is None:
+        return None
+    target = recipe.get("common", {}).get("target")
+    return {"colour": lambda filt: colour_metrics(filt, target), "projection": projection_metrics,
+            "prefix": prefix_metrics, "pcf": pcf_metrics}[name]
+
+
+def run(name, recipe, device="cpu", dry_run=False):
+    """Make the filter of recipe ``name`` (see ``recipes.toml`` for the kinds), evaluate it on
+    held-out sets and, unless ``dry_run``, register it with its manifest entry. Returns
+    ``(filter, entry)``."""
+    if recipe["kind"] == "stage":
+        return add_stage(name, recipe, dry_run)
+    if recipe["kind"] == "task":
+        from bench_task import ship_task_filter
+
+        return ship_task_filter(name, recipe, stages_of(recipe)[0], device, dry_run)
+    filter_id, version = recipe["id"].rsplit(".v", 1)
+    stages = stages_of(recipe)
+    filt, reports = train_stages(filter_id, stages, device, version=int(version))
     target = stages[-1]["target"]
-    extra = metrics(filt) if metrics else {}
-    metrics = {**held_out_metrics(filt, target), **extra}
+    extra = extra_metrics(recipe)
+    metrics = {**held_out_metrics(filt, target), **(extra(filt) if extra else {})}
     print(json.dumps(metrics, indent=2))
     seconds = round(sum(r["seconds"] for r in reports), 1)
     entry = {
         "program": stages[0]["program"] if len(stages) == 1 else [st["program"] for st in stages],
         "target": target,
-        "target_provenance": provenance,
+        "target_provenance": provenance_of(recipe),
         "licence": "BSD-3-Clause (this package)",
         "N_train": [st.get("n", 1024) for st in stages],
         "dimensions": {"free": [d for d in range(filt.dim) if d not in filt.fixed], "fixed": list(filt.fixed)},
         "training": {"seconds": seconds, "steps": sum(r["config"]["steps"] for r in reports),
-                     "stages": [{**r["config"], "seconds": r["seconds"]} for r in reports], "device": args.device,
+                     "stages": [{**r["config"], "seconds": r["seconds"]} for r in reports], "device": device,
                      "machine": f"{platform.machine()}, {torch.get_num_threads()} torch threads",
-                     "script": f"scripts/train_{filter_id.replace('-', '_')}.py"},
+                     **recipe_record(name)},
         "evaluation": {"realisations": 10, "n": 1024, "seeds": "10000 (held out)", **metrics},
         "package_version": e2e_apps.__version__,
     }
-    if not args.dry_run:
-        path = register_filter(filt, f"{filter_id}.v{version}", entry)
+    if not dry_run:
+        path = register_filter(filt, recipe["id"], entry)
         print(f"wrote {path} (training {seconds:.0f} s)")
     return filt, entry
 
 
-PROJECTIVE_STAGE = dict(global_steps=4, global_K=16, global_fraction=0.5, global_step_size=0.5)
+def recipe_record(name):
+    """The manifest's pointer to a recipe: ``{"script", "recipe"}``."""
+    return {"script": "scripts/train.py", "recipe": name}
 
 
-def add_stage(filter_id, start, stage, version, before_last=0, argv=None, metrics=None):
-    """Command-line driver for a filter that is ``start``'s trained local iterations plus a global
-    stage (``stage``: the ``global_*`` options of :class:`~e2e_apps.core.filter.Filter`; the stage
-    has no weights) placed before the last ``before_last`` iterations: builds it, evaluates it on
-    held-out sets like :func:`run` and registers ``{filter_id}.v{version}``. No training step is
-    taken; the manifest says so."""
+def add_stage(name, recipe, dry_run=False):
+    """A ``stage`` recipe: ``start``'s trained local iterations plus a global stage (the
+    ``global_*`` options of :class:`~e2e_apps.core.filter.Filter`; it has no weights) placed before
+    the last ``before_last`` iterations; evaluated like :func:`run`. No training step is taken; the
+    manifest says so."""
     from e2e_apps.core.filter import Filter
 
-    args = driver_args(filter_id, argv)
+    start = recipe["start"]
     base = e2e_apps.load_filter(start)
-    stage = dict(stage, global_at=base.iterations - before_last)
+    stage = dict(recipe["stage"], global_at=base.iterations - recipe.get("before_last", 0))
     filt = Filter(**{**base.config(), **stage})
     filt.load_state_dict(base.state_dict())
     base_entry = next(e for e in e2e_apps.core.files.manifest()["filters"] if e["id"] == start)
-    metrics = {**held_out_metrics(filt, base_entry["target"]), **(metrics(filt) if metrics else {})}
+    extra = extra_metrics(recipe)
+    metrics = {**held_out_metrics(filt, base_entry["target"]), **(extra(filt) if extra else {})}
     print(json.dumps(metrics, indent=2))
     entry = {key: base_entry[key] for key in ("program", "target", "target_provenance", "licence", "N_train",
                                                "dimensions")}
     entry.update({
-        "training": {"seconds": 0, "steps": 0, "weights_from": start, "stage": stage,
-                     "script": f"scripts/train_{filter_id.replace('-', '_')}.py",
+        "training": {"seconds": 0, "steps": 0, "weights_from": start, "stage": stage, **recipe_record(name),
                      "note": f"the local iterations are {start}'s (trained as its manifest entry says); the global "
                              f"stage has no weights, so nothing is trained"},
         "evaluation": {"realisations": 10, "n": 1024, "seeds": "10000 (held out)", **metrics},
         "package_version": e2e_apps.__version__,
     })
-    if not args.dry_run:
-        print(f"wrote {register_filter(filt, f'{filter_id}.v{version}', entry)}")
+    if not dry_run:
+        print(f"wrote {register_filter(filt, recipe['id'], entry)}")
     return filt, entry
-

@@ -103,7 +103,7 @@ def test_mask_filters_are_not_point_samplers():
 def test_zoo_filters_are_shipped_with_their_record(filter_id, dim):
     entry = next(e for e in manifest()["filters"] if e["id"] == f"{filter_id}.v1")
     assert entry["dim"] == dim and entry["program"] and entry["training"]["seconds"] > 0
-    assert entry["training"]["script"] == f"scripts/train_{filter_id.replace('-', '_')}.py"
+    assert entry["training"]["script"] == "scripts/train.py" and entry["training"]["recipe"] == f"{filter_id}.v1"
     assert entry["evaluation"]["seeds"].startswith("10000")
     json.dumps(entry, allow_nan=False)  # the record is plain JSON (no NaN metrics)
     x = e2e_apps.sample(300, filter_id, seed=3)
@@ -196,3 +196,46 @@ def test_training_config_accepts_parametrised_inits():
     TrainConfig(init="thomas:2.1:0.4").check()
     with pytest.raises(InputError, match="thomas:MU:SIGMA"):
         TrainConfig(init="thomas:2.1").check()
+
+
+# ----------------------------------------------------------------------------- recipes
+
+def _recipes():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / "recipes.py"
+    spec = importlib.util.spec_from_file_location("recipes", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_every_point_filter_names_a_recipe_that_reproduces_its_record():
+    """Each shipped point filter's manifest entry names its recipe in scripts/recipes.toml, and the
+    recipe holds exactly the training options the entry records (stage by stage), or the global
+    stage and start filter it records."""
+    recipes_py = _recipes()
+    recipes = recipes_py.load_recipes()
+    entries = [e for e in manifest()["filters"] if not e["id"].startswith("bluemask")]
+    assert entries
+    for e in entries:
+        training = e["training"]
+        assert training["script"] == "scripts/train.py", e["id"]
+        recipe = recipes[training["recipe"]]
+        assert recipe["id"] == e["id"] and recipe["shipped"]
+        if recipe["kind"] == "stage":
+            assert training["weights_from"] == recipe["start"]
+            assert training["stage"] == dict(recipe["stage"], global_at=load_filter(recipe["start"]).iterations
+                                             - recipe["before_last"])
+            continue
+        stages = recipes_py.stages_of(recipe)
+        assert len(stages) == len(training["stages"]), e["id"]
+        for k, (want, got) in enumerate(zip(stages, training["stages"])):
+            for key, value in want.items():
+                if key == "start":  # recorded as given then; blue-d2 meant blue-d2.v1
+                    assert value == got[key] or value == got[key] + ".v1", (e["id"], k)
+                    continue
+                assert got[key] == value, (e["id"], k, key)
+            if k:
+                assert got["start"] == f"runs/{e['id'].rsplit('.v', 1)[0]}-stage{k - 1}.npz"
