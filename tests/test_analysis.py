@@ -55,7 +55,7 @@ def test_single_pattern_equals_batch_of_one(white10):
 
 def test_realisations_are_chunked_exactly(white10, monkeypatch):
     full = A.radial_spectrum(white10)[1]
-    monkeypatch.setattr(A, "MEMORY_BUDGET", A._power_bytes(1024, 2, 64) * 3)  # chunks of 3
+    monkeypatch.setattr(A.spectra, "MEMORY_BUDGET", A.spectra._power_bytes(1024, 2, 64) * 3)  # chunks of 3
     np.testing.assert_allclose(A.radial_spectrum(white10)[1], full, rtol=1e-12)
 
 
@@ -124,7 +124,7 @@ def test_white_pcf_is_one(white10):
 
 def test_pcf_thinning_for_large_n(monkeypatch):
     x = white(1, 4096, seed=3)
-    monkeypatch.setattr(A, "PCF_MAX_POINTS", 1024)
+    monkeypatch.setattr(A.spatial, "PCF_MAX_POINTS", 1024)
     r, g = A.pcf(x, rmax=2.0, bins=32)
     assert r[-1] < 2.0 and abs(g[r > 0.5].mean() - 1.0) < 0.1
 
@@ -201,7 +201,7 @@ def test_halfspace_closed_form_against_polygon_clipping():
         aa = np.abs(a)
         verts = np.array([[0, 0], [1, 0], [0, 1], [1, 1]])
         below = (((-1.0) ** verts.sum(1)) * np.clip(t2 - verts @ aa, 0, None) ** 2).sum() / (2 * aa.prod())
-        assert 1 - below == pytest.approx(A._halfplane_area(a, t), abs=1e-12)
+        assert 1 - below == pytest.approx(A.integration._halfplane_area(a, t), abs=1e-12)
 
 
 def test_integration_error_jitter_below_white(white10, jitter10):
@@ -294,7 +294,7 @@ def test_bad_arguments(white10):
 
 
 def test_fmax_too_large_for_memory_is_an_error(monkeypatch):
-    monkeypatch.setattr(A, "MEMORY_BUDGET", 1 << 20)
+    monkeypatch.setattr(A.spectra, "MEMORY_BUDGET", 1 << 20)
     with pytest.raises(InputError, match="fmax <="):
         A.radial_spectrum(white(1, 4096), fmax=200)
 
