@@ -72,7 +72,7 @@ CASES = [
     ("place", "--noise purple -o new.glb"), ("place", "-n 0 -o new.glb"), ("place", "-n 1e9 -o new.glb"),
     ("place", "--region 1e300 1 -o new.glb"), ("place", "--region 100000 0.001 -o new.glb"),
     ("place", "--region 0 1 -o new.glb"), ("place", "--region nan 1 -o new.glb"), ("place", "-n 10"),
-    ("place", "-o new.txt"), ("place", "--mask missing.png -o new.glb"), ("place", "--mesh m.obj --region 1 1 -o new.glb"),
+    ("place", "-o new.txt"), ("place", "--region-mask missing.png -o new.glb"), ("place", "--mesh m.obj --region 1 1 -o new.glb"),
     ("place", "--preview-size 5 --preview new.png"), ("place", "--objects missing.glb -o new.glb"),
     ("place", "-o old.glb"), ("place", "--csv old.csv"), ("place", "--density grey.png -o grey.png --force"),
 ]

@@ -82,7 +82,7 @@ def bad_inputs(tmp_path):
 @pytest.mark.parametrize("argv", [
     ["--noise", "purple"],
     ["--noise", "blue", "-n", 1000, "--min-distance", 0.5],
-    ["--mask", "{in}/black.png"],
+    ["--region-mask", "{in}/black.png"],
     ["--mesh", "{in}/junk.obj"],
     ["--mesh", "{in}/fan.obj"],
     ["--objects", "{in}/rgb.png"],

@@ -1,21 +1,37 @@
 """What every CLI shares: the flag vocabulary, the guards that run before any work, and turning
 errors into one line on stderr and exit code 2.
 
-Shared flags (every command that has the concept uses these names and types):
+Shared flags (:data:`FLAGS`): every command that has the concept uses these names, types and
+meanings, and no two commands give one name two meanings (``tests/test_cli_guards.py`` walks every
+parser and checks it).
 
-=================  =========  ====================================================================
-flag               type       meaning
-=================  =========  ====================================================================
-``-n``             int >= 1   number of points, dots or instances
-``--max-points``   int >= 1   refuse a larger ``-n`` (memory guard); the default suits this machine
-``--seed``         int >= 0   random seed: same seed, same output
-``--filter``       str        shipped filter id or ``.npz`` file
-``--device``       str        torch device, ``cpu`` or ``cuda[:k]``
-``-o/--output``    path       the output; an existing file is replaced only with ``--force``
-``--force``        flag       replace existing outputs (never an input)
-``-q/--quiet``     flag       no progress bars or messages
-``--traceback``    flag       show Python tracebacks instead of one-line errors (for bug reports)
-=================  =========  ====================================================================
+====================  ===============  ===============================================================
+flag                  type             meaning
+====================  ===============  ===============================================================
+``-n``                int >= 1         number of points, dots or instances
+``--max-points``      int >= 1         refuse a larger ``-n`` (memory guard); the default suits this machine
+``--seed``            int >= 0         random seed: same seed, same output
+``--filter``          id or ``.npz``   the point filter: a shipped filter id or a filter file
+``--noise``           colour           a colour of noise: ``white`` or the shipped ``COLOUR-d2`` filter
+``--device``          str              torch device, ``cpu`` or ``cuda[:k]``
+``--density``         image            where points go: relative density, white = most
+``--mask``            name or file     the dither mask: a built-in name or a mask file
+``--mask-size``       int >= 1         tile size of a generated dither mask, pixels
+``--method``          name             the algorithm (``e2e-halftone``: ordered or an error-diffusion kernel)
+``--linear``          flag             decode sRGB and work in linear light (``--no-linear``: stored values)
+``--max-pixels``      int >= 0         refuse larger images (decompression-bomb guard); 0 = no limit
+``--preview``         path             also write a preview image there
+``--json``            path             also write the numbers (metrics, transforms) as JSON there
+``-o/--output``       path             the output; an existing file is replaced only with ``--force``
+``--force``           flag             replace existing outputs (never an input)
+``-q/--quiet``        flag             no progress bars or messages
+``--traceback``       flag             show Python tracebacks instead of one-line errors (for bug reports)
+====================  ===============  ===============================================================
+
+Old spellings still work for one release, with a message on stderr saying the new one
+(:func:`deprecated`): ``e2e-mask --method`` (now ``--mask``), ``e2e-halftone --size`` (``--mask-size``),
+``e2e-place --mask`` (``--region-mask``) and ``--size`` (``--footprint``), ``e2e-stipple --importance``
+(``--density``), ``--scale`` (``--render-scale``) and ``--preview`` without a path.
 
 Every command imports its heavy modules (torch, numba, OpenImageIO, matplotlib, trimesh) inside
 its ``main``, so ``--help`` is fast and Ctrl-C during start-up prints one line.
@@ -29,6 +45,13 @@ import sys
 from ..errors import E2EError, InputError
 
 DEFAULT_MAX_POINTS = 10_000_000
+
+#: The shared flags of the table above: ``{flag: kind}``, where kind is the argparse ``type``
+#: name, ``flag`` for switches or ``str`` (checked by the tests against every parser).
+FLAGS = {"-n": "count", "--max-points": "count", "--seed": "seed", "--filter": "str", "--noise": "str",
+         "--device": "str", "--density": "str", "--mask": "str", "--mask-size": "count", "--method": "str",
+         "--linear": "flag", "--max-pixels": "pixels", "--preview": "str", "--json": "str", "--output": "str", "--force": "flag",
+         "--quiet": "flag", "--traceback": "flag"}
 
 
 class Parser(argparse.ArgumentParser):
@@ -66,6 +89,23 @@ def number(kind, expected, minimum=None, maximum=None):
 
 count = number(int, "an integer >= 1", minimum=1)
 seed = number(int, "an integer >= 0", minimum=0)
+
+
+pixels = number(int, "an integer >= 0 (0 = no limit)", minimum=0)
+
+
+def deprecated(p, old, new, **kwargs):
+    """Accept the old spelling ``old`` of flag ``new`` (same destination, hidden from ``--help``),
+    with a one-line message on stderr when it is used."""
+
+    class Warn(argparse.Action):
+        def __call__(self, parser, namespace, values, option_string=None):
+            print(f"{parser.prog}: {option_string} is deprecated and will be removed in the next release; "
+                  f"use {new}", file=sys.stderr)
+            setattr(namespace, self.dest, self.const if values is None and self.const is not None else values)
+
+    dest = kwargs.pop("dest", new.lstrip("-").replace("-", "_"))
+    p.add_argument(old, dest=dest, action=Warn, help=argparse.SUPPRESS, default=argparse.SUPPRESS, **kwargs)
 
 
 def parser(prog, description):

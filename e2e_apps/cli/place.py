@@ -1,10 +1,10 @@
 """``e2e-place``: scatter objects on coloured-noise points and export the scene.
 
 e2e-place --noise white|blue|green|pink|red|violet -n 500
-          [--region W H | --mask MASK.png | --density MAP.png | --mesh TERRAIN.obj|.glb]
+          [--region W H | --region-mask MASK.png | --density MAP.png | --mesh TERRAIN.obj|.glb]
           [--objects flower tree:0.5 rock.glb sprite.png:2 ...] [-o scene.glb] [--gpu-instancing]
           [--csv T.csv] [--json T.json] [--ply T.ply] [--preview preview.png] [--preview-size PX]
-          [--scale LO HI] [--rotation LO HI] [--size S] [--min-distance D] [--periodic]
+          [--scale LO HI] [--rotation LO HI] [--footprint D] [--min-distance D] [--periodic]
           [--seed S] [--force] [-q]
 
 At least one output is needed. ``-o`` writes a glTF binary with one mesh per object type, one
@@ -21,7 +21,7 @@ import time
 
 from ..errors import InputError
 from ..io.images import WRITE_FORMATS
-from .common import add_common, check_shared, entry, parser
+from .common import add_common, check_shared, deprecated, entry, parser
 
 # e2e_apps.placement.points.NOISES, repeated so that --help loads no torch (a test keeps them equal)
 NOISES = ("white", "blue", "green", "pink", "red", "violet")
@@ -36,8 +36,9 @@ def _build_parser():
     p.add_argument("--noise", default="pink", metavar="COLOUR", help=f"noise colour: {'|'.join(NOISES)}")
     where = p.add_argument_group("where (default: the unit square)")
     where.add_argument("--region", type=float, nargs=2, metavar=("W", "H"), default=None,
-                       help="rectangle [0,W]x[0,H] (default 1 1, or the image size in pixels with --mask/--density)")
-    where.add_argument("--mask", default=None, metavar="MASK", help="image: objects where it is white (>= 0.5)")
+                       help="rectangle [0,W]x[0,H] (default 1 1, or the image size in pixels with --region-mask/--density)")
+    where.add_argument("--region-mask", default=None, metavar="MASK", help="image: objects where it is white (>= 0.5)")
+    deprecated(where, "--mask", "--region-mask")
     where.add_argument("--density", default=None, metavar="MAP", help="image: relative density (white = most)")
     where.add_argument("--mesh", default=None, metavar="TERRAIN", help="+y-up heightfield mesh (.obj, .glb, ...)")
     where.add_argument("--periodic", action="store_true", help="tileable square region (the torus pattern as is)")
@@ -48,7 +49,9 @@ def _build_parser():
                       help="random size factor per instance")
     what.add_argument("--rotation", type=float, nargs=2, default=(0.0, 360.0), metavar=("LO", "HI"),
                       help="random rotation about the up axis, degrees")
-    what.add_argument("--size", type=float, default=None, help="base footprint diameter (default: the mean spacing)")
+    what.add_argument("--footprint", type=float, default=None, metavar="D",
+                      help="base footprint diameter (default: the mean spacing)")
+    deprecated(what, "--size", "--footprint", type=float)
     what.add_argument("--min-distance", type=float, default=None, metavar="D",
                       help="blue noise only: no two instances closer than D")
     out = p.add_argument_group("outputs")
@@ -87,7 +90,7 @@ def _place_cli(argv):
         raise InputError("--mesh sets the region (its footprint); do not combine it with --region or --periodic")
     if not 16 <= args.preview_size <= 16384:
         raise InputError(f"--preview-size must be in 16..16384 pixels, got {args.preview_size}")
-    inputs = [p for p in (args.mask, args.density, args.mesh) if p is not None]
+    inputs = [p for p in (args.region_mask, args.density, args.mesh) if p is not None]
     inputs += [name for name, _ in map(parse_spec, args.objects) if os.path.exists(name)]
     outputs = _check_outputs(args, inputs)
     from ..placement.points import check_noise, check_region
@@ -103,9 +106,9 @@ def _place_cli(argv):
 
     with tqdm(total=1 + len(outputs), desc="e2e-place", unit="step", file=sys.stderr, leave=False,
               disable=True if args.quiet else None) as bar:
-        scene = place(args.n, noise=args.noise, region=args.region, density=args.density, mask=args.mask,
+        scene = place(args.n, noise=args.noise, region=args.region, density=args.density, mask=args.region_mask,
                       mesh=args.mesh, objects=args.objects, seed=args.seed, min_distance=args.min_distance,
-                      scale=args.scale, rotation=args.rotation, size=args.size, periodic=args.periodic,
+                      scale=args.scale, rotation=args.rotation, size=args.footprint, periodic=args.periodic,
                       device=args.device)
         bar.update()
         with BatchWriter() as bw:
