@@ -71,8 +71,7 @@ def test_periodic_unit_square_spectra():
 
 @pytest.mark.parametrize("colour", ["pink", "green", "red", "violet"])
 def test_colour_filters_keep_their_character(colour):
-    if colour not in available_noises():
-        pytest.skip(f"the {colour}-d2 filter is not shipped in this install")
+    assert colour in available_noises()  # its filter ships in filters/
     n = 1024
     pts = np.stack([place(n, colour, periodic=True, seed=s).positions[:, :2] for s in range(4)])
     f, p = analysis.radial_spectrum(pts)
