@@ -30,15 +30,13 @@ blue-noise mask's autocorrelation has died out within a few pixels, so the chann
 are as uncorrelated as those of independent masks (|corr| at the sampling-noise level 1/√N, which
 the tests check) and their sum stays blue.
 """
-import bisect
-
 import numpy as np
 
 from ..errors import InputError
 from ..io.images import linear_to_srgb, srgb_to_linear
 from .masks import DEFAULT_MASK, check_mask, load_mask
 
-__all__ = ["halftone", "floyd_steinberg", "channel_offsets", "tile_mask"]
+__all__ = ["halftone", "error_diffusion", "floyd_steinberg", "palette_indices", "channel_offsets", "tile_mask"]
 
 
 def _check_levels(levels):
@@ -158,8 +156,10 @@ def _ordered_channel(v, tile, levels, linear):
     return q
 
 
-def halftone(image, mask=None, levels=2, linear=True, seed=0, *, size=None, alpha="auto", decorrelate=True):
-    """Ordered dithering of ``image`` with a tiled dither mask.
+def halftone(image, mask=None, levels=None, linear=True, seed=0, *, size=None, alpha="auto", decorrelate=True,
+             palette=None, method="ordered", serpentine=True):
+    """Ordered dithering of ``image`` with a tiled dither mask, to ``levels`` per channel or to a
+    fixed ``palette`` (or, with ``method``, nearest-colour mapping or error diffusion).
 
     Parameters
     ----------
@@ -170,7 +170,7 @@ def halftone(image, mask=None, levels=2, linear=True, seed=0, *, size=None, alph
         ``white``), a mask file, or a 2-D array with values in ``[0, 1]`` (ideally exact uniform
         levels, see :func:`~e2e_apps.halftoning.masks.rank_normalise`), tiled over the image.
     levels : int
-        Number of output levels K (2 = black and white).
+        Number of output levels K per channel (default 2 = black and white); not with ``palette``.
     linear : bool
         True: the input is sRGB-encoded and dithering preserves linear light. False: the input is
         taken as linear intensities.
@@ -182,10 +182,19 @@ def halftone(image, mask=None, levels=2, linear=True, seed=0, *, size=None, alph
         Which channel is alpha: "auto" = the last one of a 2- or 4-channel image.
     decorrelate : bool
         Offset the mask per colour channel (default True); False uses the same mask for all.
+    palette : str, sequence, ndarray or Palette, optional
+        Dither to these colours (a built-in name such as ``pico8``, ``"#000000,#ffffff,#ff0000"``, a
+        ``.gpl``/``.hex``/``.act`` file; see :func:`palette_indices`). The output is RGB.
+    method : str
+        ``ordered`` (default), ``nearest`` (palette only) or an error-diffusion kernel
+        (:func:`error_diffusion`); ``mask``, ``size``, ``seed`` and ``decorrelate`` are for ``ordered``.
+    serpentine : bool
+        Error diffusion only: alternate the scan direction per row.
 
     Returns
     -------
-    float32 ndarray, the shape of ``image``: codes ``j/(K-1)`` (and alpha).
+    float32 ndarray, the shape of ``image``: codes ``j/(K-1)`` (and alpha); with a palette
+    ``(H, W, 3)`` (or 4 with alpha) holding the palette colours' sRGB codes ``/255``.
 
     Examples
     --------
@@ -196,7 +205,23 @@ def halftone(image, mask=None, levels=2, linear=True, seed=0, *, size=None, alph
     >>> float(out.mean())
     0.5
     """
-    levels = _check_levels(levels)
+    if palette is not None:
+        if levels is not None:
+            raise InputError("levels and palette exclude each other: a palette fixes the output colours")
+        a = _as_image(image)
+        colour, alpha_ch, idx = _split_alpha(a, alpha)
+        ind, pal = palette_indices(colour, palette, method, mask=mask, linear=linear, seed=seed, size=size,
+                                   serpentine=serpentine)
+        out = (pal.colours.astype(np.float32) / np.float32(255))[ind]
+        return _merge(out, alpha_ch, None if idx is None else 3, 3)
+    if method != "ordered":
+        if method == "nearest":
+            raise InputError("method='nearest' needs a palette (e.g. palette='pico8')")
+        for name, value in (("mask", mask), ("size", size)):
+            if value is not None:
+                raise InputError(f"{name} applies to method='ordered', not {method!r}")
+        return error_diffusion(image, method, levels, linear, serpentine=serpentine, alpha=alpha)
+    levels = _check_levels(2 if levels is None else levels)
     a = _as_image(image)
     colour, alpha_ch, idx = _split_alpha(a, alpha)
     m = _resolve_mask(mask, size, seed)
@@ -210,87 +235,124 @@ def halftone(image, mask=None, levels=2, linear=True, seed=0, *, size=None, alph
     return _merge(out, alpha_ch, idx, 2 if np.ndim(image) == 2 else 3)
 
 
-def _fs_channel(lin, lev, serpentine):
-    """Floyd–Steinberg on one channel: ``lin`` (H, W) float in the dithering space, ``lev`` the
-    increasing level values there. Returns level indices (H, W) int."""
-    h, w = lin.shape
-    mids = ((lev[1:] + lev[:-1]) / 2).tolist()
-    levl = lev.tolist()
-    rows = lin.tolist()
-    out = np.empty((h, w), dtype=np.int32)
-    e7, e3, e5, e1 = 7 / 16, 3 / 16, 5 / 16, 1 / 16
-    two = len(levl) == 2
-    mid0 = mids[0]
-    lo0, hi0 = levl[0], levl[-1]
-    cur = [0.0] * (w + 2)  # error arriving at the current row, index x + 1
-    for y in range(h):
-        row = rows[y]
-        nxt = [0.0] * (w + 2)
-        res = [0] * w
-        if not serpentine or y % 2 == 0:
-            for x in range(w):
-                v = row[x] + cur[x + 1]
-                if two:
-                    if v >= mid0:
-                        q = 1
-                        e = v - hi0
-                    else:
-                        q = 0
-                        e = v - lo0
-                else:
-                    q = bisect.bisect_right(mids, v)
-                    e = v - levl[q]
-                res[x] = q
-                cur[x + 2] += e * e7
-                nxt[x] += e * e3
-                nxt[x + 1] += e * e5
-                nxt[x + 2] += e * e1
-        else:
-            for x in range(w - 1, -1, -1):
-                v = row[x] + cur[x + 1]
-                if two:
-                    if v >= mid0:
-                        q = 1
-                        e = v - hi0
-                    else:
-                        q = 0
-                        e = v - lo0
-                else:
-                    q = bisect.bisect_right(mids, v)
-                    e = v - levl[q]
-                res[x] = q
-                cur[x] += e * e7
-                nxt[x + 2] += e * e3
-                nxt[x + 1] += e * e5
-                nxt[x] += e * e1
-        out[y] = res
-        cur = nxt
-    return out
+def _decode_table(linear):
+    """Values ``i / 4096`` -> the dithering space (linear light, or the values themselves)."""
+    t = np.linspace(0.0, 1.0, 4097)
+    return srgb_to_linear(t) if linear else t
 
 
-def floyd_steinberg(image, levels=2, linear=True, *, serpentine=True, alpha="auto"):
-    """Floyd–Steinberg error diffusion (the classic 7/16, 3/16, 5/16, 1/16 kernel), the baseline.
+def error_diffusion(image, method="floyd-steinberg", levels=None, linear=True, *, palette=None, serpentine=True,
+                    alpha="auto"):
+    """Error diffusion with one of :data:`~e2e_apps.halftoning.diffusion.KERNELS` (numba), to
+    ``levels`` per channel or to a ``palette``.
 
     Same conventions as :func:`halftone` (codes out, alpha kept, ``linear`` = the input is sRGB and
     the error is diffused in linear light). ``serpentine`` (default) alternates the scan direction
-    per row, which removes the worst directional worms. Pure Python inner loop: about 0.3 s per
-    channel at 512².
+    per row, which breaks up the directional worms of a one-way scan.
+
+    >>> import numpy as np
+    >>> out = error_diffusion(np.full((32, 32), 0.25, np.float32), "stucki", linear=False)
+    >>> abs(float(out.mean()) - 0.25) < 0.01
+    True
+    """
+    from .diffusion import KERNELS, diffuse_levels
+
+    if method not in KERNELS:
+        raise InputError(f"unknown error-diffusion method {method!r}; known: {', '.join(KERNELS)}")
+    if palette is not None:
+        return halftone(image, linear=linear, palette=palette, method=method, serpentine=serpentine, alpha=alpha,
+                        levels=levels)
+    levels = _check_levels(2 if levels is None else levels)
+    a = _as_image(image)
+    colour, alpha_ch, idx = _split_alpha(a, alpha)
+    codes = np.arange(levels, dtype=np.float64) / (levels - 1)
+    lev = srgb_to_linear(codes) if linear else codes
+    q = diffuse_levels(colour, _decode_table(linear), lev, method, serpentine)
+    out = codes.astype(np.float32)[q]
+    return _merge(out, alpha_ch, idx, 2 if np.ndim(image) == 2 else 3)
+
+
+def floyd_steinberg(image, levels=2, linear=True, *, serpentine=True, alpha="auto"):
+    """Floyd–Steinberg error diffusion (7/16, 3/16, 5/16, 1/16): :func:`error_diffusion` with
+    ``method="floyd-steinberg"``.
 
     >>> import numpy as np
     >>> out = floyd_steinberg(np.full((32, 32), 0.25, np.float32), linear=False)
     >>> abs(float(out.mean()) - 0.25) < 0.01
     True
     """
-    levels = _check_levels(levels)
+    return error_diffusion(image, "floyd-steinberg", levels, linear, serpentine=serpentine, alpha=alpha)
+
+
+_MIXERS = {}
+
+
+def _mixer(pal, linear):
+    """The (cached) :class:`~e2e_apps.halftoning.mixing.Mixer` of a palette."""
+    from .mixing import Mixer
+
+    key = (pal.colours.tobytes(), bool(linear))
+    if key not in _MIXERS:
+        uniq, first = np.unique(pal.colours, axis=0, return_index=True)
+        order = np.argsort(first)
+        rgb = uniq[order].astype(np.float64) / 255
+        lin = srgb_to_linear(rgb) if linear else rgb
+        if len(_MIXERS) > 16:
+            _MIXERS.clear()
+        _MIXERS[key] = (Mixer(lin, first[order]), lin, first[order])
+    return _MIXERS[key]
+
+
+def palette_indices(image, palette, method="ordered", *, mask=None, linear=True, seed=0, size=None,
+                    serpentine=True):
+    """Dither a colour (or grey) ``image`` to a fixed ``palette``; the primitive behind
+    :func:`halftone` with ``palette=``.
+
+    Parameters
+    ----------
+    image : ndarray ``(H, W)`` or ``(H, W, C)``, C in 1..3 (no alpha; see :func:`halftone`)
+    palette : str, sequence, ndarray or :class:`~e2e_apps.halftoning.palettes.Palette`
+        See :func:`~e2e_apps.halftoning.palettes.load_palette`.
+    method : str
+        ``ordered`` (the mask, barycentric mixing: :mod:`~e2e_apps.halftoning.mixing`), ``nearest``
+        (nearest colour in OKLab, no dithering) or an error-diffusion kernel name
+        (:data:`~e2e_apps.halftoning.diffusion.KERNELS`).
+    mask, seed, size : the dither mask, as in :func:`halftone` (``ordered`` only).
+    linear : bool
+        True: the image and the palette are sRGB-encoded; mixing happens in linear light.
+    serpentine : bool
+        Error diffusion only: alternate the scan direction per row.
+
+    Returns
+    -------
+    (indices, palette): indices ``(H, W)`` (uint8 for up to 256 colours) into the palette.
+    """
+    from .palettes import load_palette
+
+    pal = load_palette(palette)
     a = _as_image(image)
-    colour, alpha_ch, idx = _split_alpha(a, alpha)
-    codes = np.arange(levels, dtype=np.float64) / (levels - 1)
-    lev = srgb_to_linear(codes) if linear else codes
-    out = np.empty(colour.shape, np.float32)
-    for c in range(colour.shape[-1]):
-        v = colour[..., c].astype(np.float64)
-        if linear:
-            v = srgb_to_linear(v)
-        q = _fs_channel(v, lev, bool(serpentine))
-        out[..., c] = codes[q]
-    return _merge(out, alpha_ch, idx, 2 if np.ndim(image) == 2 else 3)
+    if a.ndim == 2 or a.shape[-1] == 1:
+        a = np.repeat(a.reshape(a.shape[0], a.shape[1], 1), 3, axis=-1)
+    elif a.shape[-1] != 3:
+        raise InputError(f"palette dithering needs a grey or RGB image without alpha, got shape {np.shape(image)}")
+    mixer, lin, index = _mixer(pal, linear)
+    if method == "ordered":
+        m = _resolve_mask(mask, size, seed)
+        return mixer.dither(a, m, _decode_table(linear)), pal
+    for name, value in (("mask", mask), ("size", size)):
+        if value is not None:
+            raise InputError(f"{name} applies to method='ordered', not {method!r}")
+    if method == "nearest":
+        from .colour import oklab
+
+        lab, plab = oklab(srgb_to_linear(a) if linear else a), oklab(lin)
+        flat = lab.reshape(-1, 3)
+        out = np.empty(len(flat), np.int64)
+        for i in range(0, len(flat), 1 << 18):
+            out[i:i + (1 << 18)] = np.argmin(((flat[i:i + (1 << 18), None, :] - plab[None]) ** 2).sum(-1), axis=1)
+        return index[out].reshape(a.shape[:2]).astype(np.uint8 if len(pal) <= 256 else np.int32), pal
+    from .diffusion import KERNELS, diffuse_palette
+
+    if method not in KERNELS:
+        raise InputError(f"unknown method {method!r}; use ordered, nearest or one of {', '.join(KERNELS)}")
+    return diffuse_palette(a, _decode_table(linear), lin, index, method, serpentine), pal

@@ -1,0 +1,317 @@
+"""Ordered dithering to a fixed palette: each colour is a mix of at most 4 palette colours, and the
+dither mask picks one of them per pixel.
+
+The method (barycentric ordered dithering on the palette's Delaunay tetrahedralisation):
+
+1. Palette colours and pixels are placed in a linear opponent space
+   (:func:`~e2e_apps.halftoning.colour.opponent`: a linear map of linear-light sRGB).
+2. The palette's Delaunay tetrahedralisation there (triangles, or segments, for a flat or
+   collinear palette) splits its convex hull into simplices. A pixel inside the hull lies in one;
+   its barycentric coordinates are the mixing weights of that simplex's ≤ 4 colours. Because the
+   space is a linear map of linear light, the blurred mix emits exactly the pixel's light.
+3. Of all the ways to mix a colour from the palette, the Delaunay one has the least variance
+   Σ w_k |c_k − x|² (the lifting-map property of Delaunay triangulations). The variance is the
+   power of the dither noise; with a blue-noise mask that power sits at high frequencies, and the
+   least of it is the least that the eye's blur lets through. So the choice of colours is the one
+   that is least visible, in the metric of the opponent space.
+4. The mask value ``t`` at the pixel picks the vertex whose interval of cumulative weight holds
+   ``t``, the vertices sorted by luminance. The darkest and the lightest colour of the mix then get
+   the mask's threshold slices ``{m < w}``, which are its best blue-noise sets.
+5. A pixel outside the hull is first moved to the nearest point of the hull (in the same metric),
+   read from a 33³ table over linear RGB by trilinear interpolation (a convex combination of hull
+   points, so it stays in the hull). The metric counts luminance, so a colour photo on a
+   black/white palette keeps its tones.
+
+Why not Yliluoma's pattern dithering or Knoll's method: both build a candidate list per pixel by
+repeated nearest-colour searches (8-64 of them), which costs 10-100× more per pixel, and both
+approximate the mix; the tetrahedral weights here are exact in linear light and are found in
+one or two point-in-simplex tests per pixel (a walk through the simplices' neighbours, started
+from a table over linear RGB).
+"""
+import numba
+import numpy as np
+
+from .colour import opponent_matrix
+
+__all__ = ["Mixer"]
+
+_LUT = 33  # projection table resolution per axis (linear RGB)
+
+
+@numba.njit(cache=True, inline="always")
+def _bary(z, s, origin, inv, d, lam):
+    """Barycentric coordinates of ``z`` in simplex ``s`` into ``lam`` (d + 1); returns min."""
+    if d == 3:  # unrolled: the common case
+        z0, z1, z2 = z[0] - origin[s, 0], z[1] - origin[s, 1], z[2] - origin[s, 2]
+        l1 = inv[s, 0, 0] * z0 + inv[s, 0, 1] * z1 + inv[s, 0, 2] * z2
+        l2 = inv[s, 1, 0] * z0 + inv[s, 1, 1] * z1 + inv[s, 1, 2] * z2
+        l3 = inv[s, 2, 0] * z0 + inv[s, 2, 1] * z1 + inv[s, 2, 2] * z2
+        l0 = 1.0 - l1 - l2 - l3
+        lam[0], lam[1], lam[2], lam[3] = l0, l1, l2, l3
+        return min(min(l0, l1), min(l2, l3))
+    tot = 0.0
+    for i in range(d):
+        acc = 0.0
+        for j in range(d):
+            acc += inv[s, i, j] * (z[j] - origin[s, j])
+        lam[i + 1] = acc
+        tot += acc
+    lam[0] = 1.0 - tot
+    mn = lam[0]
+    for i in range(1, d + 1):
+        if lam[i] < mn:
+            mn = lam[i]
+    return mn
+
+
+@numba.njit(cache=True, inline="always")
+def _walk(z, s, d, origin, inv, neighbours, lam):
+    """Visibility walk from simplex ``s`` to the one holding ``z`` (its coordinates in ``lam``).
+    Returns (simplex, min coordinate): min < 0 means ``z`` is outside the hull (the walk left it
+    through a boundary face) or the walk gave up (then the caller searches all simplices)."""
+    for _ in range(4 * neighbours.shape[0] + 8):
+        mn = _bary(z, s, origin, inv, d, lam)
+        if mn >= -1e-9:
+            return s, mn
+        worst = 0
+        for i in range(1, d + 1):
+            if lam[i] < lam[worst]:
+                worst = i
+        nxt = neighbours[s, worst]
+        if nxt < 0:
+            return s, mn
+        s = nxt
+    return -1, -1e300
+
+
+@numba.njit(cache=True)
+def _search(z, d, origin, inv, lam):
+    """The simplex with the largest min coordinate for ``z`` (exhaustive; a fallback)."""
+    bs, bm = 0, -1e300
+    for q in range(origin.shape[0]):
+        mn = _bary(z, q, origin, inv, d, lam)
+        if mn > bm:
+            bm, bs = mn, q
+    _bary(z, bs, origin, inv, d, lam)
+    return bs, bm
+
+
+@numba.njit(cache=True)
+def _search_all(Z, d, origin, inv, simplex, minimum):
+    lam = np.empty(4)
+    for n in range(Z.shape[0]):
+        simplex[n], minimum[n] = _search(Z[n], d, origin, inv, lam)
+
+
+@numba.njit(cache=True, inline="always")
+def _node(x3, g, p, fr):
+    """Grid cell ``p`` and fractions ``fr`` of ``x3`` (clipped to [0, 1]) on a ``g``-cell grid."""
+    for c in range(3):
+        u = min(max(x3[c], 0.0), 1.0) * g
+        k = int(u)
+        if k >= g:
+            k = g - 1
+        p[c] = k
+        fr[c] = u - k
+
+
+@numba.njit(cache=True, parallel=True)
+def _dither(img, decode, mask, A, a0, proj, start, d, origin, inv, neighbours, simplices, index, out):
+    h, w = img.shape[0], img.shape[1]
+    mh, mw = mask.shape
+    nt = decode.shape[0] - 1
+    g = proj.shape[0] - 1
+    for y in numba.prange(h):
+        my = y % mh
+        mx = 0
+        x3 = np.empty(3)
+        z = np.empty(3)
+        lam = np.empty(4)
+        p = np.empty(3, np.int64)
+        fr = np.empty(3)
+        for x in range(w):
+            for c in range(3):
+                u = img[y, x, c] * nt
+                k = int(u)
+                if k >= nt:
+                    k = nt - 1
+                x3[c] = decode[k] + (u - k) * (decode[k + 1] - decode[k])
+            for i in range(d):
+                z[i] = A[i, 0] * x3[0] + A[i, 1] * x3[1] + A[i, 2] * x3[2] - a0[i]
+            _node(x3, g, p, fr)
+            s0 = start[p[0] + (fr[0] > 0.5), p[1] + (fr[1] > 0.5), p[2] + (fr[2] > 0.5)]
+            s, mn = _walk(z, s0, d, origin, inv, neighbours, lam)
+            if mn < -1e-7:  # outside the hull: the interpolated nearest hull point
+                for i in range(d):
+                    acc = 0.0
+                    for corner in range(8):
+                        b0, b1, b2 = corner & 1, (corner >> 1) & 1, (corner >> 2) & 1
+                        wgt = (fr[0] if b0 else 1.0 - fr[0]) * (fr[1] if b1 else 1.0 - fr[1]) * \
+                            (fr[2] if b2 else 1.0 - fr[2])
+                        acc += wgt * proj[p[0] + b0, p[1] + b1, p[2] + b2, i]
+                    z[i] = acc
+                s, mn = _walk(z, s0, d, origin, inv, neighbours, lam)
+                if mn < -1e-6:
+                    s, mn = _search(z, d, origin, inv, lam)
+            tot = 0.0
+            for i in range(d + 1):
+                if lam[i] < 0.0:
+                    lam[i] = 0.0
+                tot += lam[i]
+            t = mask[my, mx] * tot
+            mx += 1
+            if mx == mw:
+                mx = 0
+            pick = d
+            acc = 0.0
+            for i in range(d + 1):
+                acc += lam[i]
+                if t < acc:
+                    pick = i
+                    break
+            out[y, x] = index[simplices[s, pick]]
+
+
+@numba.njit(cache=True)
+def _closest_segment(p, a, b, d, out):
+    ab2, t = 0.0, 0.0
+    for i in range(d):
+        ab2 += (b[i] - a[i]) ** 2
+        t += (p[i] - a[i]) * (b[i] - a[i])
+    t = min(max(t / ab2 if ab2 > 0 else 0.0, 0.0), 1.0)
+    dist = 0.0
+    for i in range(d):
+        out[i] = a[i] + t * (b[i] - a[i])
+        dist += (p[i] - out[i]) ** 2
+    return dist
+
+
+@numba.njit(cache=True)
+def _closest_triangle(p, a, b, c, out):
+    """Closest point to ``p`` on triangle abc (3-D): the interior's projection or an edge's."""
+    ab = b - a
+    ac = c - a
+    n = np.cross(ab, ac)
+    nn = n @ n
+    best = 1e300
+    if nn > 0:
+        q = p - n * ((p - a) @ n) / nn
+        m = np.empty((2, 2))
+        m[0, 0], m[0, 1], m[1, 1] = ab @ ab, ab @ ac, ac @ ac
+        m[1, 0] = m[0, 1]
+        r0, r1 = (q - a) @ ab, (q - a) @ ac
+        det = m[0, 0] * m[1, 1] - m[0, 1] ** 2
+        if det > 0:
+            u = (r0 * m[1, 1] - r1 * m[0, 1]) / det
+            v = (r1 * m[0, 0] - r0 * m[0, 1]) / det
+            if u >= 0 and v >= 0 and u + v <= 1:
+                out[:] = q
+                return ((p - q) ** 2).sum()
+    tmp = np.empty(3)
+    for e0, e1 in ((a, b), (b, c), (c, a)):
+        dd = _closest_segment(p, e0, e1, 3, tmp)
+        if dd < best:
+            best = dd
+            out[:] = tmp
+    return best
+
+
+@numba.njit(cache=True)
+def _project_nodes(Z, inside, facets, Q, d, out):
+    """Nearest hull point of every node ``Z[n]`` outside the hull (boundary ``facets``)."""
+    tmp = np.empty(3)
+    for n in range(Z.shape[0]):
+        if inside[n]:
+            out[n, :d] = Z[n, :d]
+            continue
+        best = 1e300
+        for f in range(facets.shape[0]):
+            if d == 3:
+                dd = _closest_triangle(Z[n], Q[facets[f, 0]], Q[facets[f, 1]], Q[facets[f, 2]], tmp)
+            else:
+                dd = _closest_segment(Z[n], Q[facets[f, 0]], Q[facets[f, 1]], d, tmp)
+            if dd < best:
+                best = dd
+                out[n, :d] = tmp[:d]
+
+
+class Mixer:
+    """The geometry of a palette for ordered dithering (see the module docstring).
+
+    Parameters
+    ----------
+    lin : float ``(K, 3)``
+        Palette colours in linear light (distinct rows).
+    index : int ``(K,)``
+        Palette index written for each row.
+    chroma_weight : float
+        See :func:`~e2e_apps.halftoning.colour.opponent`.
+    """
+
+    def __init__(self, lin, index, chroma_weight=None):
+        from scipy.spatial import Delaunay
+
+        lin = np.asarray(lin, dtype=np.float64)
+        self.index = np.asarray(index, dtype=np.int32)
+        W = opponent_matrix() if chroma_weight is None else opponent_matrix(chroma_weight)
+        P = lin @ W.T
+        centre = P.mean(axis=0)
+        _, sv, vt = np.linalg.svd(P - centre)
+        d = int((sv > 1e-7 * max(sv[0], 1e-12)).sum())
+        basis = vt[:d]
+        Q = (P - centre) @ basis.T  # (K, d)
+        luminance = lin @ np.array([0.2126, 0.7152, 0.0722])
+        if d == 1:
+            order = np.argsort(Q[:, 0])
+            simplices = np.stack([order[:-1], order[1:]], axis=1)
+            m = len(simplices)
+            neighbours = np.stack([np.arange(1, m + 1), np.arange(-1, m - 1)], axis=1)  # opposite vertex 0, 1
+            neighbours[neighbours >= m] = -1
+            facets = np.array([[order[0], order[0]], [order[-1], order[-1]]])
+        elif len(Q) == d + 1:  # a single triangle or tetrahedron
+            simplices = np.arange(d + 1)[None]
+            neighbours = np.full((1, d + 1), -1)
+            facets = np.array([[j for j in range(d + 1) if j != i] for i in range(d + 1)])
+        else:  # joggled input: every simplex has volume, even for grids of colours (websafe)
+            tri = Delaunay(Q, qhull_options="QJ Qbb")
+            simplices, neighbours, facets = tri.simplices, tri.neighbors, tri.convex_hull
+        perm = np.argsort(luminance[simplices], axis=1, kind="stable")
+        simplices = np.take_along_axis(simplices, perm, axis=1)
+        neighbours = np.take_along_axis(neighbours, perm, axis=1)
+        origin = Q[simplices[:, 0]]
+        edges = Q[simplices[:, 1:]] - origin[:, None, :]  # (M, d, d): rows are edge vectors
+        self.d, self.simplices = d, np.ascontiguousarray(simplices, dtype=np.int32)
+        self.neighbours = np.ascontiguousarray(neighbours, dtype=np.int64)
+        self.origin = np.ascontiguousarray(origin)
+        self.inv = np.ascontiguousarray(np.linalg.pinv(np.transpose(edges, (0, 2, 1))))
+        self.A = np.zeros((3, 3))
+        self.A[:d] = basis @ W
+        self.a0 = np.zeros(3)
+        self.a0[:d] = basis @ centre
+        self._projection(Q, facets)
+
+    def _projection(self, Q, facets):
+        """Tables on a 33³ grid over linear RGB: the nearest hull point of each node (``proj``) and
+        the simplex that holds it (``start``, where each pixel's walk begins)."""
+        g = np.linspace(0.0, 1.0, _LUT)
+        X = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)
+        Z = np.zeros((len(X), 3))
+        Z[:, :self.d] = X @ self.A[:self.d].T - self.a0[:self.d]
+        start, mn = np.empty(len(Z), np.int64), np.empty(len(Z))
+        _search_all(Z, self.d, self.origin, self.inv, start, mn)
+        Q3 = np.zeros((len(Q), 3))
+        Q3[:, :self.d] = Q
+        out = np.zeros((len(X), 3))
+        _project_nodes(Z, mn >= -1e-9, np.ascontiguousarray(facets, dtype=np.int64), Q3, self.d, out)
+        _search_all(out, self.d, self.origin, self.inv, start, mn)
+        self.proj = np.ascontiguousarray(out[:, :max(self.d, 1)].reshape(_LUT, _LUT, _LUT, -1))
+        self.start = np.ascontiguousarray(start.reshape(_LUT, _LUT, _LUT), dtype=np.int64)
+
+    def dither(self, img, mask, decode):
+        """``img`` float32 ``(H, W, 3)`` in ``[0, 1]``; ``decode`` float64 table (values -> linear,
+        linearly interpolated); ``mask`` float64 ``(h, w)`` tiled. -> palette indices ``(H, W)``."""
+        out = np.empty(img.shape[:2], np.uint8 if self.index.max() < 256 else np.int32)
+        _dither(np.ascontiguousarray(img, dtype=np.float32), decode, np.ascontiguousarray(mask, dtype=np.float64),
+                self.A, self.a0, self.proj, self.start, self.d, self.origin, self.inv, self.neighbours,
+                self.simplices, self.index, out)
+        return out
