@@ -1,8 +1,9 @@
 """``e2e-halftone``: halftone images (``e2e-mask``, which writes a dither mask, is :mod:`.mask`).
 
-e2e-halftone IN... [-o OUT|DIR] [--levels K] [--mask NAME|FILE] [--method ordered|floyd-steinberg]
-             [--linear/--no-linear] [--size N] [--seed S] [--export-mask PATH] [--max-pixels N]
-             [--force] [-q]
+e2e-halftone IN... [-o OUT|DIR] [--levels K | --palette P] [--method ordered|nearest|KERNEL]
+             [--mask NAME|FILE] [--size N] [--seed S] [--serpentine/--no-serpentine]
+             [--linear/--no-linear] [--icc/--no-icc] [--export-mask PATH] [--max-pixels N] [--force] [-q]
+e2e-halftone --palette list | --method list
 
 Inputs are image files or folders (a folder contributes its images, sorted, not recursing and
 skipping earlier ``*_halftone.*`` outputs). Output naming and replacement:
@@ -17,10 +18,22 @@ skipping earlier ``*_halftone.*`` outputs). Output naming and replacement:
 - All-or-nothing: every output goes to a temporary file first and is renamed into place only after
   every input succeeded; on any error nothing is written and the exit code is 2.
 
+Methods: ``ordered`` (the dither mask; default), ``nearest`` (nearest palette colour, no dithering)
+and the error-diffusion kernels of :mod:`e2e_apps.halftoning.diffusion` (``--method list``).
+``--palette`` dithers to fixed colours (a built-in, ``--palette list``; a hex list
+``'#000000,#ffffff,#ff0000'``; a ``.gpl``/``.hex``/``.act`` file) instead of ``--levels`` per channel.
+
+PNG outputs are compact: a palette result is an indexed PNG (``PLTE`` in the palette's order, 1, 2,
+4 or 8 bits); a 2-level grey halftone is a 1-bit PNG, 4 or 16 grey levels 2- or 4-bit, and a colour
+result with at most 256 colours indexed. TIFF and EXR store the codes as before.
+
 Colour handling (``--linear``, the default): 8/16-bit inputs are taken as sRGB, EXR/float inputs as
-linear light (see :mod:`e2e_apps.io.images`); the dither preserves linear light; the output holds K
-codes uniformly spaced in sRGB (tagged sRGB), or their linear values in an EXR. ``--no-linear``:
-the stored numbers are dithered as if they were linear intensities and written as is.
+linear light (see :mod:`e2e_apps.io.images`), and an embedded ICC profile (Display P3, Adobe RGB, …)
+is honoured: the colour is converted to linear sRGB (``--no-icc`` ignores profiles; an unreadable one
+is an error). The dither preserves linear light; the output holds K codes uniformly spaced in sRGB
+or the palette's colours (tagged sRGB), or their linear values in an EXR. A 16-bit input keeps its
+precision until quantisation. ``--no-linear``: the stored numbers are dithered as if they were
+linear intensities and written as is (no profile is applied).
 """
 import argparse
 import os
@@ -33,24 +46,36 @@ from .common import add_common, check_shared, entry, number, parser
 from .mask import DEFAULT_MASK, DEFAULT_MASK_SIZE, EXPORT_EXTENSIONS, MASK_NAMES, map_name
 
 SUFFIX = "_halftone"
-METHODS = ("ordered", "floyd-steinberg")
+#: the error-diffusion kernels (kept here so that --help imports no numba; a test checks them)
+KERNELS = ("floyd-steinberg", "jarvis-judice-ninke", "stucki", "atkinson", "burkes", "sierra", "sierra-two-row",
+           "sierra-lite")
+METHODS = ("ordered", "nearest") + KERNELS
 
 _int = number(int, "an integer")
 
 
 def _build_halftone_parser():
     p = parser("e2e-halftone", "Halftone images with a blue-noise dither mask (or Bayer, white noise, "
-                               "void-and-cluster, a mask file, or Floyd-Steinberg).")
+                               "void-and-cluster, a mask file, or error diffusion), to levels or a palette.")
     p.add_argument("inputs", nargs="*", metavar="IN", help="image files or folders of images")
     p.add_argument("-o", "--output", default=None,
                    help="output file (one input) or folder; default IN_halftone.png beside each input")
-    p.add_argument("--levels", type=_int, default=2, metavar="K", help="output levels per channel")
+    p.add_argument("--levels", type=_int, default=None, metavar="K", help="output levels per channel (default 2)")
+    p.add_argument("--palette", default=None, metavar="P",
+                   help="dither to fixed colours: a built-in (--palette list), '#000000,#ffffff,...' or a "
+                        ".gpl/.hex/.act file")
     p.add_argument("--mask", default=None, metavar="NAME|FILE",
                    help=f"dither mask: {'|'.join(MASK_NAMES)}|bayerN|a mask file (.png/.exr/.npy); "
                         f"default {DEFAULT_MASK}")
-    p.add_argument("--method", choices=METHODS, default="ordered", help="ordered dithering or error diffusion")
+    p.add_argument("--method", default="ordered", metavar="NAME",
+                   help="ordered (the mask), nearest (palette colour, no dither) or an error-diffusion kernel: "
+                        f"{', '.join(KERNELS)} (--method list)")
+    p.add_argument("--serpentine", action=argparse.BooleanOptionalAction, default=True,
+                   help="error diffusion: alternate the scan direction per row")
     p.add_argument("--linear", action=argparse.BooleanOptionalAction, default=True,
                    help="decode sRGB and dither in linear light (--no-linear: take values as linear)")
+    p.add_argument("--icc", action=argparse.BooleanOptionalAction, default=True,
+                   help="honour embedded ICC profiles (--no-icc: take the values as sRGB)")
     p.add_argument("--size", type=_int, default=None, metavar="N",
                    help=f"tile size of a generated mask (default {DEFAULT_MASK_SIZE})")
     p.add_argument("--export-mask", default=None, metavar="PATH",
@@ -126,38 +151,72 @@ def _bits_for(out_path, levels, info):
     return 16 if levels > 256 or (info.alpha is not None and info.bits > 8) else 8
 
 
-def _process(src, args, mask):
+def _process(src, args, mask, palette):
+    """-> (codes float32 or None, palette indices (H, W) or None, info, notes). Indices (and no
+    codes) for a palette result without alpha; codes otherwise."""
     import numpy as np
 
-    from ..halftoning.dither import floyd_steinberg, halftone
+    from ..halftoning.dither import halftone, palette_indices
     from ..io.images import linear_to_srgb, read_image, to_linear
 
-    img, info = read_image(src, linear=False, max_pixels=args.max_pixels)
+    img, info = read_image(src, linear=False, max_pixels=args.max_pixels, icc=args.icc and args.linear)
     alpha = img[..., -1] if info.alpha is not None else None
     colour = img[..., :-1] if alpha is not None else img
     notes = list(info.notes)
     if args.linear and info.transfer != "srgb":
-        lin = to_linear(colour, info.transfer)
-        over = float((lin > 1).mean())
+        lin = to_linear(colour, info.transfer, info.icc)
+        over = float(((lin > 1) | (lin < 0)).mean())
         if over > 0:
-            notes.append(f"{100 * over:.2f}% of samples above 1 clipped")
+            notes.append(f"{100 * over:.2f}% of samples outside [0, 1] clipped")
         colour = linear_to_srgb(np.clip(lin, 0, 1))
+    method = args.method
+    if palette is not None and alpha is None:
+        ind, _ = palette_indices(colour, palette, method, mask=mask, linear=args.linear, serpentine=args.serpentine)
+        return None, ind, info, notes
     if alpha is not None:
         colour = colour if colour.ndim == 3 else colour[..., None]
         work = np.concatenate([colour, alpha[..., None]], axis=-1)
     else:
         work = colour
-    if args.method == "floyd-steinberg":
-        codes = floyd_steinberg(work, levels=args.levels, linear=args.linear)
-    else:
-        codes = halftone(work, mask=mask, levels=args.levels, linear=args.linear)
-    return codes, info, notes
+    if palette is not None:
+        notes.append("alpha kept: written as RGBA, not indexed")
+    codes = halftone(work, mask=mask if method == "ordered" else None, levels=None if palette is not None else args.levels,
+                     linear=args.linear, palette=palette, method=method, serpentine=args.serpentine)
+    return codes, None, info, notes
+
+
+def _listing(args):
+    """``--palette list`` / ``--method list``: the text to print, or None."""
+    lines = []
+    if args.palette == "list":
+        from ..halftoning.palettes import BUILTIN_PALETTES
+
+        lines += [f"{name:12s} {len(cols):3d} colours  {desc}" for name, (desc, cols) in BUILTIN_PALETTES.items()]
+    if args.method == "list":
+        lines += ["ordered              the dither mask (--mask); to --levels or a --palette",
+                  "nearest              nearest palette colour in OKLab, no dithering (--palette only)"]
+        lines += [f"{k:20s} error diffusion" for k in KERNELS]
+    return "\n".join(lines) if lines else None
 
 
 def _halftone_cli(argv):
     """e2e-halftone: see the module docstring (``e2e-halftone --help``)."""
     args = _build_halftone_parser().parse_args(argv)
     say = (lambda *a: None) if args.quiet else (lambda msg: print(msg, file=sys.stdout))
+    text = _listing(args)
+    if text is not None:
+        if args.inputs:
+            raise InputError("--palette list / --method list print the choices; give no inputs with them")
+        print(text)
+        return
+    if args.method not in METHODS:
+        raise InputError(f"--method {args.method}: unknown; use ordered, nearest or one of {', '.join(KERNELS)} "
+                         f"(--method list)")
+    if args.levels is not None and args.palette is not None:
+        raise InputError("--levels and --palette exclude each other: a palette fixes the output colours")
+    if args.method == "nearest" and args.palette is None:
+        raise InputError("--method nearest needs --palette (e.g. --palette pico8)")
+    args.levels = 2 if args.levels is None else args.levels
     if args.levels < 2 or args.levels > 65536:
         raise InputError(f"--levels must be in 2..65536, got {args.levels} (e.g. --levels 2)")
     from ..halftoning.masks import parse_size
@@ -166,10 +225,15 @@ def _halftone_cli(argv):
     if args.size is not None:
         parse_size(args.size, "--size", "--size 128")
     check_shared(args)
-    if args.method == "floyd-steinberg":
+    if args.method != "ordered":
         for flag, value in (("--mask", args.mask), ("--size", args.size), ("--export-mask", args.export_mask)):
             if value is not None:
-                raise InputError(f"{flag} applies to --method ordered, not floyd-steinberg")
+                raise InputError(f"{flag} applies to --method ordered, not {args.method}")
+    palette = None
+    if args.palette is not None:
+        from ..halftoning.palettes import load_palette
+
+        palette = load_palette(args.palette)
     if not args.inputs and args.export_mask is None:
         raise InputError("give at least one input image (or only --export-mask PATH)")
     if args.export_mask is not None and os.path.splitext(args.export_mask)[1].lower() not in EXPORT_EXTENSIONS:
@@ -181,7 +245,7 @@ def _halftone_cli(argv):
     outputs = _outputs(inputs, args.output, folder_given) if inputs else []
     # cheap checks first: every header (bombs, non-images) and every output path
     for src in inputs:
-        read_header(src, max_pixels=args.max_pixels)
+        read_header(src, max_pixels=args.max_pixels, icc=args.icc and args.linear)
     protect = list(inputs)
     if args.export_mask is not None:
         if any(os.path.realpath(args.export_mask) == os.path.realpath(o) for o in outputs):
@@ -196,7 +260,7 @@ def _halftone_cli(argv):
         seen[key] = src
         if os.path.splitext(dst)[1].lower() not in WRITE_FORMATS:
             raise InputError(f"-o {dst}: use one of {', '.join(sorted(WRITE_FORMATS))}")
-        if args.levels > 256 and os.path.splitext(dst)[1].lower() in (".jpg", ".jpeg"):
+        if palette is None and args.levels > 256 and os.path.splitext(dst)[1].lower() in (".jpg", ".jpeg"):
             raise InputError(f"-o {dst}: JPEG holds 8 bits, too few for --levels {args.levels}; "
                              f"write .png or .tif (16 bits) or .exr")
         check_output_path(dst, protect=protect, overwrite=args.force)
@@ -206,28 +270,38 @@ def _halftone_cli(argv):
         mask_name, mask = _mask_for(args)
         mask_time = time.perf_counter() - t0
     report = []
-    _write_all(args, inputs, outputs, protect, mask_name, mask, report)
+    _write_all(args, inputs, outputs, protect, mask_name, mask, palette, report)
     for src, dst, info, notes, dt in report:
-        what = "Floyd-Steinberg" if args.method == "floyd-steinberg" else \
-            f"mask {mask_name} {mask.shape[1]}x{mask.shape[0]}"
+        what = args.method if args.method != "ordered" else f"mask {mask_name} {mask.shape[1]}x{mask.shape[0]}"
+        target = f"palette {palette.name} ({len(palette)} colours)" if palette is not None else f"{args.levels} levels"
         extra = f"; {'; '.join(notes)}" if notes else ""
-        say(f"{src} -> {dst} ({info.width}x{info.height}, {args.levels} levels, {what}, "
+        say(f"{src} -> {dst} ({info.width}x{info.height}, {target}, {what}, "
             f"{'linear light' if args.linear else 'values as linear'}, {dt:.2f}s{extra})")
     if args.export_mask is not None:
         say(f"mask {mask_name} {mask.shape[1]}x{mask.shape[0]} -> {args.export_mask} "
             f"(made in {mask_time:.2f}s)")
 
 
-def _write_all(args, inputs, outputs, protect, mask_name, mask, report):
+def _write_all(args, inputs, outputs, protect, mask_name, mask, palette, report):
     """Halftone every input into a temporary file; rename them all only when all succeeded."""
     from ..halftoning.export import export_mask
     from ..io.images import BatchWriter, srgb_to_linear
 
+    colorspace = "sRGB" if args.linear else None
     with BatchWriter() as bw:
         for src, dst in zip(inputs, outputs):
             t0 = time.perf_counter()
-            codes, info, notes = _process(src, args, mask)
-            bits = _bits_for(dst, args.levels, info)
+            codes, ind, info, notes = _process(src, args, mask, palette)
+            ext = os.path.splitext(dst)[1].lower()
+            if ind is not None and ext == ".png":
+                bw.add_indexed(dst, ind, palette.colours, protect=protect, overwrite=args.force,
+                               colorspace=colorspace)
+                report.append((src, dst, info, notes, time.perf_counter() - t0))
+                continue
+            if ind is not None:
+                codes = palette.colours[ind].astype("float32") / 255
+            levels = 256 if palette is not None else args.levels
+            bits = _bits_for(dst, levels, info)
             if args.linear and bits in ("half", "float"):  # float files hold linear light
                 arr = codes.copy()
                 if arr.ndim == 2:
@@ -237,8 +311,7 @@ def _write_all(args, inputs, outputs, protect, mask_name, mask, report):
                     arr[..., :ncol] = srgb_to_linear(arr[..., :ncol])
                 bw.add(dst, arr, bits, linear=True, protect=protect, overwrite=args.force)
             else:
-                bw.add(dst, codes, bits, protect=protect, overwrite=args.force,
-                       colorspace="sRGB" if args.linear else None)
+                bw.add(dst, codes, bits, protect=protect, overwrite=args.force, colorspace=colorspace, compact=True)
             report.append((src, dst, info, notes, time.perf_counter() - t0))
         if args.export_mask is not None:
             export_mask(mask, args.export_mask, protect=protect + list(outputs), overwrite=args.force, batch=bw,

@@ -142,8 +142,8 @@ class Profile:
 
 
 def read_profile(data, where="ICC profile"):
-    """Parse profile ``data`` (bytes) -> :class:`Profile`; ImageError if littlecms cannot read it
-    or its colour space is neither RGB nor GRAY."""
+    """Parse profile ``data`` (bytes) -> :class:`Profile`; ImageError if littlecms cannot read it.
+    Profiles of other colour spaces (CMYK, Lab, ...) come back with ``space`` set and no curves."""
     data = bytes(data)
     cms = _cms()
     try:
@@ -153,7 +153,7 @@ def read_profile(data, where="ICC profile"):
     space = prof.xcolor_space.strip()
     desc = (prof.profile_description or "").strip() or "unnamed"
     if space not in ("RGB", "GRAY"):
-        raise ImageError(f"{where}: a {space} profile ({desc}); only RGB and GRAY profiles are supported")
+        return Profile(data, desc, space)
     tags = _tags(data, where)
     names = (b"rTRC", b"gTRC", b"bTRC") if space == "RGB" else (b"kTRC",)
     if not (all(n in tags for n in names) and (space == "GRAY" or prof.is_matrix_shaper)):

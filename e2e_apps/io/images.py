@@ -12,6 +12,13 @@ are display-encoded and are decoded from sRGB (IEC 61966-2-1) to linear light, u
 declares a linear colour space (``oiio:ColorSpace`` such as ``lin_rec709``/``linear``/``raw``) or a
 pure gamma (``Gamma2.2``/``g22_…``, decoded with that exponent). Float images (EXR, HDR, float or half
 TIFF) are taken as already linear unless the file declares sRGB. Alpha is never transformed.
+
+An embedded ICC profile (PNG ``iCCP``, JPEG, TIFF) overrides the rule: unless it is an sRGB profile,
+the colour is converted to linear sRGB (relative colorimetric; :mod:`e2e_apps.io.icc`), in float64
+for matrix/TRC profiles such as Display P3 or Adobe RGB (a 16-bit input keeps its precision), by
+littlecms at 8 bits for lookup-table profiles. The converted values are not clipped: a wide-gamut
+colour outside sRGB has components below 0 or above 1. ``icc=False`` ignores the profile; a
+profile littlecms cannot read is an :class:`ImageError`.
 ``linear=False`` returns the stored values, only scaled to ``[0, 1]`` for integer formats.
 
 Other rules: palette images come back expanded to RGB (OpenImageIO's expansion); CMYK JPEG/TIFF come
@@ -30,6 +37,12 @@ the array holds linear light and is sRGB-encoded for integer formats (float form
 light as is); with ``linear=False`` the values are stored as given. The write is atomic (a temporary
 file in the same folder, then :func:`os.replace`), never replaces a path passed in ``protect``
 (the inputs), and replaces an existing file only with ``overwrite=True``.
+
+Compact PNG (``compact=True``, 8-bit PNG): a grey image whose values are all 1-, 2- or 4-bit codes
+(``j/1``, ``j/3``, ``j/15``) is stored at that bit depth, and an image with at most 256 distinct
+colours as an indexed PNG (``PLTE``, ``tRNS`` for alpha) of 1, 2, 4 or 8 bits; the pixels read back
+are identical. :func:`write_indexed` writes palette indices with the palette in the order given.
+Both go through Pillow (OpenImageIO writes neither); sRGB-tagged ones get an ``sRGB`` chunk.
 
 Every failure raises :class:`~e2e_apps.errors.ImageError` (an ``OSError``) or
 :class:`~e2e_apps.errors.InputError` (a ``ValueError``) with a one-line message naming the file.
@@ -57,7 +70,7 @@ import numpy as np
 from ..errors import ImageError, InputError
 from .outputs import Batch, check_output, same_file
 
-__all__ = ["read_image", "write_image", "read_header", "ImageInfo", "BatchWriter", "srgb_to_linear",
+__all__ = ["read_image", "write_image", "write_indexed", "read_header", "ImageInfo", "BatchWriter", "srgb_to_linear",
            "linear_to_srgb", "to_linear", "same_file", "check_output_path", "DEFAULT_MAX_PIXELS", "WRITE_FORMATS",
            "READ_EXTENSIONS"]
 
@@ -235,11 +248,13 @@ class ImageInfo:
     format: str  #: stored sample format: "uint8", "uint16", "half", "float", …
     bits: int  #: stored bits per sample (1, 2, 4, 8, 16, 32, …)
     colorspace: str  #: colour space the file declares ("" when none)
-    transfer: str  #: transfer curve assumed: "srgb", "linear" or "gamma<g>"
+    transfer: str  #: transfer curve assumed: "srgb", "linear", "gamma<g>" or "icc" (the embedded profile)
     linear: bool  #: whether the returned colour values are linear light
     file_format: str  #: OpenImageIO format name ("png", "jpeg", "tiff", "openexr", …)
     source_channels: tuple = ()  #: channel names stored in the file (before any conversion)
     notes: tuple = ()  #: conversions applied, e.g. ("CMYK converted to RGB",)
+    #: the embedded ICC profile that decodes the colour (:class:`~e2e_apps.io.icc.Profile`; transfer "icc"), or None
+    icc: object = dataclasses.field(default=None, compare=False, repr=False)
 
     @property
     def is_float(self):
@@ -275,7 +290,11 @@ def _transfer(colorspace, is_float, gamma_attr):
     return "linear" if is_float else "srgb"
 
 
-def _decode(values, transfer):
+def _decode(values, transfer, icc=None):
+    if transfer == "icc":
+        if icc is None:
+            raise InputError("transfer 'icc' needs the image's ICC profile (ImageInfo.icc)")
+        return icc.to_linear_srgb(values if values.ndim == 3 else values[..., None]).reshape(values.shape)
     if transfer == "srgb":
         return srgb_to_linear(values)
     if transfer.startswith("gamma"):
@@ -283,13 +302,13 @@ def _decode(values, transfer):
     return values
 
 
-def read_header(path, max_pixels=None):
+def read_header(path, max_pixels=None, icc=True):
     """Open ``path``, check it against ``max_pixels``, and return its :class:`ImageInfo` without
     decoding pixels (``linear`` and ``channels`` describe what :func:`read_image` would return)."""
-    return _read(path, linear=True, max_pixels=max_pixels, pixels=False)[1]
+    return _read(path, linear=True, max_pixels=max_pixels, pixels=False, icc=icc)[1]
 
 
-def read_image(path, linear=True, max_pixels=None):
+def read_image(path, linear=True, max_pixels=None, icc=True):
     """Read an image file into a float32 array.
 
     Parameters
@@ -302,6 +321,8 @@ def read_image(path, linear=True, max_pixels=None):
     max_pixels : int, optional
         Refuse images with more pixels than this (checked from the header, before decoding).
         Default :data:`DEFAULT_MAX_PIXELS` (2^28); ``0`` disables the limit.
+    icc : bool
+        True (default): honour an embedded ICC profile (see the module docstring); False: ignore it.
 
     Returns
     -------
@@ -316,10 +337,30 @@ def read_image(path, linear=True, max_pixels=None):
     InputError
         NaN or Inf samples in a float image, or a bad argument.
     """
-    return _read(path, linear=linear, max_pixels=max_pixels, pixels=True)
+    return _read(path, linear=linear, max_pixels=max_pixels, pixels=True, icc=icc)
 
 
-def _read(path, linear, max_pixels, pixels):
+def _profile(spec, p, nch_colour, notes):
+    """The embedded ICC profile that decodes this image's colour, or None (sRGB ones, mismatches)."""
+    raw = spec.getattribute("ICCProfile")
+    if raw is None or len(raw) == 0:
+        return None
+    from .icc import read_profile
+
+    prof = read_profile(np.asarray(raw, dtype=np.uint8).tobytes(),
+                        f"{p}: embedded ICC profile (ignore it with --no-icc / icc=False)")
+    want = "GRAY" if nch_colour == 1 else "RGB"
+    if prof.space != want:
+        notes.append(f"{prof.space} ICC profile '{prof.description}' ignored ({nch_colour}-channel colour)")
+        return None
+    if prof.is_srgb:
+        return None
+    notes.append(f"ICC profile '{prof.description}' converted to sRGB"
+                 + ("" if prof.matrix_shaper else " (a lookup-table profile: at 8 bits, by littlecms)"))
+    return prof
+
+
+def _read(path, linear, max_pixels, pixels, icc=True):
     oiio = _oiio()
     max_pixels = _check_max_pixels(max_pixels)
     p = _check_input_path(path)
@@ -391,10 +432,13 @@ def _read(path, linear, max_pixels, pixels):
             out_names = out_names + ("A",)
         associated = alpha_idx is not None and not spec.get_int_attribute("oiio:UnassociatedAlpha", 0) \
             and file_format not in ("png",)
+        prof = _profile(spec, p, 3 if cmyk else len(colour), notes) if icc and not cmyk else None
+        if prof is not None:
+            transfer = "icc"
         info = ImageInfo(path=p, width=width, height=height, channels=out_names,
                          alpha=(len(out_names) - 1) if alpha_idx is not None else None, format=fmt, bits=bits,
                          colorspace=colorspace, transfer=transfer, linear=bool(linear),
-                         file_format=file_format, source_channels=names, notes=tuple(notes))
+                         file_format=file_format, source_channels=names, notes=tuple(notes), icc=prof)
         if not pixels:
             return None, info
         with _quiet_stderr():
@@ -424,7 +468,7 @@ def _read(path, linear, max_pixels, pixels):
         colour_data = np.where(alpha[..., None] > 0, colour_data / safe, colour_data)
         notes.append("associated alpha divided out (straight colour returned)")
     if linear:
-        colour_data = _decode(colour_data, transfer)
+        colour_data = _decode(colour_data, transfer, prof)
     out = colour_data if alpha is None else np.concatenate([colour_data, alpha[..., None]], axis=-1)
     if out.shape[-1] == 1:
         out = out[..., 0]
@@ -475,8 +519,79 @@ def _prepare_array(array, name="array"):
     return a
 
 
-def _write_file(tmp, fmt_name, ext, a, bits, linear, colorspace, quality, final_path):
-    """Write array ``a`` (H, W, C float) to ``tmp`` with OpenImageIO."""
+def _save_pillow_png(tmp, img, colorspace, final_path, **options):
+    from PIL import PngImagePlugin
+
+    info = PngImagePlugin.PngInfo()
+    if colorspace and "srgb" in colorspace.lower():
+        info.add(b"sRGB", b"\x00")  # rendering intent: perceptual
+    try:
+        img.save(tmp, format="PNG", pnginfo=info, **options)
+    except (OSError, ValueError) as exc:
+        raise ImageError(f"{final_path}: writing failed ({exc})") from None
+
+
+def _palette_bits(k):
+    return next(b for b in (1, 2, 4, 8) if k <= 1 << b)
+
+
+def _write_png_palette(tmp, indices, colours, alpha, colorspace, final_path):
+    """``indices`` (H, W) ints into ``colours`` (K, 3) uint8; ``alpha`` (K,) uint8 or None."""
+    from PIL import Image
+
+    k = len(colours)
+    img = Image.fromarray(np.ascontiguousarray(indices, dtype=np.uint8), "P")
+    img.putpalette(np.asarray(colours, np.uint8).ravel().tolist(), rawmode="RGB")
+    options = {"bits": _palette_bits(k)}
+    if alpha is not None:
+        options["transparency"] = bytes(np.asarray(alpha, np.uint8).tolist())
+    _save_pillow_png(tmp, img, colorspace, final_path, **options)
+
+
+def _write_png_compact(tmp, pix, colorspace, final_path):
+    """Store uint8 ``pix`` (H, W, C) at the smallest exact bit depth or as an indexed PNG; False
+    when neither applies (more than 256 colours, grey with alpha)."""
+    from PIL import Image
+
+    h, w, c = pix.shape
+    if c == 1:
+        present = np.flatnonzero(np.bincount(pix.ravel(), minlength=256))
+        for b in (1, 2, 4):
+            step = 255 // ((1 << b) - 1)
+            if not (present % step).any():
+                g = pix[..., 0]
+                img = Image.fromarray(g > 127) if b == 1 else Image.fromarray(g, "L")
+                _save_pillow_png(tmp, img, colorspace, final_path, **({} if b == 1 else {"bits": b}))
+                return True
+        return False
+    if c == 2:
+        return False
+    packed = pix[..., 0].astype(np.uint32) << 16 | pix[..., 1].astype(np.uint32) << 8 | pix[..., 2]
+    if c == 4:
+        packed = packed.astype(np.uint64) << 8 | pix[..., 3]
+    values, inverse = np.unique(packed.ravel(), return_inverse=True) if c == 4 else (None, None)
+    if c == 3:
+        counts = np.bincount(packed.ravel(), minlength=1 << 24)
+        values = np.flatnonzero(counts)
+        if len(values) > 256:
+            return False
+        lut = np.zeros(1 << 24, np.uint8)
+        lut[values] = np.arange(len(values))
+        indices = lut[packed]
+        colours = np.stack([(values >> 16) & 255, (values >> 8) & 255, values & 255], axis=1)
+        alpha = None
+    else:
+        if len(values) > 256:
+            return False
+        indices = inverse.reshape(h, w)
+        colours = np.stack([(values >> 24) & 255, (values >> 16) & 255, (values >> 8) & 255], axis=1)
+        alpha = values & 255
+    _write_png_palette(tmp, indices, colours.astype(np.uint8), alpha, colorspace, final_path)
+    return True
+
+
+def _write_file(tmp, fmt_name, ext, a, bits, linear, colorspace, quality, final_path, compact=False):
+    """Write array ``a`` (H, W, C float) to ``tmp`` with OpenImageIO (or Pillow, ``compact``)."""
     oiio = _oiio()
     h, w, c = a.shape
     alpha = c - 1 if c in (2, 4) else None
@@ -501,6 +616,8 @@ def _write_file(tmp, fmt_name, ext, a, bits, linear, colorspace, quality, final_
         pix, td = a.astype(np.float16), oiio.HALF
     else:
         pix, td = a.astype(np.float32), oiio.FLOAT
+    if compact and fmt_name == "png" and bits == 8 and _write_png_compact(tmp, pix, colorspace, final_path):
+        return
     spec = oiio.ImageSpec(w, h, c, td)
     spec.channelnames = {1: ("Y",), 2: ("Y", "A"), 3: ("R", "G", "B"), 4: ("R", "G", "B", "A")}[c]
     spec.alpha_channel = -1 if alpha is None else alpha
@@ -528,12 +645,13 @@ def _write_file(tmp, fmt_name, ext, a, bits, linear, colorspace, quality, final_
         raise ImageError(f"{final_path}: writing failed ({err})")
 
 
-def to_linear(values, transfer):
+def to_linear(values, transfer, icc=None):
     """Decode stored colour values with a transfer curve named as in :attr:`ImageInfo.transfer`
-    (``"srgb"``, ``"linear"`` or ``"gamma<g>"``) to linear light."""
-    if transfer not in ("srgb", "linear") and not str(transfer).startswith("gamma"):
-        raise InputError(f"transfer must be 'srgb', 'linear' or 'gamma<g>', got {transfer!r}")
-    return _decode(np.asarray(values, dtype=np.float32), transfer)
+    (``"srgb"``, ``"linear"``, ``"gamma<g>"``, or ``"icc"`` with the profile ``icc`` =
+    :attr:`ImageInfo.icc`) to linear light (sRGB primaries)."""
+    if transfer not in ("srgb", "linear", "icc") and not str(transfer).startswith("gamma"):
+        raise InputError(f"transfer must be 'srgb', 'linear', 'icc' or 'gamma<g>', got {transfer!r}")
+    return _decode(np.asarray(values, dtype=np.float32), transfer, icc)
 
 
 class BatchWriter(Batch):
@@ -546,7 +664,7 @@ class BatchWriter(Batch):
     """
 
     def add(self, path, array, bits=None, *, linear=False, protect=(), overwrite=True, colorspace=None,
-            quality=95):
+            quality=95, compact=False):
         """Validate and write ``array`` to a temporary file for ``path`` (see :func:`write_image`)."""
         p = os.fspath(path)
         ext = check_output_path(p, protect=protect, overwrite=overwrite)
@@ -554,12 +672,44 @@ class BatchWriter(Batch):
         bits = _check_bits(ext, bits)
         a = _prepare_array(array)
         tmp = self.reserve(p, ext, force=overwrite)
-        _write_file(tmp, fmt_name, ext, a, bits, linear, colorspace, quality, p)
+        _write_file(tmp, fmt_name, ext, a, bits, linear, colorspace, quality, p, compact)
+        return p
+
+    def add_indexed(self, path, indices, colours, *, protect=(), overwrite=True, colorspace="sRGB"):
+        """Write palette ``indices`` with ``colours`` to a temporary file for ``path`` (see
+        :func:`write_indexed`)."""
+        p = os.fspath(path)
+        ext = check_output_path(p, protect=protect, overwrite=overwrite, extensions=(".png",))
+        idx, col = _check_indexed(indices, colours)
+        tmp = self.reserve(p, ext, force=overwrite)
+        _write_png_palette(tmp, idx, col, None, colorspace, p)
         return p
 
 
+def _check_indexed(indices, colours):
+    col = np.asarray(colours)
+    if col.ndim != 2 or col.shape[1] != 3 or not 1 <= len(col) <= 256 or not np.issubdtype(col.dtype, np.integer) \
+            or col.min() < 0 or col.max() > 255:
+        raise InputError(f"colours must be integers 0..255 of shape (K, 3) with K in 1..256, got {col.dtype} "
+                         f"{col.shape}")
+    idx = np.asarray(indices)
+    if idx.ndim != 2 or 0 in idx.shape or not np.issubdtype(idx.dtype, np.integer):
+        raise InputError(f"indices must be a non-empty (H, W) integer array, got {idx.dtype} {idx.shape}")
+    if idx.min() < 0 or idx.max() >= len(col):
+        raise InputError(f"indices must lie in 0..{len(col) - 1} (the palette), got {idx.min()}..{idx.max()}")
+    return idx, col.astype(np.uint8)
+
+
+def write_indexed(path, indices, colours, *, protect=(), overwrite=True, colorspace="sRGB"):
+    """Write an indexed PNG: ``indices`` (H, W) into ``colours`` (K, 3) uint8 sRGB, K <= 256, stored
+    with ``PLTE`` in this order at 1, 2, 4 or 8 bits (the fewest that hold K). Atomic, like
+    :func:`write_image`; ``colorspace`` "sRGB" adds an ``sRGB`` chunk (None: untagged)."""
+    with BatchWriter() as bw:
+        bw.add_indexed(path, indices, colours, protect=protect, overwrite=overwrite, colorspace=colorspace)
+
+
 def write_image(path, array, bits=None, *, linear=False, protect=(), overwrite=True, colorspace=None,
-                quality=95):
+                quality=95, compact=False):
     """Write ``array`` to ``path`` atomically; the format comes from the extension.
 
     Parameters
@@ -584,9 +734,11 @@ def write_image(path, array, bits=None, *, linear=False, protect=(), overwrite=T
         Colour space name to record in the file (``oiio:ColorSpace``).
     quality : int
         JPEG quality 1..100.
+    compact : bool
+        8-bit PNG only: store few codes at a low bit depth or as an indexed PNG (module docstring).
     """
     if not (isinstance(quality, int) and 1 <= quality <= 100):
         raise InputError(f"quality must be an integer in 1..100, got {quality!r} (e.g. quality=95)")
     with BatchWriter() as bw:
         bw.add(path, array, bits, linear=linear, protect=protect, overwrite=overwrite, colorspace=colorspace,
-               quality=quality)
+               quality=quality, compact=compact)
