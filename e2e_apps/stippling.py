@@ -9,14 +9,27 @@ separate importance map) raised to ``gamma``. *Tone-matched* dots make each dot'
 darkness of its own share of the image: ``π r_i² = t_i A_i`` with ``A_i = Σρ / (n ρ_i)`` the area
 per dot and ``t_i`` the darkness at the dot. For ``gamma = 1`` (density ∝ darkness) every dot gets
 the same radius ``sqrt(Σt / (π n))``.
+
+Refinement (:func:`refine_dots`, on by default): a few gradient steps on the blurred error
+between the dots and the density, ``E = ∫ (Σ_j G_{σ_j}(y - x_j) - ρ(y))² dy`` with Gaussians
+whose width ``σ_j`` is ``REFINE_SIGMA`` local spacings. Starting from the filter's blue noise, they
+line the dots up along edges and make flat tones more regular (what Lloyd's centroids do), at a
+fraction of the cost of Lloyd iterations.
 """
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .core.adaptive import DENSITY_FLOOR, adaptive_sample, check_density
+from .core.adaptive import DENSITY_FLOOR, SPACING_BLUR, adaptive_sample, check_density, progress
 from .errors import InputError
 
-__all__ = ["adaptive_sample", "stipple", "tone_radii", "render_dots", "order_path", "path_length", "darkness"]
+__all__ = ["adaptive_sample", "stipple", "refine_dots", "tone_radii", "render_dots", "order_path", "path_length",
+           "darkness"]
+
+REFINE_STEPS = 20  # default gradient steps of the refinement
+REFINE_SIGMA = 0.35  # width of each dot's Gaussian in the refinement, in local dot spacings
+REFINE_NEIGHBOURS = 12  # nearest dots that each dot sees in the refinement
+REFINE_RATE = 1.0  # fraction of the Newton step taken
+REFINE_REFRESH = 4  # steps between neighbour searches
 
 PAPER = 1e-6  # darkness below this is paper (float32 rounding of white, e.g. after sRGB decoding)
 LUMA = (0.2126, 0.7152, 0.0722)  # Rec. 709 luminance weights, for linear RGB
@@ -65,8 +78,131 @@ def tone_radii(points, tone, density):
     return np.sqrt(_at(np.asarray(tone, dtype=np.float64), points) * area / np.pi)
 
 
+def _downsample(a):
+    """2 × 2 block means of ``a`` ``(H, W)`` (an odd last row or column is repeated)."""
+    a = np.pad(a, ((0, a.shape[0] % 2), (0, a.shape[1] % 2)), mode="edge")
+    return 0.25 * (a[0::2, 0::2] + a[1::2, 0::2] + a[0::2, 1::2] + a[1::2, 1::2])
+
+
+def _gradient_pyramid(rho, sigmas):
+    """For each blur ``σ`` in ``sigmas`` (pixels, increasing): ``(f, ∂x, ∂y)``, the gradient of
+    ``G_σ * rho`` (reflected at the edges) per input pixel, sampled on a grid ``f`` times coarser
+    than ``rho`` (``f`` a power of 2 with ``σ / f`` in [2, 4), or 1). O(HW) in all."""
+    from scipy.ndimage import gaussian_filter
+
+    out, coarse, f = [], rho, 1
+    for s in sigmas:
+        while s / f >= 4 and min(coarse.shape) > 8:
+            coarse, f = _downsample(coarse), 2 * f
+        b = gaussian_filter(coarse, s / f, mode="reflect")
+        gy, gx = np.gradient(b)
+        out.append((f, gx / f, gy / f))
+    return out
+
+
+def _sample(grid, pts, f=1):
+    """Bilinear values of ``grid`` (pixel centres at ``(k + 1/2) f``) at ``pts`` ``(N, 2)`` (x, y)."""
+    from scipy.ndimage import map_coordinates
+
+    return map_coordinates(grid, [pts[:, 1] / f - 0.5, pts[:, 0] / f - 0.5], order=1, mode="nearest")
+
+
+def _mirrors(p, w, h, cut):
+    """Ghosts for the dots ``p`` ``(N, 2)`` within ``cut`` of an edge: reflected across it, so that
+    they stand for the image continued by reflection. Returns ``(src, sign, offset)``: ghost
+    ``k`` is ``p[src[k]] * sign[k] + offset[k]``; the first ``N`` are the dots themselves."""
+    src, sign, offset = [np.arange(len(p))], [np.ones((len(p), 2))], [np.zeros((len(p), 2))]
+    for axis, size in ((0, w), (1, h)):
+        for low in (True, False):
+            sel = np.flatnonzero(p[:, axis] < cut if low else p[:, axis] > size - cut)
+            sg, off = np.ones((len(sel), 2)), np.zeros((len(sel), 2))
+            sg[:, axis] = -1
+            off[:, axis] = 0 if low else 2 * size
+            src.append(sel)
+            sign.append(sg)
+            offset.append(off)
+    return np.concatenate(src), np.concatenate(sign), np.concatenate(offset)
+
+
+def refine_dots(points, density, steps=REFINE_STEPS, sigma=REFINE_SIGMA, quiet=True):
+    """Move dots to lower their blurred error against a density.
+
+    The energy is ``E = ∫ (Σ_j G_j(y - x_j) - ρ(y))² dy`` over the image (reflected at its edges),
+    with ``ρ`` scaled to hold one unit per dot and ``G_j`` a normalised Gaussian of width
+    ``σ_j = sigma · h_j``, ``h_j = (ρ(x_j))^(-1/2)`` the local dot spacing (``ρ`` blurred and floored
+    as for :func:`adaptive_sample`). Its gradient for dot ``i`` pulls it up ``∇(G_i * ρ)`` and
+    pushes it from its neighbours with Gaussians of width ``sqrt(σ_i² + σ_j²)``. Each step moves
+    every dot by ``REFINE_RATE`` times its gradient over the diagonal curvature ``Σ_j G_ij / (σ_i² + σ_j²)``, at
+    most half a local spacing, and refuses moves deeper into paper white (density below
+    ``DENSITY_FLOOR`` times its mean). Deterministic.
+
+    Parameters
+    ----------
+    points : array ``(N, 2)``, pixel coordinates ``(x, y)`` inside ``[0, W) × [0, H)``.
+    density : array ``(H, W)``, non-negative (the density the dots follow).
+    steps : int, ``>= 0``
+    sigma : float, ``> 0``, the Gaussians' width in local spacings.
+    quiet : bool, False: a progress bar over the steps.
+
+    Returns
+    -------
+    ndarray float64 ``(N, 2)``, pixel coordinates inside the image.
+
+    Cost: O(N · REFINE_NEIGHBOURS) per step, plus O(HW) once.
+    """
+    p = np.array(points, dtype=np.float64)
+    rho = check_density(density)
+    n = len(p)
+    if n < 2 or steps <= 0:
+        return p
+    h, w = rho.shape
+    rho = rho * (n / rho.sum())  # dots per pixel
+    floor = DENSITY_FLOOR * n / rho.size
+    spacing = np.sqrt(rho.size / n)
+    from scipy.ndimage import gaussian_filter
+
+    local_h = 1 / np.sqrt(np.maximum(gaussian_filter(rho, SPACING_BLUR * spacing, mode="reflect"), floor))
+    s0 = sigma * float(local_h.min())
+    levels = 1 + int(np.ceil(2 * np.log2(max(float(local_h.max()) * sigma / s0, 1.0))))
+    widths = s0 * 2 ** (np.arange(levels) / 2)  # half-octave steps
+    pyramid = _gradient_pyramid(rho, widths)
+    empty = rho < floor
+    k = min(REFINE_NEIGHBOURS, n - 1)
+    order = cKDTree(p).indices  # tree order: neighbour queries in cache order
+    p = p[order]
+    for step in progress(range(int(steps)), quiet, desc="refine", unit="step"):
+        hi = _sample(local_h, p)
+        si = sigma * hi
+        level = np.clip(np.rint(2 * np.log2(si / s0)).astype(np.int64), 0, levels - 1)
+        pull = np.empty_like(p)
+        for lv in np.unique(level):
+            sel = level == lv
+            f, gx, gy = pyramid[lv]
+            pull[sel, 0], pull[sel, 1] = _sample(gx, p[sel], f), _sample(gy, p[sel], f)
+        if step % REFINE_REFRESH == 0:  # dots move less than a spacing between refreshes
+            src, sign, offset = _mirrors(p, w, h, 3 * np.sqrt(2) * si.max() + REFINE_REFRESH * 0.5 * hi.max())
+            idx = cKDTree(p[src] * sign + offset).query(p, k=k + 1)[1]  # column 0: the dot itself
+        ghosts = p[src] * sign + offset
+        d = p[:, None, :] - ghosts[idx]
+        s2 = si[:, None] ** 2 + si[src][idx] ** 2
+        g = np.exp(-0.5 * np.einsum("nkd,nkd->nk", d, d) / s2) / (2 * np.pi * s2)
+        push = np.einsum("nk,nkd->nd", g / s2, d)
+        step_ = REFINE_RATE * (pull + push) / (g / s2).sum(axis=1)[:, None]
+        length = np.hypot(step_[:, 0], step_[:, 1])
+        step_ *= np.minimum(1.0, 0.5 * hi / np.maximum(length, 1e-12))[:, None]
+        new = p + step_
+        new[:, 0] = np.clip(new[:, 0], 0, np.nextafter(w, 0))
+        new[:, 1] = np.clip(new[:, 1], 0, np.nextafter(h, 0))
+        refuse = _at(empty, new) & (_at(rho, new) < _at(rho, p))
+        p = np.where(refuse[:, None], p, new)
+    out = np.empty_like(p)
+    out[order] = p
+    p = out
+    return p
+
+
 def stipple(image, n=20000, gamma=1.0, seed=0, importance=None, invert=False, dot_size="tone", filter="blue-d2",
-            device="cpu", quiet=True):
+            device="cpu", quiet=True, refine=REFINE_STEPS):
     """Stipple an image: ``n`` blue-noise dots whose density follows the image's darkness.
 
     Parameters
@@ -91,6 +227,10 @@ def stipple(image, n=20000, gamma=1.0, seed=0, importance=None, invert=False, do
         every dot has this diameter in pixels.
     filter, device, quiet
         As in :func:`adaptive_sample`.
+    refine : int
+        Steps of :func:`refine_dots` after the filter (``0``: the filter's dots as they are).
+        Each step sharpens edges and evens out flat tones a little more; about 10 steps give
+        most of the gain.
 
     Returns
     -------
@@ -121,6 +261,8 @@ def stipple(image, n=20000, gamma=1.0, seed=0, importance=None, invert=False, do
                              f"image's longer side), got {dot_size!r} (e.g. dot_size=2.0)")
     if not (isinstance(gamma, (int, float, np.floating, np.integer)) and np.isfinite(gamma) and gamma > 0):
         raise InputError(f"gamma must be a finite number > 0, got {gamma!r} (e.g. gamma=1.0)")
+    if not (isinstance(refine, (int, np.integer)) and not isinstance(refine, bool) and 0 <= refine <= 1000):
+        raise InputError(f"refine must be a whole number of steps in 0..1000, got {refine!r} (e.g. refine=10)")
     if importance is None:
         source = tone
     else:
@@ -135,6 +277,7 @@ def stipple(image, n=20000, gamma=1.0, seed=0, importance=None, invert=False, do
         raise InputError(f"nothing to stipple: the {what} gives zero density, {hint}")
     rho = source ** float(gamma)
     pts = adaptive_sample(rho, n, seed=seed, filter=filter, device=device, quiet=quiet)
+    pts = refine_dots(pts, rho, steps=refine, quiet=quiet)
     if isinstance(dot_size, str) and dot_size == "tone":
         radii = tone_radii(pts, tone, rho)
         keep = radii > 0
