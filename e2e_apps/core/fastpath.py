@@ -23,6 +23,8 @@ every such pair counts. ``rbf`` filters with ``D > 3`` (no table) run the torch 
 The kernels are compiled on first use (about a minute for all of them) and cached on disk
 (``cache=True``, next to the module in ``__pycache__``); loading the cache takes about a second.
 """
+import math
+
 import numba
 import numpy as np
 import torch
@@ -35,6 +37,7 @@ from .filter import TABLE_SIZE
 __all__ = ["apply_fast", "numpy_density"]
 
 RADIAL, RBF = 0, 1
+STRIP_AHEAD, STRIP_SPLIT = 2, 8  # strip grid: rows 1/2 of the support wide, cells 1/8 of it long
 JIT = {"fastmath": True, "error_model": "numpy", "cache": True}  # numpy errors: lets sqrt/div vectorise
 
 
@@ -196,52 +199,95 @@ def _cell_row(row, xt, nc, start, stencil, ax, cut2, kind, wts, tabs, size, unit
                 num[a, i] += acc
 
 
+@numba.njit(inline="always", **JIT)
+def _scan(xt, lo, hi, s0, s1, x0, x1, ax0, ax1, nh, hj, hx, hy, rh):  # pragma: no cover (compiled)
+    """Append the sorted points ``lo..hi-1`` within the support of ``(x0, x1)`` to the hits (index
+    ``hj``, offset ``hx, hy`` = ``x_j + (s0, s1) - x_i``, ``rh = |u|²``), branch-free; returns ``nh``."""
+    for j in range(lo, hi):
+        d0 = xt[0, j] + s0 - x0
+        d1 = xt[1, j] + s1 - x1
+        u0 = d0 * ax0
+        u1 = d1 * ax1
+        r2 = u0 * u0 + u1 * u1
+        hj[nh], hx[nh], hy[nh], rh[nh] = j, d0, d1, r2
+        nh += r2 < 1.0
+    return nh
+
+
+@numba.njit(inline="always", **JIT)
+def _scan_row(xt, start, b, nc1, x1, hw, s0, x0, ax0, ax1, nh, hj, hx, hy, rh):  # pragma: no cover (compiled)
+    """:func:`_scan` over the cells of the row starting at cell ``b`` that meet ``[x1 - hw, x1 + hw]``
+    (one run, or two where it crosses the border: shifted by ``∓1``)."""
+    lo = int(math.floor((x1 - hw) * nc1 - 1e-9))
+    hi = int(math.floor((x1 + hw) * nc1 + 1e-9)) + 1
+    if lo < 0:
+        nh = _scan(xt, start[b + lo + nc1], start[b + nc1], s0, -1.0, x0, x1, ax0, ax1, nh, hj, hx, hy, rh)
+        lo = 0
+    if hi > nc1:
+        nh = _scan(xt, start[b], start[b + hi - nc1], s0, 1.0, x0, x1, ax0, ax1, nh, hj, hx, hy, rh)
+        hi = nc1
+    return _scan(xt, start[b + lo], start[b + hi], s0, 0.0, x0, x1, ax0, ax1, nh, hj, hx, hy, rh)
+
+
 @numba.njit(**JIT)
-def _radial_row_2d(row, xt, nc, start, stencil, ax, wts, cap, den, num):  # pragma: no cover (compiled)
-    """:func:`_cell_row` for the hot case, 2-D radial with both axes free: the same sums with the
-    axes unrolled and the hits' offsets gathered once."""
-    per_row = (start.shape[0] - 1) // nc[0]
+def _strip_row(row, xt, nr, nc1, start, ahead, ax, wts, cap, den, num):  # pragma: no cover (compiled)
+    """The hot case, 2-D radial with both axes free, on a strip grid (:func:`_strip_shape`): the
+    pairs of the points of row ``row`` with the later points of their own row (their own cell's later
+    points, then the cells up to ``x_1 + r``) and with the next ``ahead`` rows (the cells within the
+    support's chord at that row), each pair once. Candidates are read in place, shifted across the
+    border, in one branch-free pass; the kernel then runs on the hits only."""
+    m = wts.shape[0]
     ax0, ax1 = ax[0], ax[1]
-    cc, near = np.empty(2, np.int64), np.empty(stencil.shape[0], np.int64)
-    cand, cj = np.empty((2, cap)), np.empty(cap, np.int64)
-    rho2, hit, rh, hj = np.empty(cap), np.empty(cap, np.int64), np.empty(cap), np.empty(cap, np.int64)
-    hx, hy, kf, fwd, pb, wb = np.empty(cap), np.empty(cap), np.empty(cap), np.empty(cap), np.empty(cap), np.empty(cap)
-    for c in range(row * per_row, (row + 1) * per_row):
-        if start[c] == start[c + 1]:
-            continue
-        near_cells(c, nc, stencil, near, cc)
-        ncand = gather_candidates(xt, start, near, cand, cj)
-        cx, cy = cand[0], cand[1]
-        for i in range(start[c], start[c + 1]):
-            first, x0, x1 = i - start[c] + 1, xt[0, i], xt[1, i]
-            for e in range(first, ncand):
-                d0 = cx[e] - x0
-                d1 = cy[e] - x1
-                d0 = (d0 - np.rint(d0)) * ax0
-                d1 = (d1 - np.rint(d1)) * ax1
-                rho2[e] = d0 * d0 + d1 * d1
-            nh = 0
-            for e in range(first, ncand):
-                hit[nh] = e
-                nh += rho2[e] < 1.0
-            for h in range(nh):
-                e = hit[h]
-                d0 = cx[e] - x0
-                d1 = cy[e] - x1
-                rh[h], hx[h], hy[h], hj[h] = rho2[e], d0 - np.rint(d0), d1 - np.rint(d1), cj[e]
-            _radial(rh, nh, wts, kf, fwd, pb, wb)
-            den_i, a0, a1 = 0.0, 0.0, 0.0
-            for h in range(nh):
-                j, t0, t1 = hj[h], fwd[h] * hx[h], fwd[h] * hy[h]
-                den_i += kf[h]
-                den[j] += kf[h]
-                a0 += t0
-                a1 += t1
-                num[0, j] -= t0
-                num[1, j] -= t1
-            den[i] += den_i
-            num[0, i] += a0
-            num[1, i] += a1
+    hj = np.empty(cap, np.int64)
+    hx, hy, rh, pb, fw = np.empty(cap), np.empty(cap), np.empty(cap), np.empty(cap), np.empty(cap)
+    base = row * nc1
+    for i in range(start[base], start[base + nc1]):
+        x0, x1 = xt[0, i], xt[1, i]
+        hi = int(math.floor((x1 + 1.0 / ax1) * nc1 + 1e-9)) + 1  # own row: forward to x1 + r
+        if hi > nc1:
+            nh = _scan(xt, i + 1, start[base + nc1], 0.0, 0.0, x0, x1, ax0, ax1, 0, hj, hx, hy, rh)
+            nh = _scan(xt, start[base], start[base + hi - nc1], 0.0, 1.0, x0, x1, ax0, ax1, nh, hj, hx, hy, rh)
+        else:
+            nh = _scan(xt, i + 1, start[base + hi], 0.0, 0.0, x0, x1, ax0, ax1, 0, hj, hx, hy, rh)
+        for k in range(1, ahead + 1):
+            g = max(((row + k) / nr - x0) * ax0 - 1e-9, 0.0)  # gap to that row, kernel units
+            if g >= 1.0:
+                break
+            r, s0 = row + k, 0.0
+            if r >= nr:
+                r, s0 = r - nr, 1.0
+            nh = _scan_row(xt, start, r * nc1, nc1, x1, np.sqrt(1.0 - g * g) / ax1 + 1e-12, s0, x0, ax0, ax1, nh,
+                           hj, hx, hy, rh)
+        for h in range(nh):  # vectorises
+            r2 = rh[h]
+            pb[h] = min(np.sqrt(r2 + 1e-18), 1.0) * (m - 1)
+            fw[h] = 1.0 / np.sqrt(r2 + 1e-12)
+        den_i, a0, a1 = 0.0, 0.0, 0.0
+        for h in range(nh):
+            pos = pb[h]
+            lo = min(int(pos), m - 2)
+            win = 1.0 - rh[h]
+            k = win * win * (wts[lo] + (wts[lo + 1] - wts[lo]) * (pos - lo))
+            f = k * fw[h]
+            j, t0, t1, ka = hj[h], f * hx[h], f * hy[h], abs(k)
+            den_i += ka
+            a0 += t0
+            a1 += t1
+            den[j] += ka
+            num[0, j] -= t0
+            num[1, j] -= t1
+        den[i] += den_i
+        num[0, i] += a0
+        num[1, i] += a1
+
+
+@numba.njit(parallel=True, cache=True)
+def _step_strips(xt, nr, nc1, start, rows, colours, ahead, ax, wts, cap, den, num):  # pragma: no cover (compiled)
+    """:func:`_step_cells` for the strip grid: the rows of one colour (``ahead + 1`` or more apart:
+    row ``t`` writes rows ``t..t + ahead``) in parallel."""
+    for col in range(colours.shape[0] - 1):
+        for t in numba.prange(colours[col], colours[col + 1]):
+            _strip_row(rows[t], xt, nr, nc1, start, ahead, ax, wts, cap, den, num)
 
 
 @numba.njit(parallel=True, cache=True)
@@ -250,21 +296,17 @@ def _step_cells(xt, nc, start, stencil, rows, colours, ax, cut2, kind, wts, tabs
     """One iteration's sums over a cell grid (``xt`` ``(D, N)`` sorted by cell), each pair once: adds
     ``|k|`` to ``den`` ``(N,)`` and the moves to ``num`` ``(D, N)`` of both points. The rows of one
     colour (``rows[colours[k]:colours[k + 1]]``, two or more apart) run in parallel."""
-    fast = xt.shape[0] == 2 and kind == RADIAL and free.min() > 0.0
     for col in range(colours.shape[0] - 1):
         for t in numba.prange(colours[col], colours[col + 1]):
-            if fast:
-                _radial_row_2d(rows[t], xt, nc, start, stencil, ax, wts, cap, den, num)
-            else:
-                _cell_row(rows[t], xt, nc, start, stencil, ax, cut2, kind, wts, tabs, size, unit, free, cap, den, num)
+            _cell_row(rows[t], xt, nc, start, stencil, ax, cut2, kind, wts, tabs, size, unit, free, cap, den, num)
 
 
-def _colours(rows):
-    """Rows ``0..rows-1`` grouped so that rows of one group are two or more apart on the ring
-    (even, odd, and the last row alone when ``rows`` is odd): ``order``, group ``bounds``."""
-    colour = np.arange(rows) % 2
-    if rows % 2 and rows > 1:
-        colour[-1] = 2
+def _colours(rows, apart=2):
+    """Rows ``0..rows-1`` grouped so that rows of one group are ``apart`` or more apart on the ring
+    (``t mod apart``; the last ``rows mod apart`` rows alone): ``order``, group ``bounds``."""
+    colour = np.arange(rows) % apart
+    rest = rows % apart if rows > apart else 0
+    colour[rows - rest:] = apart + np.arange(rest)
     order = np.argsort(colour, kind="stable")
     return order.astype(np.int64), np.searchsorted(colour[order], np.arange(colour.max() + 2)).astype(np.int64)
 
@@ -342,6 +384,18 @@ def _finish(xt, den, num, free):  # pragma: no cover (compiled)
 
 # ----------------------------------------------------------------------------- driver
 
+def _strip_shape(ax, n):
+    """Rows and cells per row ``(nr, nc1)`` of the strip grid for the kernel metric ``ax`` ``(2,)``
+    (support ``|u| < 1`` with ``u = d · ax``): rows at least ``1 / (STRIP_AHEAD ax_0)`` wide, cells at
+    least ``1 / (STRIP_SPLIT ax_1)`` long; None where the grid is too coarse for the row's spans to
+    stay apart (then the cell grid serves) or too fine (over ``4 n + 64`` cells)."""
+    nr = int(math.floor(STRIP_AHEAD * ax[0] * (1.0 - 1e-12)))
+    nc1 = int(math.floor(STRIP_SPLIT * ax[1] * (1.0 - 1e-12)))
+    if nr < 2 * STRIP_AHEAD + 1 or nc1 < 2 * STRIP_SPLIT + 4 or nr * nc1 > 4 * n + 64:
+        return None
+    return np.array([nr, nc1], np.int64)
+
+
 def _kernels(filt):
     """Per-iteration kernel data: ``kind``, radial weights ``(L, m)``, flattened tables
     ``(L, C, S^D)``, table size ``S`` and the squared support ``cut2`` in kernel coordinates."""
@@ -407,7 +461,14 @@ def apply_fast(filt, points, spacing=None, density=None):
         reach = float(filt.reach[level])
         args = (cut2, kind, wts[level], tabs[level], size, filt.unit, free)
         den, num = np.ones(n), np.zeros((dim, n))
-        if density is None:
+        strips = _strip_shape(scale / reach, n) if dim == 2 and kind == RADIAL and free.min() > 0 else None
+        if density is None and strips is not None:
+            order, start = counting_sort(xt, strips)
+            xt, perm = _permute(xt, perm, order)
+            cap = (STRIP_AHEAD + 1) * (2 * STRIP_SPLIT + 4) * max(int(np.diff(start).max()), 1)
+            _step_strips(xt, strips[0], strips[1], start, *_colours(strips[0], STRIP_AHEAD + 1), STRIP_AHEAD,
+                         scale / reach, wts[level], cap, den, num)
+        elif density is None:
             nc = grid_shape(reach * np.sqrt(cut2), scale, n)
             order, start = counting_sort(xt, nc)
             xt, perm = _permute(xt, perm, order)

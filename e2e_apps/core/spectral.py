@@ -177,18 +177,124 @@ def _move_measure(x, idx, kT, K, cr, ci, move, periodic, out, sr, si):  # pragma
         si[c, :] = ai
 
 
-def _run(x, modes, coef=None, periodic=True):
+BLOCK = 128  # points per vectorised block of :func:`_move_measure_pairs`
+
+
+@numba.njit(cache=True, inline="always", fastmath=True)
+def _cis(x):  # pragma: no cover (compiled)
+    """``(cos 2πx, sin 2πx)`` to about 1 ulp, branch-free: ``x = q/4 + r`` with ``|r| <= 1/8``, Taylor
+    series of ``sin``, ``cos`` at ``θ = 2πr`` (``|θ| <= π/4``, truncation below 1e-16), rotated by
+    ``q`` quarter turns."""
+    q = np.rint(4.0 * x)
+    t = 2.0 * math.pi * (x - 0.25 * q)
+    t2 = t * t
+    s = t * (1.0 + t2 * (-1.0 / 6 + t2 * (1.0 / 120 + t2 * (-1.0 / 5040 + t2 * (1.0 / 362880 + t2 * (
+        -1.0 / 39916800 + t2 * (1.0 / 6227020800 + t2 * (-1.0 / 1307674368000))))))))
+    c = 1.0 + t2 * (-0.5 + t2 * (1.0 / 24 + t2 * (-1.0 / 720 + t2 * (1.0 / 40320 + t2 * (-1.0 / 3628800 + t2 * (
+        1.0 / 479001600 + t2 * (-1.0 / 87178291200 + t2 * (1.0 / 20922789888000))))))))
+    k = q - 4.0 * np.floor(0.25 * q)  # quarter turns, 0..3
+    c1 = c if k == 0.0 else (-s if k == 1.0 else (-c if k == 2.0 else s))
+    s1 = s if k == 0.0 else (c if k == 1.0 else (-s if k == 2.0 else -c))
+    return c1, s1
+
+
+@numba.njit(cache=True, inline="always")
+def _powers_block(xb, nb, K, pr, pi):  # pragma: no cover (compiled)
+    """:func:`_powers` for the ``nb`` points of a block ``xb`` ``(D, BLOCK)``: ``pr + i pi`` ``(P, BLOCK)``
+    at row ``d (2K+1) + K + m`` is ``exp(-2πi m x_d)``; the last row is 1."""
+    L = 2 * K + 1
+    for d in range(xb.shape[0]):
+        o = d * L + K
+        for t in range(nb):  # vectorises (no libm call)
+            c, s = _cis(xb[d, t])
+            pr[o, t], pi[o, t], pr[o + 1, t], pi[o + 1, t] = 1.0, 0.0, c, -s
+        for m in range(2, K + 1):
+            for t in range(nb):  # vectorises
+                qr, qi, wr, wi = pr[o + m - 1, t], pi[o + m - 1, t], pr[o + 1, t], pi[o + 1, t]
+                pr[o + m, t], pi[o + m, t] = qr * wr - qi * wi, qr * wi + qi * wr
+        for m in range(1, K + 1):
+            for t in range(nb):
+                pr[o - m, t], pi[o - m, t] = pr[o + m, t], -pi[o + m, t]
+    for t in range(nb):
+        pr[pr.shape[0] - 1, t], pi[pr.shape[0] - 1, t] = 1.0, 0.0
+
+
+@numba.njit(parallel=True, fastmath=True, cache=True)
+def _move_measure_pairs(x, idx, kT, K, cr, ci, move, measure, periodic, out, sr, si):  # pragma: no cover (compiled)
+    """:func:`_move_measure` for modes of at most two factors (``idx`` ``(M, 2)``: every 2-D mode and
+    every mode of a 2-D projection), in blocks of ``BLOCK`` points with the loops over points
+    innermost (vectorised). ``measure`` False: skip the sums (``sr``, ``si`` left as they are)."""
+    n, dim = x.shape
+    m, mc = idx.shape[0], cr.shape[0]
+    rows = dim * (2 * K + 1) + 1
+    for c in numba.prange(sr.shape[0]):
+        pr, pi = np.empty((rows, BLOCK)), np.empty((rows, BLOCK))
+        xb, disp, tq = np.empty((dim, BLOCK)), np.empty((dim, BLOCK)), np.empty(BLOCK)
+        ar, ai = np.zeros(m), np.zeros(m)
+        for b0 in range(c * CHUNK, min(n, (c + 1) * CHUNK), BLOCK):
+            nb = min(BLOCK, n - b0)
+            for d in range(dim):
+                for t in range(nb):
+                    xb[d, t] = x[b0 + t, d]
+            if move:
+                _powers_block(xb, nb, K, pr, pi)
+                disp[:, :nb] = 0.0
+                for q in range(mc):
+                    a, b, wr, wi = idx[q, 0], idx[q, 1], 2.0 * cr[q], 2.0 * ci[q]
+                    for t in range(nb):  # 2 Re(coef conj(e_q))
+                        er = pr[a, t] * pr[b, t] - pi[a, t] * pi[b, t]
+                        ei = pr[a, t] * pi[b, t] + pi[a, t] * pr[b, t]
+                        tq[t] = wr * er + wi * ei
+                    for d in range(dim):
+                        kd = kT[d, q]
+                        if kd != 0.0:
+                            for t in range(nb):
+                                disp[d, t] += tq[t] * kd
+                for d in range(dim):
+                    for t in range(nb):
+                        y = xb[d, t] + disp[d, t]
+                        if periodic:
+                            y -= math.floor(y)
+                            y = 0.0 if y >= 1.0 else y
+                        else:
+                            y = min(max(y, 0.0), BELOW_ONE)
+                        xb[d, t] = y
+                        out[b0 + t, d] = y
+            else:
+                for d in range(dim):
+                    for t in range(nb):
+                        out[b0 + t, d] = xb[d, t]
+            if measure:
+                _powers_block(xb, nb, K, pr, pi)
+                for q in range(m):
+                    a, b = idx[q, 0], idx[q, 1]
+                    s_r, s_i = 0.0, 0.0
+                    for t in range(nb):
+                        s_r += pr[a, t] * pr[b, t] - pi[a, t] * pi[b, t]
+                        s_i += pr[a, t] * pi[b, t] + pi[a, t] * pr[b, t]
+                    ar[q] += s_r
+                    ai[q] += s_i
+        sr[c, :] = ar
+        si[c, :] = ai
+
+
+def _run(x, modes, coef=None, periodic=True, measure=True):
     """Move by the field of ``coef`` (on the first ``len(coef)`` modes; None: no move), then measure
-    all ``modes``: returns ``(points (N, D), S (M,) complex128)``."""
+    all ``modes`` (``measure`` False: skip it, ``S`` is then None): returns ``(points (N, D), S (M,)
+    complex128)``."""
     n = x.shape[0]
     K = int(np.abs(modes).max()) if len(modes) else 0
     out = np.empty_like(x)
     sr, si = np.zeros(((n + CHUNK - 1) // CHUNK, len(modes))), np.zeros(((n + CHUNK - 1) // CHUNK, len(modes)))
     coef = np.zeros(0, np.complex128) if coef is None else np.asarray(coef, np.complex128)
     kT = np.ascontiguousarray(modes[:len(coef)].T, np.float64)
-    _move_measure(x, _factors(modes, K), kT, K, np.ascontiguousarray(coef.real), np.ascontiguousarray(coef.imag),
-                  bool(np.any(coef != 0)), bool(periodic), out, sr, si)
-    return out, sr.sum(0) + 1j * si.sum(0)
+    idx = _factors(modes, K)
+    args = (x, idx, kT, K, np.ascontiguousarray(coef.real), np.ascontiguousarray(coef.imag), bool(np.any(coef != 0)))
+    if idx.shape[1] == 2:
+        _move_measure_pairs(*args, bool(measure), bool(periodic), out, sr, si)
+    else:
+        _move_measure(*args, bool(periodic), out, sr, si)
+    return out, (sr.sum(0) + 1j * si.sum(0)) if measure else None
 
 
 def _as_points(points):
@@ -352,7 +458,7 @@ def global_step(points, modes, target=None, step=1.0, periodic=True):
         return x
     S = _run(x, modes)[1]
     T = np.zeros(len(modes)) if target is None else np.asarray(target, np.complex128)
-    return _run(x, modes, _coefficients(S, T, modes, len(x), step), periodic)[0]
+    return _run(x, modes, _coefficients(S, T, modes, len(x), step), periodic, measure=False)[0]
 
 
 def descend(points, modes, steps, step=1.0):
@@ -366,8 +472,8 @@ def descend(points, modes, steps, step=1.0):
     if len(modes) == 0 or len(x) < 2:
         return x
     S = _run(x, modes)[1]
-    for _ in range(int(steps)):
-        x, S = _run(x, modes, _coefficients(S, np.zeros(len(modes)), modes, len(x), step))
+    for s in range(int(steps)):  # the last step's modes are not needed
+        x, S = _run(x, modes, _coefficients(S, np.zeros(len(modes)), modes, len(x), step), measure=s + 1 < steps)
     return x
 
 
