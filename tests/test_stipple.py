@@ -10,8 +10,9 @@ from e2e_apps import analysis
 from e2e_apps.core.neighbours import pairs_adaptive
 from e2e_apps.errors import InputError
 from e2e_apps.io.vector import pdf_bytes, svg_bytes, write_dots
-from e2e_apps.stippling import (_greedy_tour, adaptive_sample, darkness, order_path, path_length, render_dots,
-                                stipple)
+from e2e_apps.halftoning.metrics import blurred_psnr_ssim
+from e2e_apps.stippling import (REFINE_STEPS, _greedy_tour, adaptive_sample, darkness, order_path, path_length,
+                                refine_dots, render_dots, stipple)
 
 
 def block_chi2(points, density, blocks=4):
@@ -130,7 +131,53 @@ def test_importance_and_invert():
     assert (pts[:, 0] < 32).mean() > 0.98
 
 
+def edges_image():
+    """A 160 × 128 test image: light left half, dark right half, a black disc across the boundary."""
+    y, x = np.mgrid[0:128, 0:160]
+    img = np.where(x < 80, 0.25, 0.8)
+    return np.where((x - 100) ** 2 + (y - 64) ** 2 < 30**2, 0.1, img)
+
+
+def test_refinement_sharpens_edges_and_keeps_tone():
+    img, n = edges_image(), 1500
+    spacing = np.sqrt(img.size / n)
+    for seed in (0, 1):
+        scores = {}
+        for steps in (0, REFINE_STEPS):
+            pts, radii = stipple(img, n=n, seed=seed, refine=steps)
+            assert len(pts) == n and np.all((pts >= 0) & (pts < [160, 128]))
+            render = render_dots(pts, radii, img.shape)
+            scores[steps] = [blurred_psnr_ssim(render, img, sigma)[1] for sigma in (spacing / 2, spacing)]
+            assert abs(render.mean() - img.mean()) < 0.04
+        # measured: +0.07 below the spacing, +0.02 at the spacing
+        assert scores[REFINE_STEPS][0] > scores[0][0] + 0.04
+        assert scores[REFINE_STEPS][1] > scores[0][1] + 0.01
+
+
+def test_refinement_keeps_flat_tones_blue_and_stays_out_of_paper_white():
+    side, n = 96, 1800
+    half = np.ones((side, side))
+    half[:, : side // 2] = 0.4  # ink on the left only
+    base, _ = stipple(half, n=n, seed=4, refine=0)
+    tone = darkness(half)
+    pts = refine_dots(base, tone, steps=REFINE_STEPS)
+    assert pts.shape == base.shape and np.array_equal(pts, refine_dots(base, tone, steps=REFINE_STEPS))
+    assert np.array_equal(refine_dots(base, tone, steps=0), base)
+    assert np.all(tone[pts[:, 1].astype(int), pts[:, 0].astype(int)] > 0)  # no dot on paper white
+    lows = []
+    for p in (base, pts):
+        crop = p[np.all((p >= [8, 24]) & (p < [40, 72]), axis=1)]
+        crop = (crop - [8, 24]) / [32, 48]
+        crop = crop[crop[:, 1] < 32 / 48] * [1, 48 / 32]  # a 32 × 32 square
+        lows.append(analysis.radial_spectrum(crop, fmax=int(0.5 * np.sqrt(len(crop))))[1].mean())
+    assert lows[1] <= lows[0] + 0.02 and lows[1] < 0.2  # white noise: 1
+    nearest = cKDTree(pts).query(pts, k=2)[0][:, 1]
+    # rho_min over the inked half: measured 0.80 (the filter alone: 0.36, a pair at the paper edge)
+    assert nearest.min() / (side * analysis.packing_distance(n, 2) / np.sqrt(2)) > 0.6
+
+
 @pytest.mark.parametrize("kwargs,needle", [
+    (dict(refine=-1), "refine"), (dict(refine=2.5), "refine"), (dict(refine=True), "refine"),
     (dict(n=0), "n must be"), (dict(gamma=-1.0), "gamma"), (dict(gamma=float("nan")), "gamma"),
     (dict(dot_size=-2), "dot_size"), (dict(dot_size="big"), "dot_size"),
     (dict(importance=np.ones((5, 5))), "importance map must match"),

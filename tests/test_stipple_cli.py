@@ -72,6 +72,21 @@ def test_dot_size_linear_and_invert(tmp_path, capsys):
     assert b'fill="white" stroke="none"' in (tmp_path / "inv.svg").read_bytes()
 
 
+def test_refine_steps(grey, tmp_path, capsys):
+    from e2e_apps.cli.stipple import REFINE_STEPS
+    from e2e_apps.stippling import REFINE_STEPS as LIBRARY_DEFAULT
+
+    assert REFINE_STEPS == LIBRARY_DEFAULT  # the CLI's copy of the default (kept out of --help's imports)
+    for steps in ("0", "20"):
+        args = [grey, *N, "-o", tmp_path / f"r{steps}.svg", "--points", tmp_path / f"r{steps}.npy", "-q"]
+        assert run(main, [*args, "--refine", steps], capsys)[0] == 0
+    default = tmp_path / "default.svg"
+    assert run(main, [grey, *N, "-o", default, "-q"], capsys)[0] == 0
+    assert sha(default) == sha(tmp_path / "r20.svg") != sha(tmp_path / "r0.svg")
+    moved = np.hypot(*(np.load(tmp_path / "r20.npy") - np.load(tmp_path / "r0.npy")).T)
+    assert 0 < np.median(moved) < np.sqrt(64 * 48 / 300)  # the same dots, moved by less than a spacing
+
+
 def test_importance_map(grey, tmp_path, capsys):
     imp = np.zeros((48, 64), np.float32)
     imp[:, 40:] = 1.0
@@ -144,7 +159,8 @@ def test_pixel_limit(grey, tmp_path, capsys):
     (["-n", "0"], "-n"), (["-n", "x"], "-n"), (["--gamma", "-1"], "--gamma"), (["--gamma", "0"], "--gamma"),
     (["--dot-size", "-1"], "--dot-size"), (["--dot-size", "huge"], "--dot-size"), (["--scale", "0"], "--scale"),
     (["--seed", "-1"], "--seed"), (["--order", "random"], "--order"), (["-o", "out.gif"], ".gif"),
-    (["--points", "p.json"], ".json"), (["--filter", "nope"], "unknown filter")])
+    (["--points", "p.json"], ".json"), (["--filter", "nope"], "unknown filter"), (["--refine", "-1"], "--refine"),
+    (["--refine", "2.5"], "--refine"), (["--refine", "1001"], "--refine")])
 def test_bad_options(grey, tmp_path, capsys, argv, needle):
     before = listing(tmp_path)
     rc, _, err = run(main, [grey, *N, *argv], capsys)

@@ -1,7 +1,7 @@
 """``e2e-stipple``: stipple an image with blue-noise dots whose density follows its tone.
 
 e2e-stipple IN [-o OUT] [-n N] [--gamma G] [--importance MAP] [--invert] [--dot-size tone|D]
-            [--linear/--no-linear] [--points PTS] [--order none|tsp] [--preview] [--scale S]
+            [--refine STEPS] [--linear/--no-linear] [--points PTS] [--order none|tsp] [--preview] [--scale S]
             [--seed S] [--filter F] [--device D] [--max-pixels N] [--force] [-q]
 
 - The output type follows the extension of ``-o`` (default ``IN_stipple.svg`` beside the input):
@@ -11,6 +11,9 @@ e2e-stipple IN [-o OUT] [-n N] [--gamma G] [--importance MAP] [--invert] [--dot-
 - ``--points PTS`` (``.npy``, ``.txt`` or ``.csv``) also saves the dot centres ``(n, 2)`` in input
   pixels (x = column, y = row), in pen order. ``--preview`` also writes ``OUT_preview.png``: the
   dots at the input's size, with the pen path in red after ``--order tsp``.
+- ``--refine STEPS`` (default 20): after the filter, gradient steps on the blurred error between
+  the dots and the image (:func:`e2e_apps.stippling.refine_dots`); they line dots up along edges
+  and even out flat tones. ``--refine 0`` keeps the filter's dots (fastest, softer edges).
 - ``--order tsp`` sorts the dots along a short pen path (greedy nearest neighbour, then 2-opt).
 - ``--dot-size tone`` (default) makes each dot's disc cover its share of the image's darkness;
   ``--dot-size D`` gives every dot the diameter ``D`` input pixels.
@@ -40,6 +43,7 @@ from ..io.vector import VECTOR_FORMATS, pdf_bytes, svg_bytes
 from .common import add_common, check_shared, entry, number, parser
 
 SUFFIX = "_stipple"
+REFINE_STEPS = 20  # the default of e2e_apps.stippling.stipple (not imported here: --help stays light)
 OUTPUTS = VECTOR_FORMATS + tuple(WRITE_FORMATS)
 
 
@@ -69,6 +73,9 @@ def _build_parser():
                    help="white dots on black: density and dot size follow brightness (not --importance)")
     p.add_argument("--dot-size", type=_dot_size, default="tone", metavar="tone|D",
                    help="'tone': tone-matched dot sizes; D: every dot has diameter D input pixels")
+    p.add_argument("--refine", type=number(int, "an integer in 0..1000", minimum=0, maximum=1000),
+                   default=REFINE_STEPS, metavar="STEPS",
+                   help="steps of the edge-sharpening refinement after the filter (0: the filter's dots)")
     p.add_argument("--linear", action=argparse.BooleanOptionalAction, default=True,
                    help="decode sRGB and stipple in linear light (--no-linear: take values as linear)")
     p.add_argument("--points", default=None, metavar="PTS",
@@ -174,7 +181,7 @@ def _cli(argv):
     importance = None if args.importance is None else _importance(args.importance, shape, args.max_pixels)
     pts, radii = stipple(img, n=args.n, gamma=args.gamma, seed=args.seed, importance=importance,
                          invert=args.invert, dot_size=args.dot_size, filter=filt, device=args.device,
-                         quiet=args.quiet)
+                         quiet=args.quiet, refine=args.refine)
     if args.order == "tsp":
         order = order_path(pts, quiet=args.quiet)
         pts, radii = pts[order], radii[order]
