@@ -3,16 +3,21 @@
 - :mod:`.masks`: mask sources behind one registry (:func:`load_mask`): ``learned``,
   ``void-and-cluster``, ``bayer``, ``white`` or a file; :func:`rank_normalise`.
 - :mod:`.dither`: :func:`halftone` (ordered dithering with a tiled mask, K levels, RGB with
-  decorrelated channels, alpha kept) and :func:`floyd_steinberg` (the error-diffusion baseline).
+  decorrelated channels, alpha kept; or to a fixed palette), :func:`palette_indices` and
+  :func:`error_diffusion` (:mod:`.diffusion`'s numba kernels; :func:`floyd_steinberg`).
+- :mod:`.palettes` (:func:`load_palette`), :mod:`.mixing` (ordered dithering to a palette),
+  :mod:`.colour` (opponent space, OKLab, the blurred CIEDE2000 measure).
 - :mod:`.export`: :func:`export_mask` to 16-bit PNG/TIFF, EXR, ``.npy`` or an ImageMagick
   threshold map (``.xml``).
 """
-from .dither import floyd_steinberg, halftone
+from .dither import error_diffusion, floyd_steinberg, halftone, palette_indices
 from .export import export_mask, imagemagick_thresholds
+from .palettes import load_palette, palette_names
 from .masks import (DEFAULT_MASK, DEFAULT_MASK_SIZE, bayer, bayer_matrix, load_mask, load_mask_file, mask_names,
                     rank_normalise, void_and_cluster, white_noise)
 
-__all__ = ["halftone", "floyd_steinberg", "dither_mask", "load_mask", "load_mask_file", "mask_names",
+__all__ = ["halftone", "floyd_steinberg", "error_diffusion", "palette_indices", "load_palette", "palette_names",
+           "dither_mask", "load_mask", "load_mask_file", "mask_names",
            "rank_normalise", "void_and_cluster", "bayer", "bayer_matrix", "white_noise", "export_mask",
            "imagemagick_thresholds", "DEFAULT_MASK", "DEFAULT_MASK_SIZE"]
 

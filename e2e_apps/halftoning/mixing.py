@@ -15,8 +15,9 @@ The method (barycentric ordered dithering on the palette's Delaunay tetrahedrali
    least of it is the least that the eye's blur lets through. So the choice of colours is the one
    that is least visible, in the metric of the opponent space.
 4. The mask value ``t`` at the pixel picks the vertex whose interval of cumulative weight holds
-   ``t``, the vertices sorted by luminance. The darkest and the lightest colour of the mix then get
-   the mask's threshold slices ``{m < w}``, which are its best blue-noise sets.
+   ``t``, the vertices sorted from light to dark. The lightest and the darkest colour of the mix
+   then get the mask's threshold slices ``{m < w}`` and ``{m >= 1 - w}``, its best blue-noise sets,
+   and a black/white palette gives exactly the 2-level halftone (white where ``m < L``).
 5. A pixel outside the hull is first moved to the nearest point of the hull (in the same metric),
    read from a 33³ table over linear RGB by trilinear interpolation (a convex combination of hull
    points, so it stays in the hull). The metric counts luminance, so a colour photo on a
@@ -235,6 +236,20 @@ def _project_nodes(Z, inside, facets, Q, d, out):
                 out[n, :d] = tmp[:d]
 
 
+def _face_neighbours(simplices):
+    """(M, d+1): the simplex across the face opposite each vertex, -1 on the hull (or a gap)."""
+    faces = {}
+    for s, simplex in enumerate(simplices.tolist()):
+        for i in range(len(simplex)):
+            faces.setdefault(tuple(sorted(simplex[:i] + simplex[i + 1:])), []).append((s, i))
+    out = np.full(simplices.shape, -1, np.int64)
+    for pair in faces.values():
+        if len(pair) == 2:
+            (s, i), (t, j) = pair
+            out[s, i], out[t, j] = t, s
+    return out
+
+
 class Mixer:
     """The geometry of a palette for ordered dithering (see the module docstring).
 
@@ -272,10 +287,15 @@ class Mixer:
             simplices = np.arange(d + 1)[None]
             neighbours = np.full((1, d + 1), -1)
             facets = np.array([[j for j in range(d + 1) if j != i] for i in range(d + 1)])
-        else:  # joggled input: every simplex has volume, even for grids of colours (websafe)
-            tri = Delaunay(Q, qhull_options="QJ Qbb")
-            simplices, neighbours, facets = tri.simplices, tri.neighbors, tri.convex_hull
-        perm = np.argsort(luminance[simplices], axis=1, kind="stable")
+        else:
+            tri = Delaunay(Q)
+            simplices, facets = tri.simplices, tri.convex_hull
+            vol = np.abs(np.linalg.det(Q[simplices[:, 1:]] - Q[simplices[:, :1]]))
+            # Qhull's triangulated output may hold flat simplices where colours are coplanar and
+            # cospherical (grids such as websafe); they cover nothing and are dropped
+            simplices = simplices[vol > 1e-9 * vol.max()]
+            neighbours = _face_neighbours(simplices)
+        perm = np.argsort(-luminance[simplices], axis=1, kind="stable")  # lightest first
         simplices = np.take_along_axis(simplices, perm, axis=1)
         neighbours = np.take_along_axis(neighbours, perm, axis=1)
         origin = Q[simplices[:, 0]]
