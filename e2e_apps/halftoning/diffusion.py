@@ -20,9 +20,10 @@ sierra-lite           ``* 2 / 1 1``, /4
 Levels: each channel separately, the error measured in linear light when ``linear`` (as
 :func:`~e2e_apps.halftoning.dither.halftone`), the nearest level chosen in that space. Palette:
 the error is a vector in linear light; the nearest palette colour is chosen in the opponent space
-(:func:`~e2e_apps.halftoning.colour.opponent`, the metric of the palette's ordered dithering),
-and the value plus the arriving error is clipped to the RGB cube first, so colours outside the
-palette's gamut cannot pile up unbounded error.
+(:func:`~e2e_apps.halftoning.colour.opponent`, the metric of the palette's ordered dithering).
+The value plus the arriving error is not clipped (the classic algorithm): clipping it to the RGB
+cube, as some tools do, raised the blurred CIEDE2000 on photos from 2.9 to 6.0 for ``pico8``
+(``scripts/bench_palette.py`` measures the unclipped one).
 """
 import numba
 import numpy as np
@@ -132,7 +133,7 @@ def _palette_kernel(img, decode, P, W, lin, index, dy, dx, wt, serpentine, out):
                 if k >= nt:
                     k = nt - 1
                 a = decode[k] + (u - k) * (decode[k + 1] - decode[k]) + err[r0, x + 2, c]
-                v[c] = min(max(a, 0.0), 1.0)
+                v[c] = a
             o0 = W[0, 0] * v[0] + W[0, 1] * v[1] + W[0, 2] * v[2]
             o1 = W[1, 0] * v[0] + W[1, 1] * v[1] + W[1, 2] * v[2]
             o2 = W[2, 0] * v[0] + W[2, 1] * v[1] + W[2, 2] * v[2]
