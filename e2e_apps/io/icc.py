@@ -157,6 +157,11 @@ def read_profile(data, where="ICC profile"):
     tags = _tags(data, where)
     names = (b"rTRC", b"gTRC", b"bTRC") if space == "RGB" else (b"kTRC",)
     if not (all(n in tags for n in names) and (space == "GRAY" or prof.is_matrix_shaper)):
+        try:  # a lookup-table profile: littlecms must be able to build the transform
+            mode = "RGB" if space == "RGB" else "L"
+            cms.buildTransform(cms.ImageCmsProfile(io.BytesIO(data)), cms.createProfile("sRGB"), mode, mode)
+        except (OSError, ValueError, cms.PyCMSError) as exc:
+            raise ImageError(f"{where}: littlecms cannot convert it to sRGB ({str(exc).strip()})") from None
         return Profile(data, desc, space)
     curves = tuple(_curve(data, *tags[n], where) for n in names)
     matrix = None
