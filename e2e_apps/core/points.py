@@ -3,7 +3,6 @@ import warnings
 
 import numpy as np
 import torch
-from scipy.stats import qmc
 
 from ..errors import InputError, check_count
 
@@ -49,6 +48,13 @@ def parse_init(method):
 
 
 INITS = PLAIN_INITS + INIT_FORMS  # every accepted initialisation name or form
+
+
+def _qmc():
+    """``scipy.stats.qmc``, imported on first use (scipy.stats takes about a second to import)."""
+    from scipy.stats import qmc
+
+    return qmc
 
 
 def wrap(x):
@@ -201,15 +207,15 @@ def _one(n, dim, method, rng):
     elif method == "stratified":
         x = _bisected(n, dim, rng)[rng.permutation(n)]
     elif method == "lhs":
-        x = qmc.LatinHypercube(d=dim, rng=rng).random(n)
+        x = _qmc().LatinHypercube(d=dim, rng=rng).random(n)
     elif method == "sobol":
         with warnings.catch_warnings():  # balance needs n = 2^k; any n is still a valid sample
             warnings.simplefilter("ignore", UserWarning)
-            x = qmc.Sobol(d=dim, scramble=True, rng=rng).random(n)
+            x = _qmc().Sobol(d=dim, scramble=True, rng=rng).random(n)
     elif method == "owen":
         x = owen_sobol(n, dim, rng)
     else:
-        x = qmc.Halton(d=dim, scramble=True, rng=rng).random(n)
+        x = _qmc().Halton(d=dim, scramble=True, rng=rng).random(n)
     return wrap(x)
 
 
@@ -240,7 +246,7 @@ def owen_sobol(n, dim, rng):
     """
     with warnings.catch_warnings():  # balance needs n = 2^k; any prefix is still a valid sample
         warnings.simplefilter("ignore", UserWarning)
-        u = qmc.Sobol(d=dim, scramble=False, bits=_BITS).random(n)
+        u = _qmc().Sobol(d=dim, scramble=False, bits=_BITS).random(n)
     digits = (u * 2.0**_BITS).astype(np.uint64)  # exact: 32-bit integers in float64
     keys = rng.integers(0, 2**63, size=dim, dtype=np.int64).astype(np.uint64)
     out = np.zeros_like(digits)
