@@ -151,7 +151,13 @@ def refine_dots(points, density, steps=REFINE_STEPS, sigma=REFINE_SIGMA, quiet=T
     Cost: O(N · REFINE_NEIGHBOURS) per step, plus O(HW) once.
     """
     p = np.array(points, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 2 or not np.all(np.isfinite(p)):
+        raise InputError(f"points must be a finite (N, 2) array of pixel coordinates, got shape {np.shape(points)}")
     rho = check_density(density)
+    if not (isinstance(steps, (int, np.integer)) and not isinstance(steps, bool) and steps >= 0):
+        raise InputError(f"steps must be a whole number >= 0, got {steps!r} (e.g. steps=20)")
+    if not (np.isfinite(sigma) and sigma > 0):
+        raise InputError(f"sigma must be a number > 0 (local spacings), got {sigma!r} (e.g. sigma=0.35)")
     n = len(p)
     if n < 2 or steps <= 0:
         return p

@@ -10,7 +10,6 @@ from e2e_apps import analysis
 from e2e_apps.core.neighbours import pairs_adaptive
 from e2e_apps.errors import InputError
 from e2e_apps.io.vector import pdf_bytes, svg_bytes, write_dots
-from e2e_apps.halftoning.metrics import blurred_psnr_ssim
 from e2e_apps.stippling import (REFINE_STEPS, _greedy_tour, adaptive_sample, darkness, order_path, path_length,
                                 refine_dots, render_dots, stipple)
 
@@ -131,6 +130,15 @@ def test_importance_and_invert():
     assert (pts[:, 0] < 32).mean() > 0.98
 
 
+def blurred_ssim(render, image, sigma):
+    """SSIM (Gaussian window of 1.5 px) between ``render`` and ``image`` after a blur of ``sigma`` px."""
+    from scipy.ndimage import gaussian_filter
+    from skimage.metrics import structural_similarity
+
+    a, b = (gaussian_filter(np.asarray(x, np.float64), sigma, mode="reflect") for x in (render, image))
+    return structural_similarity(a, b, data_range=1.0, gaussian_weights=True, sigma=1.5, use_sample_covariance=False)
+
+
 def edges_image():
     """A 160 × 128 test image: light left half, dark right half, a black disc across the boundary."""
     y, x = np.mgrid[0:128, 0:160]
@@ -147,7 +155,7 @@ def test_refinement_sharpens_edges_and_keeps_tone():
             pts, radii = stipple(img, n=n, seed=seed, refine=steps)
             assert len(pts) == n and np.all((pts >= 0) & (pts < [160, 128]))
             render = render_dots(pts, radii, img.shape)
-            scores[steps] = [blurred_psnr_ssim(render, img, sigma)[1] for sigma in (spacing / 2, spacing)]
+            scores[steps] = [blurred_ssim(render, img, sigma) for sigma in (spacing / 2, spacing)]
             assert abs(render.mean() - img.mean()) < 0.04
         # measured: +0.07 below the spacing, +0.02 at the spacing
         assert scores[REFINE_STEPS][0] > scores[0][0] + 0.04
@@ -163,6 +171,10 @@ def test_refinement_keeps_flat_tones_blue_and_stays_out_of_paper_white():
     pts = refine_dots(base, tone, steps=REFINE_STEPS)
     assert pts.shape == base.shape and np.array_equal(pts, refine_dots(base, tone, steps=REFINE_STEPS))
     assert np.array_equal(refine_dots(base, tone, steps=0), base)
+    for kwargs, needle in ((dict(points=np.ones((3, 3))), "points"), (dict(steps=-1), "steps"),
+                           (dict(sigma=0.0), "sigma"), (dict(density=-tone), "non-negative")):
+        with pytest.raises(InputError, match=needle):
+            refine_dots(**{"points": base, "density": tone, **kwargs})
     assert np.all(tone[pts[:, 1].astype(int), pts[:, 0].astype(int)] > 0)  # no dot on paper white
     lows = []
     for p in (base, pts):
