@@ -165,6 +165,8 @@ def test_unreadable_profile(tmp_path, capsys):
         assert_clean_failure(rc, err, tmp_path, before)
         assert "--no-icc" in err
     assert run(main, [tmp_path / "junk.tif", "-o", tmp_path / "out.png", "--no-icc", "-q"], capsys)[0] == 0
+    stored, info = read_image(tmp_path / "junk.tif", linear=False)  # stored values need no profile
+    assert stored.shape == (8, 8, 3) and "unreadable ICC profile ignored" in info.notes
 
 
 def test_profile_of_another_space_is_ignored_with_a_note(tmp_path):

@@ -340,15 +340,23 @@ def read_image(path, linear=True, max_pixels=None, icc=True):
     return _read(path, linear=linear, max_pixels=max_pixels, pixels=True, icc=icc)
 
 
-def _profile(spec, p, nch_colour, notes):
-    """The embedded ICC profile that decodes this image's colour, or None (sRGB ones, mismatches)."""
+def _profile(spec, p, nch_colour, notes, strict):
+    """The embedded ICC profile that decodes this image's colour, or None (sRGB ones, mismatches).
+    An unreadable profile raises ImageError when ``strict`` (it would decode the colour), else it
+    is noted and ignored (stored values only are asked for)."""
     raw = spec.getattribute("ICCProfile")
     if raw is None or len(raw) == 0:
         return None
     from .icc import read_profile
 
-    prof = read_profile(np.asarray(raw, dtype=np.uint8).tobytes(),
-                        f"{p}: embedded ICC profile (ignore it with --no-icc / icc=False)")
+    try:
+        prof = read_profile(np.asarray(raw, dtype=np.uint8).tobytes(),
+                            f"{p}: embedded ICC profile (ignore it with --no-icc / icc=False)")
+    except ImageError:
+        if strict:
+            raise
+        notes.append("unreadable ICC profile ignored")
+        return None
     want = "GRAY" if nch_colour == 1 else "RGB"
     if prof.space != want:
         notes.append(f"{prof.space} ICC profile '{prof.description}' ignored ({nch_colour}-channel colour)")
@@ -432,7 +440,8 @@ def _read(path, linear, max_pixels, pixels, icc=True):
             out_names = out_names + ("A",)
         associated = alpha_idx is not None and not spec.get_int_attribute("oiio:UnassociatedAlpha", 0) \
             and file_format not in ("png",)
-        prof = _profile(spec, p, 3 if cmyk else len(colour), notes) if icc and not cmyk else None
+        prof = _profile(spec, p, 3 if cmyk else len(colour), notes, linear or not pixels) \
+            if icc and not cmyk else None
         if prof is not None:
             transfer = "icc"
         info = ImageInfo(path=p, width=width, height=height, channels=out_names,
