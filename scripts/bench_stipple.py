@@ -26,9 +26,10 @@ Images are scikit-image's, in grey, taken as linear intensities; ``--held-out`` 
 used to choose the refinement's settings (camera, astronaut and coffee at 5k were).
 
 Speed: the full CLI (``e2e-stipple IN -n N -o OUT.svg --no-linear -q``, start-up included, in a
-subprocess) against Lloyd's time in this run; ``e2e-stipple --help``; ``--speed-n`` dots on a
-``--speed-size``² image (camera, upsampled) through :func:`e2e_apps.stipple`. Wall seconds and
-CPU seconds are both reported.
+subprocess, after one untimed warm-up run that leaves the compiled kernels cached) against
+Lloyd's time in this run; ``e2e-stipple --help``; ``--speed-n`` dots on a ``--speed-size``² image
+(camera, upsampled) through :func:`e2e_apps.stipple`. Wall seconds and CPU seconds are both
+reported.
 
 Constant tone: a two-tone test image (darkness 0.3 | 0.7) is stippled and a square crop from the
 interior of each half is analysed: the mean periodogram power below half the principal frequency
@@ -370,6 +371,9 @@ def main(argv=None):
     cli_help = None
     if not args.no_cli:
         cli_help = sorted(run_cli(["--help"]) for _ in range(3))[1]  # the median of three
+        warm = os.path.join(tmp, "warm.png")  # one untimed run: compiled kernels cached on disk
+        Image.fromarray(np.full((32, 32), 128, np.uint8)).save(warm)
+        run_cli([warm, "-n", 100, "-o", os.path.join(tmp, "warm.svg"), "-q"])
     for name, img in images.items():
         tone = darkness(img)
         src = os.path.join(tmp, f"{name}.png")
