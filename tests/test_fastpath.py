@@ -6,6 +6,7 @@ import torch
 
 import e2e_apps
 from e2e_apps.core.cells import neighbour_lists, neighbour_lists_adaptive, pairs_adaptive_cells, pairs_within_cells
+from e2e_apps.core import fastpath
 from e2e_apps.core.fastpath import apply_fast, numpy_density
 from e2e_apps.core.filter import Filter
 from e2e_apps.core.neighbours import pairs_adaptive, pairs_within
@@ -158,3 +159,57 @@ def test_apply_fast_edges():
         apply_fast(filt, np.zeros((5, 3)))
     with pytest.raises(InputError):
         apply_fast(filt, np.full((5, 2), np.nan))
+
+
+@numba.njit(cache=False)
+def _strip_pairs(xt, nr, nc1, start, ax, cap):
+    """Every (sorted i, j, offset, |u|²) the strip scan of apply_fast meets, in its order."""
+    n = xt.shape[1]
+    out, off = np.empty((n * cap, 2), np.int64), np.empty((n * cap, 3))
+    hj = np.empty(cap, np.int64)
+    hx, hy, rh = np.empty(cap), np.empty(cap), np.empty(cap)
+    cnt = 0
+    for row in range(nr):
+        for i in range(start[row * nc1], start[(row + 1) * nc1]):
+            nh = fastpath._strip_candidates(i, row, xt, nr, nc1, start, fastpath.STRIP_AHEAD, ax[0], ax[1],
+                                            hj, hx, hy, rh)
+            for h in range(nh):
+                out[cnt, 0], out[cnt, 1] = i, hj[h]
+                off[cnt, 0], off[cnt, 1], off[cnt, 2] = hx[h], hy[h], rh[h]
+                cnt += 1
+    return out[:cnt], off[:cnt]
+
+
+@pytest.mark.parametrize("n, ax", [(90, None), (100, None), (400, None), (1500, None), (600, (15.0, 4.0)),
+                                   (600, (4.2, 19.0)), (300, "edges")])
+def test_strip_scan_equals_brute_force(n, ax):
+    """The hot path's neighbour search: every pair with |u| < 1 once, with its minimum-image offset."""
+    rng = np.random.default_rng(n)
+    x = rng.random((n, 2))
+    if ax == "edges":  # points on row and cell borders and on the torus edge
+        ax = (np.sqrt(n) / 2.5,) * 2
+        shape = fastpath._strip_shape(np.array(ax), n)
+        x[:40, 0] = rng.integers(0, shape[0], 40) / shape[0]
+        x[40:80, 1] = rng.integers(0, shape[1], 40) / shape[1]
+        x[80:85] = 0.0
+    ax = np.array((np.sqrt(n) / 2.5,) * 2 if ax is None else ax)
+    shape = fastpath._strip_shape(ax, n)
+    assert shape is not None  # the case runs the strip path
+    xt, _, start = fastpath._sort_cells(np.ascontiguousarray(x.T), np.arange(n), shape)
+    pairs, off = _strip_pairs(xt, shape[0], shape[1], start, ax, n)
+    found = {(min(i, j), max(i, j)) for i, j in pairs.tolist()}
+    assert len(found) == len(pairs)  # no pair twice
+    assert found == _brute(xt.T, 1.0, ax, strict=True)
+    d = xt[:, pairs[:, 1]] - xt[:, pairs[:, 0]]
+    d -= np.round(d)
+    assert np.abs(off[:, :2] - d.T).max() < 1e-12
+    assert np.abs(off[:, 2] - ((d.T * ax) ** 2).sum(1)).max() < 1e-12
+
+
+@pytest.mark.parametrize("n, spacing", [(100, None), (257, None), (600, (1 / 40, 1 / 15))])
+def test_strip_path_matches_forward(n, spacing):
+    filt = _random_filter(2, "radial", seed=n)
+    x = np.random.default_rng(n).random((n, 2))
+    sp = np.broadcast_to(np.asarray(n ** -0.5 if spacing is None else spacing), (2,))
+    assert all(fastpath._strip_shape(1.0 / sp / r, n) is not None for r in filt.reach.tolist())
+    assert _torus_diff(apply_fast(filt, x, spacing=spacing), _forward64(filt, x, spacing=spacing)) < 1e-10

@@ -18,7 +18,15 @@ Only the local iterations run: a filter's global stage (``global_steps``) is not
 reads its ``rbf`` table through a Verlet list, which can miss a pair in the thin shell
 ``1 <= |u| < 1 + δ√D`` (``δ`` the table step) where the interpolated table is still non-zero; here
 every such pair counts. ``rbf`` filters with ``D > 3`` (no table) run the torch forward in float64.
-2-D radial filters with both axes free (every shipped free 2-D filter) take an unrolled kernel.
+
+2-D radial filters with both axes free (every shipped free 2-D filter) take a faster path on a
+*strip grid* (:func:`_strip_shape`): rows one support radius wide, cut into cells a quarter radius
+long, sorted row-major. A point meets the later points of its own row up to one radius ahead and
+the points of the next row within the support's chord there: at most three contiguous runs of the
+sorted array, read in place (no copies) in one branch-free pass (about 1.9 candidates per pair
+found, against 3 for the cell grid); the kernel then runs on the hits only. Rows of one colour (two
+or more apart) run in parallel, as above. Verlet lists reused across iterations were measured
+slower (their lists hold more candidates than the chords, and are read through an index).
 
 The kernels are compiled on first use (about a minute for all of them) and cached on disk
 (``cache=True``, next to the module in ``__pycache__``); loading the cache takes about a second.
@@ -30,14 +38,14 @@ import numpy as np
 import torch
 
 from ..errors import InputError
-from .cells import (counting_sort, gather_candidates, grid_shape, max_candidates, near_cells,
+from .cells import (gather_candidates, grid_shape, max_candidates, near_cells,
                     neighbour_lists_adaptive, stencil_offsets)
 from .filter import TABLE_SIZE
 
 __all__ = ["apply_fast", "numpy_density"]
 
 RADIAL, RBF = 0, 1
-STRIP_AHEAD, STRIP_SPLIT = 2, 8  # strip grid: rows 1/2 of the support wide, cells 1/8 of it long
+STRIP_AHEAD, STRIP_SPLIT = 1, 4  # strip grid: rows one support radius wide, cells 1/4 of it long
 JIT = {"fastmath": True, "error_model": "numpy", "cache": True}  # numpy errors: lets sqrt/div vectorise
 
 
@@ -229,35 +237,43 @@ def _scan_row(xt, start, b, nc1, x1, hw, s0, x0, ax0, ax1, nh, hj, hx, hy, rh): 
     return _scan(xt, start[b + lo], start[b + hi], s0, 0.0, x0, x1, ax0, ax1, nh, hj, hx, hy, rh)
 
 
+@numba.njit(inline="always", **JIT)
+def _strip_candidates(i, row, xt, nr, nc1, start, ahead, ax0, ax1, hj, hx, hy, rh):  # pragma: no cover (compiled)
+    """The partners of sorted point ``i`` (in row ``row`` of a strip grid, :func:`_strip_shape`)
+    within the support ``|u| < 1``, ``u = d · ax``: the later points of its own row up to ``x_1 + r``
+    (its own cell's later points first) and the points of the next ``ahead`` rows within the
+    support's chord there, so that each pair is met once. Candidates are read in place, shifted
+    across the border, in one branch-free pass (:func:`_scan`). Returns the number of hits."""
+    base = row * nc1
+    x0, x1 = xt[0, i], xt[1, i]
+    hi = int(math.floor((x1 + 1.0 / ax1) * nc1 + 1e-9)) + 1
+    if hi > nc1:
+        nh = _scan(xt, i + 1, start[base + nc1], 0.0, 0.0, x0, x1, ax0, ax1, 0, hj, hx, hy, rh)
+        nh = _scan(xt, start[base], start[base + hi - nc1], 0.0, 1.0, x0, x1, ax0, ax1, nh, hj, hx, hy, rh)
+    else:
+        nh = _scan(xt, i + 1, start[base + hi], 0.0, 0.0, x0, x1, ax0, ax1, 0, hj, hx, hy, rh)
+    for k in range(1, ahead + 1):
+        g = max(((row + k) / nr - x0) * ax0 - 1e-9, 0.0)  # gap to that row, kernel units
+        if g >= 1.0:
+            break
+        r, s0 = row + k, 0.0
+        if r >= nr:
+            r, s0 = r - nr, 1.0
+        nh = _scan_row(xt, start, r * nc1, nc1, x1, np.sqrt(1.0 - g * g) / ax1 + 1e-12, s0, x0, ax0, ax1, nh,
+                       hj, hx, hy, rh)
+    return nh
+
+
 @numba.njit(**JIT)
 def _strip_row(row, xt, nr, nc1, start, ahead, ax, wts, cap, den, num):  # pragma: no cover (compiled)
-    """The hot case, 2-D radial with both axes free, on a strip grid (:func:`_strip_shape`): the
-    pairs of the points of row ``row`` with the later points of their own row (their own cell's later
-    points, then the cells up to ``x_1 + r``) and with the next ``ahead`` rows (the cells within the
-    support's chord at that row), each pair once. Candidates are read in place, shifted across the
-    border, in one branch-free pass; the kernel then runs on the hits only."""
+    """The hot case, 2-D radial with both axes free: the sums of the points of row ``row`` of a
+    strip grid over their partners (:func:`_strip_candidates`), each pair once (adds to both)."""
     m = wts.shape[0]
     ax0, ax1 = ax[0], ax[1]
     hj = np.empty(cap, np.int64)
     hx, hy, rh, pb, fw = np.empty(cap), np.empty(cap), np.empty(cap), np.empty(cap), np.empty(cap)
-    base = row * nc1
-    for i in range(start[base], start[base + nc1]):
-        x0, x1 = xt[0, i], xt[1, i]
-        hi = int(math.floor((x1 + 1.0 / ax1) * nc1 + 1e-9)) + 1  # own row: forward to x1 + r
-        if hi > nc1:
-            nh = _scan(xt, i + 1, start[base + nc1], 0.0, 0.0, x0, x1, ax0, ax1, 0, hj, hx, hy, rh)
-            nh = _scan(xt, start[base], start[base + hi - nc1], 0.0, 1.0, x0, x1, ax0, ax1, nh, hj, hx, hy, rh)
-        else:
-            nh = _scan(xt, i + 1, start[base + hi], 0.0, 0.0, x0, x1, ax0, ax1, 0, hj, hx, hy, rh)
-        for k in range(1, ahead + 1):
-            g = max(((row + k) / nr - x0) * ax0 - 1e-9, 0.0)  # gap to that row, kernel units
-            if g >= 1.0:
-                break
-            r, s0 = row + k, 0.0
-            if r >= nr:
-                r, s0 = r - nr, 1.0
-            nh = _scan_row(xt, start, r * nc1, nc1, x1, np.sqrt(1.0 - g * g) / ax1 + 1e-12, s0, x0, ax0, ax1, nh,
-                           hj, hx, hy, rh)
+    for i in range(start[row * nc1], start[(row + 1) * nc1]):
+        nh = _strip_candidates(i, row, xt, nr, nc1, start, ahead, ax0, ax1, hj, hx, hy, rh)
         for h in range(nh):  # vectorises
             r2 = rh[h]
             pb[h] = min(np.sqrt(r2 + 1e-18), 1.0) * (m - 1)
@@ -362,6 +378,35 @@ def _step_lists(xt, offs, nbr, h, reach, cut2, kind, wts, tabs, size, unit, free
 
 
 @numba.njit(cache=True)
+def _sort_cells(xt, perm, nc):  # pragma: no cover (compiled)
+    """:func:`.cells.counting_sort` and :func:`_permute` in one: ``xt`` ``(D, N)`` and ``perm`` sorted
+    by cell (stable) and the cell bounds ``start``."""
+    dim, n = xt.shape
+    ncell = 1
+    for d in range(dim):
+        ncell *= nc[d]
+    keys = np.empty(n, np.int64)
+    start = np.zeros(ncell + 1, np.int64)
+    for i in range(n):
+        key = 0
+        for d in range(dim):
+            key = key * nc[d] + min(max(int(xt[d, i] * nc[d]), 0), nc[d] - 1)
+        keys[i] = key
+        start[key + 1] += 1
+    for c in range(ncell):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    out, p = np.empty_like(xt), np.empty_like(perm)
+    for i in range(n):
+        k = fill[keys[i]]
+        fill[keys[i]] += 1
+        p[k] = perm[i]
+        for d in range(dim):
+            out[d, k] = xt[d, i]
+    return out, p, start
+
+
+@numba.njit(cache=True)
 def _permute(xt, perm, order):  # pragma: no cover (compiled)
     """``xt[:, order]``, ``perm[order]`` (numpy's fancy indexing is several times slower)."""
     out, p = np.empty_like(xt), np.empty_like(perm)
@@ -463,15 +508,13 @@ def apply_fast(filt, points, spacing=None, density=None):
         den, num = np.ones(n), np.zeros((dim, n))
         strips = _strip_shape(scale / reach, n) if dim == 2 and kind == RADIAL and free.min() > 0 else None
         if density is None and strips is not None:
-            order, start = counting_sort(xt, strips)
-            xt, perm = _permute(xt, perm, order)
+            xt, perm, start = _sort_cells(xt, perm, strips)
             cap = (STRIP_AHEAD + 1) * (2 * STRIP_SPLIT + 4) * max(int(np.diff(start).max()), 1)
             _step_strips(xt, strips[0], strips[1], start, *_colours(strips[0], STRIP_AHEAD + 1), STRIP_AHEAD,
                          scale / reach, wts[level], cap, den, num)
         elif density is None:
             nc = grid_shape(reach * np.sqrt(cut2), scale, n)
-            order, start = counting_sort(xt, nc)
-            xt, perm = _permute(xt, perm, order)
+            xt, perm, start = _sort_cells(xt, perm, nc)
             stencil = stencil_offsets(nc, half=True)
             _step_cells(xt, nc, start, stencil, *_colours(nc[0]), scale / reach, *args,
                         max_candidates(start, stencil), den, num)
