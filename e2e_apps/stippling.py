@@ -10,7 +10,7 @@ darkness of its own share of the image: ``π r_i² = t_i A_i`` with ``A_i = Σρ
 per dot and ``t_i`` the darkness at the dot. For ``gamma = 1`` (density ∝ darkness) every dot gets
 the same radius ``sqrt(Σt / (π n))``.
 
-Refinement (:func:`refine_dots`, on by default): a few gradient steps on the blurred error
+Refinement (:func:`refine_dots`, ``REFINE_STEPS`` by default): gradient steps on the blurred error
 between the dots and the density, ``E = ∫ (Σ_j G_{σ_j}(y - x_j) - ρ(y))² dy`` with Gaussians
 whose width ``σ_j`` is ``REFINE_SIGMA`` local spacings. Starting from the filter's blue noise, they
 line the dots up along edges and make flat tones more regular (what Lloyd's centroids do), at a
@@ -131,10 +131,11 @@ def refine_dots(points, density, steps=REFINE_STEPS, sigma=REFINE_SIGMA, quiet=T
     with ``ρ`` scaled to hold one unit per dot and ``G_j`` a normalised Gaussian of width
     ``σ_j = sigma · h_j``, ``h_j = (ρ(x_j))^(-1/2)`` the local dot spacing (``ρ`` blurred and floored
     as for :func:`adaptive_sample`). Its gradient for dot ``i`` pulls it up ``∇(G_i * ρ)`` and
-    pushes it from its neighbours with Gaussians of width ``sqrt(σ_i² + σ_j²)``. Each step moves
-    every dot by ``REFINE_RATE`` times its gradient over the diagonal curvature ``Σ_j G_ij / (σ_i² + σ_j²)``, at
-    most half a local spacing, and refuses moves deeper into paper white (density below
-    ``DENSITY_FLOOR`` times its mean). Deterministic.
+    pushes it from its ``REFINE_NEIGHBOURS`` nearest neighbours with Gaussians of width
+    ``sqrt(σ_i² + σ_j²)``. Each step moves every dot by ``REFINE_RATE`` times its gradient over the
+    diagonal curvature ``Σ_j G_ij / (σ_i² + σ_j²)``, at most half a local spacing, and refuses
+    moves deeper into paper white (density below ``DENSITY_FLOOR`` times its mean). Dots near the
+    image's edges see mirrored ghosts. Deterministic.
 
     Parameters
     ----------

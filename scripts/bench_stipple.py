@@ -381,12 +381,12 @@ def main(argv=None):
         for n in sizes:
             base = lloyd[(name, n, args.lloyd_iterations, seed, args.cell_pixels)]
             row = {"image": name, "held_out": name in held, "n": n, "seeds": seeds, "lloyd_cached": base["cached"]}
-            runs = [timed(lambda s=s: stipple(img, n=n, seed=s)) for s in seeds]
+            runs = [timed(lambda s=s, img=img, n=n: stipple(img, n=n, seed=s)) for s in seeds]
             scores = [score(pts, img, n) for _, _, (pts, _) in runs]
             row["ours"] = {k: float(np.mean([sc[k] for sc in scores])) for k in scores[0]}
             row["ours"]["spread"] = {k: [float(min(sc[k] for sc in scores)), float(max(sc[k] for sc in scores))]
                                      for k in ("ssim_half", "ssim_full")}
-            w_filter, c_filter, (filt_pts, _) = timed(lambda: stipple(img, n=n, seed=seed, refine=0))
+            w_filter, c_filter, (filt_pts, _) = timed(lambda img=img, n=n: stipple(img, n=n, seed=seed, refine=0))
             white = white_stipple(tone, n, seed)
             row["filter"], row["lloyd"], row["white"] = score(filt_pts, img, n), score(base["points"], img, n), \
                 score(white, img, n)
