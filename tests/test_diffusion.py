@@ -77,7 +77,11 @@ def test_palette_matches_the_reference(name):
     pal = load_palette("epaper-7")
     lin = pal.rgb
     got, _ = palette_indices(img, pal, name, linear=False)
-    ref = _reference(img, None, name, True, palette=lin, W=opponent_matrix())
+    from e2e_apps.halftoning.dither import _decode_table, _mixer
+
+    hull = _mixer(pal, False)[0].project(img, _decode_table(False))  # colours outside the hull moved in
+    assert np.abs(hull - img).max() > 0.05
+    ref = _reference(hull, None, name, True, palette=lin, W=opponent_matrix())
     assert np.array_equal(got, ref)
 
 
@@ -102,6 +106,18 @@ def test_atkinson_tones():
              for g in (0.05, 0.2, 0.35, 0.5, 0.65, 0.8, 0.95)]
     assert abs(means[3] - 0.5) < 0.005 and means[0] == 0.0 and means[-1] == 1.0
     assert all(a <= b for a, b in zip(means, means[1:]))
+
+
+def test_palette_diffusion_error_stays_bounded():
+    """An out-of-gamut band (pure cyan for epaper-7) above grey: without the hull mapping its
+    error would pile up and smear into the grey below."""
+    img = np.concatenate([np.broadcast_to(np.float32([0, 1, 1]), (32, 64, 3)),
+                          np.full((32, 64, 3), 0.5, np.float32)])
+    pal = load_palette("epaper-7")
+    ind, _ = palette_indices(img, pal, "floyd-steinberg")
+    lin = srgb_to_linear(pal.rgb)[ind]
+    grey = lin[40:, 8:-8].reshape(-1, 3).mean(axis=0)
+    assert np.abs(grey - srgb_to_linear(0.5)).max() < 0.01
 
 
 def test_palette_flat_patches_keep_their_light():

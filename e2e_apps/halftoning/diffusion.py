@@ -21,9 +21,12 @@ Levels: each channel separately, the error measured in linear light when ``linea
 :func:`~e2e_apps.halftoning.dither.halftone`), the nearest level chosen in that space. Palette:
 the error is a vector in linear light; the nearest palette colour is chosen in the opponent space
 (:func:`~e2e_apps.halftoning.colour.opponent`, the metric of the palette's ordered dithering).
-The value plus the arriving error is not clipped (the classic algorithm): clipping it to the RGB
-cube, as some tools do, raised the blurred CIEDE2000 on photos from 2.9 to 6.0 for ``pico8``
-(``scripts/bench_palette.py`` measures the unclipped one).
+:func:`~e2e_apps.halftoning.dither.palette_indices` first moves each colour to the nearest point
+of the palette's convex hull (the gamut mapping of ordered dithering), so every target can be
+mixed, and then diffuses without clipping: the error stays bounded. Clipping value plus error
+to the RGB cube instead raised the blurred CIEDE2000 on the benchmark photos from 2.1 to 6.0 for
+``pico8``; diffusing raw out-of-gamut colours without either let error pile up into smears
+that cross whole regions of a colour ramp (same CIEDE2000 on photos, 2.11 vs 2.11).
 """
 import numba
 import numpy as np

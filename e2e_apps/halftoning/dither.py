@@ -355,4 +355,5 @@ def palette_indices(image, palette, method="ordered", *, mask=None, linear=True,
 
     if method not in KERNELS:
         raise InputError(f"unknown method {method!r}; use ordered, nearest or one of {', '.join(KERNELS)}")
-    return diffuse_palette(a, _decode_table(linear), lin, index, method, serpentine), pal
+    hull = mixer.project(a, _decode_table(linear))  # the gamut mapping of ordered dithering, in linear light
+    return diffuse_palette(hull, _decode_table(False), lin, index, method, serpentine), pal

@@ -173,6 +173,51 @@ def _dither(img, decode, mask, A, a0, proj, start, d, origin, inv, neighbours, s
             out[y, x] = index[simplices[s, pick]]
 
 
+@numba.njit(cache=True, parallel=True)
+def _project(img, decode, A, a0, back, proj, start, interior, d, origin, inv, neighbours, out):
+    """Each pixel (decoded to linear light) moved to its nearest point of the palette's hull, in
+    linear light: ``out = back[:, :d] @ z + back[:, 3]`` with ``z`` the pixel's hull coordinates."""
+    h, w = img.shape[0], img.shape[1]
+    nt = decode.shape[0] - 1
+    g = proj.shape[0] - 1
+    for y in numba.prange(h):
+        x3 = np.empty(3)
+        z = np.empty(3)
+        lam = np.empty(4)
+        p = np.empty(3, np.int64)
+        fr = np.empty(3)
+        for x in range(w):
+            for c in range(3):
+                u = img[y, x, c] * nt
+                k = int(u)
+                if k >= nt:
+                    k = nt - 1
+                x3[c] = decode[k] + (u - k) * (decode[k + 1] - decode[k])
+            for i in range(d):
+                z[i] = A[i, 0] * x3[0] + A[i, 1] * x3[1] + A[i, 2] * x3[2] - a0[i]
+            _node(x3, g, p, fr)
+            if interior[p[0], p[1], p[2]]:  # a table cell inside the hull: nothing to move
+                for c in range(3):
+                    out[y, x, c] = x3[c]
+                continue
+            s0 = start[p[0] + (fr[0] > 0.5), p[1] + (fr[1] > 0.5), p[2] + (fr[2] > 0.5)]
+            s, mn = _walk(z, s0, d, origin, inv, neighbours, lam)
+            if mn < -1e-7:
+                for i in range(d):
+                    acc = 0.0
+                    for corner in range(8):
+                        b0, b1, b2 = corner & 1, (corner >> 1) & 1, (corner >> 2) & 1
+                        wgt = (fr[0] if b0 else 1.0 - fr[0]) * (fr[1] if b1 else 1.0 - fr[1]) * \
+                            (fr[2] if b2 else 1.0 - fr[2])
+                        acc += wgt * proj[p[0] + b0, p[1] + b1, p[2] + b2, i]
+                    z[i] = acc
+            for c in range(3):
+                acc = back[c, 3]
+                for i in range(d):
+                    acc += back[c, i] * z[i]
+                out[y, x, c] = acc
+
+
 @numba.njit(cache=True)
 def _closest_segment(p, a, b, d, out):
     ab2, t = 0.0, 0.0
@@ -308,6 +353,10 @@ class Mixer:
         self.A[:d] = basis @ W
         self.a0 = np.zeros(3)
         self.a0[:d] = basis @ centre
+        winv = np.linalg.inv(W)  # hull coordinates z -> linear light: W^-1 (basis^T z + centre)
+        self.back = np.zeros((3, 4))
+        self.back[:, :d] = winv @ basis.T
+        self.back[:, 3] = winv @ centre
         self._projection(Q, facets)
 
     def _projection(self, Q, facets):
@@ -319,6 +368,14 @@ class Mixer:
         Z[:, :self.d] = X @ self.A[:self.d].T - self.a0[:self.d]
         start, mn = np.empty(len(Z), np.int64), np.empty(len(Z))
         _search_all(Z, self.d, self.origin, self.inv, start, mn)
+        node_in = (mn >= -1e-9).reshape(_LUT, _LUT, _LUT)
+        # a cell whose 8 corners lie in the (convex) hull lies in it: there a colour maps to itself
+        # (with a full-rank palette; a flat or collinear one moves every colour onto its plane/line)
+        interior = np.ones((_LUT - 1,) * 3, bool)
+        for corner in np.ndindex(2, 2, 2):
+            interior &= node_in[corner[0]:_LUT - 1 + corner[0], corner[1]:_LUT - 1 + corner[1],
+                                corner[2]:_LUT - 1 + corner[2]]
+        self.interior = interior & (self.d == 3)
         Q3 = np.zeros((len(Q), 3))
         Q3[:, :self.d] = Q
         out = np.zeros((len(X), 3))
@@ -326,6 +383,14 @@ class Mixer:
         _search_all(out, self.d, self.origin, self.inv, start, mn)
         self.proj = np.ascontiguousarray(out[:, :max(self.d, 1)].reshape(_LUT, _LUT, _LUT, -1))
         self.start = np.ascontiguousarray(start.reshape(_LUT, _LUT, _LUT), dtype=np.int64)
+
+    def project(self, img, decode):
+        """``img`` float32 ``(H, W, 3)`` -> float32 linear light, each colour moved to the nearest
+        point of the palette's hull (the gamut mapping of :meth:`dither`; colours inside stay)."""
+        out = np.empty(img.shape, np.float32)
+        _project(np.ascontiguousarray(img, dtype=np.float32), decode, self.A, self.a0, self.back, self.proj,
+                 self.start, self.interior, self.d, self.origin, self.inv, self.neighbours, out)
+        return out
 
     def dither(self, img, mask, decode):
         """``img`` float32 ``(H, W, 3)`` in ``[0, 1]``; ``decode`` float64 table (values -> linear,
