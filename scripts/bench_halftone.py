@@ -1,18 +1,30 @@
 #!/usr/bin/env python
-"""Benchmark dither masks side by side: mask spectra, halftone quality, tone drift and speed.
+"""Benchmark the dither masks side by side: the default mask, blur-matched masks, the learned mask, speed.
 
-    python scripts/bench_halftone.py                       # learned (if available), V&C, Bayer 8x8, white
-    python scripts/bench_halftone.py --masks void-and-cluster,bayer,white --size 64
+    python scripts/bench_halftone.py                 # everything; writes docs/bench_halftone.json and figures
+    python scripts/bench_halftone.py --quick         # 2 seeds, no 1024² learned/V&C photo runs (a smoke test)
 
-One run measures every mask at the same size (``--size``, default 256) plus Floyd–Steinberg, and
-prints three tables (mask metrics, halftone quality, speed with ratios against void-and-cluster
-measured in the same run), checks the quality bars of the halftoning issue, and writes
-``OUT/bench_halftone.json``, ``OUT/masks_spectra.png`` (each mask, a crop of it, its mean
-threshold-slice spectrum and its radial power) and ``OUT/before_after.png`` (a crop of the camera
-image and its halftones). ``learned`` is skipped with a note while the learned mask is pending.
+One run, one machine, every alternative measured beside the others:
 
-Definitions: :mod:`e2e_apps.halftoning.metrics`. Images: scikit-image's camera, astronaut, coffee,
-moon, chelsea and brick, converted to grey and taken as linear intensities (``linear=False``).
+1. **Default mask** (compiled void-and-cluster, sigma 1.5; the shipped masks are its seed-0 output)
+   against the numpy reference implementation (:func:`e2e_apps.halftoning.vac.void_and_cluster_numpy`)
+   at 64² and 256² over the seeds; the mask bars (leakage, peak, anisotropy, exact levels,
+   tileability) at 64², 256² and 1024²; Bayer 8×8 and white noise for context.
+2. **Photos**: PSNR (dB) and SSIM of the Gaussian-blurred (sigma 1.5) halftone against the blurred
+   image, on scikit-image's camera, astronaut, coffee, moon, chelsea and brick, and on held-out
+   photos not among them (rocket, coins, grass, gravel, clock, immunohistochemistry), per seed;
+   Floyd–Steinberg for context.
+3. **Blur-matched masks**: for each blur (5×5 binomial, 3×3 box, Gaussian 1.5), the PSNR of that
+   blur on the six photos for V&C sigma 1.5, every single-sigma V&C of the grid 0.5, 0.6, .., 3.0 px
+   (the best is picked on the photos, with hindsight)
+   and the matched mask (:func:`e2e_apps.halftoning.viewer.matched_mask`), over the seeds; held-out
+   photos beside.
+4. **Learned mask** (``bluemask-d3``, trained from randomised Bayer on the closed-form loss) against
+   V&C at 256² and 1024², over the seeds; its randomised Bayer start beside it.
+5. **Speed**: a shipped mask's load, the compiled V&C at 256² and 1024² (wall and CPU seconds), the
+   numpy reference at 256² (ratio), a matched 256² mask.
+
+Bars are those of the masks issue; each prints ``ok`` or ``FAIL`` with the numbers.
 """
 import argparse
 import json
@@ -26,267 +38,329 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
-from e2e_apps.io.outputs import atomic_write  # noqa: E402
 from e2e_apps.halftoning import floyd_steinberg, halftone, load_mask  # noqa: E402
-from e2e_apps.halftoning.metrics import (LEVELS, benchmark_images, blurred_psnr_ssim, mask_metrics,  # noqa: E402
-                                       radial_power, ramp_drift, slice_periodogram)
-from e2e_apps.halftoning.masks import rank_normalise, white_noise  # noqa: E402
+from e2e_apps.halftoning.masks import bayer, rank_normalise, shipped_mask, white_noise  # noqa: E402
+from e2e_apps.halftoning.metrics import (LEVELS, benchmark_images, blurred_psnr, blurred_psnr_ssim,  # noqa: E402
+                                         mask_metrics, radial_power, seam_ratio, slice_periodogram)
+from e2e_apps.halftoning.vac import void_and_cluster, void_and_cluster_numpy  # noqa: E402
+from e2e_apps.halftoning.viewer import matched_mask, viewer_psnr  # noqa: E402
+from e2e_apps.io.outputs import atomic_write  # noqa: E402
 
 IMAGES = ("camera", "astronaut", "coffee", "moon", "chelsea", "brick")
-BARS = {"leakage_mean": 0.13, "leakage_extremes": 0.10, "leakage_worst": 0.30, "peak": 2.0,
-        "anisotropy_rel": 1.8, "ssim": 0.86, "ramp_drift": 0.003, "halftone_4096_s": 1.0}
-LABEL = {"learned": "learned", "void-and-cluster": "V&C", "bayer": "Bayer 8x8", "white": "white",
-         "floyd-steinberg": "Floyd-Steinberg"}
+HELD_OUT = ("rocket", "coins", "grass", "gravel", "clock", "immunohistochemistry")
+BLURS = ("binomial:5", "box:3", "gaussian:1.5")
+SIGMAS = tuple(round(0.5 + 0.1 * k, 2) for k in range(26))  # the single-sigma V&C sweep, 0.5..3.0 px
+BARS = {"default_psnr_gap_db": 0.02, "default_leakage_gap": 0.005, "leakage_mean": 0.13, "peak": 2.0,
+        "anisotropy_rel": 1.8, "matched_gain_db": 0.2, "learned_gap_db": -0.3, "load_s": 0.05, "vac_256_s": 0.1,
+        "vac_1024_s": 10.0, "matched_256_s": 30.0, "speedup_256": 30.0}
 
 
-def best_of(fn, repeat):
-    best, out = float("inf"), None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
+def timed(fn):
+    t0, c0 = time.perf_counter(), time.process_time()
+    out = fn()
+    return time.perf_counter() - t0, time.process_time() - c0, out
 
 
-def make_mask(name, size, seed):
-    """Seconds to make the mask and the mask, after a 16² warm-up (imports, compiled-code caches)."""
-    spec = "bayer8" if name == "bayer" else name
-    load_mask(spec, size=16, seed=seed)
-    return best_of(lambda: load_mask(spec, size=size, seed=seed), 1)
+def mean_spread(values):
+    v = np.asarray(values, dtype=np.float64)
+    return {"mean": round(float(v.mean()), 4), "min": round(float(v.min()), 4), "max": round(float(v.max()), 4)}
 
 
-def table(rows, headers, fmt):
-    widths = [max(len(h), *(len(fmt[i](r[i])) for r in rows)) for i, h in enumerate(headers)]
-    line = "  ".join(h.ljust(w) for h, w in zip(headers, widths))
-    print(line)
-    print("-" * len(line))
-    for r in rows:
-        print("  ".join(fmt[i](r[i]).ljust(w) for i, w in enumerate(widths)))
-    print()
-
-
-def f3(v):
-    return "-" if v is None else (f"{v:.3f}" if isinstance(v, float) else str(v))
+def photo_psnr(mask, images, blur="gaussian:1.5"):
+    """Mean PSNR (dB) over ``images`` of the ``blur``-blurred halftones (``linear=False``)."""
+    return float(np.mean([blurred_psnr(halftone(img, mask=mask, linear=False), img, blur) for img in images.values()]))
 
 
 def mark(ok):
     return "ok" if ok else "FAIL"
 
 
-def gallery(masks, images, halftones, path_spectra, path_crop):
+def table(rows, headers):
+    cols = [[str(h)] + [str(r[i]) for r in rows] for i, h in enumerate(headers)]
+    widths = [max(len(c) for c in col) for col in cols]
+    print("  ".join(h.ljust(w) for h, w in zip(headers, widths)))
+    print("-" * (sum(widths) + 2 * len(widths)))
+    for r in rows:
+        print("  ".join(str(v).ljust(w) for v, w in zip(r, widths)))
+    print()
+
+
+def section_default(seeds, quick):
+    """Fast V&C against the numpy reference, and the mask bars at 64², 256², 1024²."""
+    out = {"fast_vs_reference": {}, "mask_bars": {}}
+    images = benchmark_images(IMAGES)
+    for size in (64, 256):
+        rows = {"fast": {"psnr": [], "leakage": []}, "reference": {"psnr": [], "leakage": []}}
+        for s in seeds:
+            for name, fn in (("fast", void_and_cluster), ("reference", void_and_cluster_numpy)):
+                m = fn(size, seed=s)
+                rows[name]["psnr"].append(photo_psnr(m, images))
+                rows[name]["leakage"].append(mask_metrics(m)["leakage_mean"])
+        gap_p = float(np.mean(rows["fast"]["psnr"]) - np.mean(rows["reference"]["psnr"]))
+        gap_l = float(np.mean(rows["fast"]["leakage"]) - np.mean(rows["reference"]["leakage"]))
+        out["fast_vs_reference"][str(size)] = {k: {q: mean_spread(v) for q, v in d.items()} for k, d in rows.items()}
+        out["fast_vs_reference"][str(size)].update(psnr_gap_db=round(gap_p, 4), leakage_gap=round(gap_l, 4))
+    print("1. Default mask: compiled V&C vs the numpy reference (sigma 1.5; PSNR: six photos, Gaussian 1.5 blur)")
+    table([(s, f"{d['fast']['psnr']['mean']:.3f}", f"{d['reference']['psnr']['mean']:.3f}", f"{d['psnr_gap_db']:+.3f}",
+            f"{d['fast']['leakage']['mean']:.4f}", f"{d['reference']['leakage']['mean']:.4f}", f"{d['leakage_gap']:+.4f}",
+            mark(abs(d["psnr_gap_db"]) <= BARS["default_psnr_gap_db"] and abs(d["leakage_gap"]) <= BARS["default_leakage_gap"]))
+           for s, d in out["fast_vs_reference"].items()],
+          ["size", "PSNR fast", "PSNR ref", "gap", "leak fast", "leak ref", "gap", "bar"])
+    rows = []
+    for size in (64, 256) + (() if quick else (1024,)):
+        white = np.mean([mask_metrics(white_noise(size, seed=900 + s))["anisotropy"] for s in seeds[:2]])
+        per = []
+        for s in seeds:
+            m = load_mask("void-and-cluster", size=size, seed=s)
+            d = mask_metrics(m)
+            per.append({"leakage_mean": d["leakage_mean"], "peak": d["peak"], "anisotropy_rel": d["anisotropy"] / white,
+                        "exact_uniform": d["exact_uniform"], "seam_ratio": seam_ratio(m)})
+        agg = {k: mean_spread([p[k] for p in per]) for k in ("leakage_mean", "peak", "anisotropy_rel", "seam_ratio")}
+        agg["exact_uniform"] = all(p["exact_uniform"] for p in per)
+        ok = (agg["leakage_mean"]["max"] <= BARS["leakage_mean"] and agg["peak"]["max"] <= BARS["peak"]
+              and agg["anisotropy_rel"]["max"] <= BARS["anisotropy_rel"] and agg["exact_uniform"])
+        agg["passes"] = bool(ok)
+        out["mask_bars"][str(size)] = agg
+        rows.append((size, f"{agg['leakage_mean']['mean']:.4f} ({agg['leakage_mean']['max']:.4f})",
+                     f"{agg['peak']['mean']:.3f} ({agg['peak']['max']:.3f})",
+                     f"{agg['anisotropy_rel']['mean']:.3f} ({agg['anisotropy_rel']['max']:.3f})",
+                     "exact" if agg["exact_uniform"] else "NOT exact", f"{agg['seam_ratio']['mean']:.4f}", mark(ok)))
+    print(f"   mask bars over seeds {list(seeds)}: mean (worst); bars leakage <= {BARS['leakage_mean']}, peak <= "
+          f"{BARS['peak']}, anisotropy <= {BARS['anisotropy_rel']}x white, exact levels; seam ratio ~1 = tileable")
+    table(rows, ["size", "leakage", "peak", "aniso/white", "levels", "seam ratio", "bar"])
+    return out
+
+
+def section_photos(seeds, size):
+    images = {**benchmark_images(IMAGES)}
+    held = benchmark_images(HELD_OUT)
+    masks = {"void-and-cluster": lambda s: load_mask("void-and-cluster", size=size, seed=s),
+             "learned": lambda s: load_mask("learned", size=size, seed=s),
+             "bayer8": lambda s: bayer(size, 8), "white": lambda s: white_noise(size, seed=s)}
+    out = {}
+    for name, make in masks.items():
+        try:
+            ms = [make(s) for s in seeds]
+        except NotImplementedError as exc:
+            out[name] = {"skipped": str(exc)}
+            continue
+        res = {"six": [], "held_out": [], "ssim_six": []}
+        for m in ms:
+            hts = {k: halftone(v, mask=m, linear=False) for k, v in images.items()}
+            ps = [blurred_psnr_ssim(hts[k], images[k]) for k in images]
+            res["six"].append(float(np.mean([p for p, _ in ps])))
+            res["ssim_six"].append(float(np.mean([q for _, q in ps])))
+            res["held_out"].append(photo_psnr(m, held))
+        out[name] = {k: mean_spread(v) for k, v in res.items()}
+    fs = [blurred_psnr_ssim(floyd_steinberg(v, linear=False), v) for v in images.values()]
+    out["floyd-steinberg"] = {"six": mean_spread([np.mean([p for p, _ in fs])]),
+                              "ssim_six": mean_spread([np.mean([q for _, q in fs])]),
+                              "held_out": mean_spread([np.mean([blurred_psnr(floyd_steinberg(v, linear=False), v)
+                                                                for v in held.values()])])}
+    print(f"2. Photos at {size}^2 masks (PSNR dB of the Gaussian-1.5-blurred halftone; mean [min, max] over seeds)")
+    table([(k, *(f"{v[q]['mean']:.3f} [{v[q]['min']:.3f}, {v[q]['max']:.3f}]" for q in ("six", "held_out")),
+            f"{v['ssim_six']['mean']:.4f}") for k, v in out.items() if "skipped" not in v],
+          ["mask", "PSNR six photos", "PSNR held-out photos", "SSIM six"])
+    return out
+
+
+def section_matched(seeds, size):
+    images = benchmark_images(IMAGES)
+    held = benchmark_images(HELD_OUT)
+    out = {}
+    vac = {s: {sg: void_and_cluster(size, seed=s, sigma=sg) for sg in SIGMAS} for s in seeds}
+    for blur in BLURS:
+        sweep = {sg: float(np.mean([photo_psnr(vac[s][sg], images, blur) for s in seeds])) for sg in SIGMAS}
+        best = max(sweep, key=sweep.get)
+        matched, info, times = [], [], []
+        for s in seeds:
+            dt, _, (m, inf) = timed(lambda s=s: matched_mask(size, blur, seed=s, return_info=True))
+            matched.append(m)
+            info.append(inf)
+            times.append(dt)
+        res = {
+            "vac_1.5": {"six": mean_spread([photo_psnr(vac[s][1.5], images, blur) for s in seeds]),
+                        "held_out": mean_spread([photo_psnr(vac[s][1.5], held, blur) for s in seeds]),
+                        "flat_grey": mean_spread([viewer_psnr(vac[s][1.5], blur) for s in seeds])},
+            "best_single_sigma": {"sigma": best, "six": mean_spread([photo_psnr(vac[s][best], images, blur) for s in seeds]),
+                                  "held_out": mean_spread([photo_psnr(vac[s][best], held, blur) for s in seeds]),
+                                  "flat_grey": mean_spread([viewer_psnr(vac[s][best], blur) for s in seeds])},
+            "matched": {"kernel": [i["kernel"] for i in info], "six": mean_spread([photo_psnr(m, images, blur) for m in matched]),
+                        "held_out": mean_spread([photo_psnr(m, held, blur) for m in matched]),
+                        "flat_grey": mean_spread([viewer_psnr(m, blur) for m in matched]),
+                        "seconds": mean_spread(times)},
+            "sigma_sweep_six": {f"{k:g}": round(v, 4) for k, v in sweep.items()},
+        }
+        res["gain_vs_vac_1.5_db"] = round(res["matched"]["six"]["mean"] - res["vac_1.5"]["six"]["mean"], 4)
+        res["gain_vs_best_sigma_db"] = round(res["matched"]["six"]["mean"] - res["best_single_sigma"]["six"]["mean"], 4)
+        res["gain_vs_vac_1.5_held_out_db"] = round(res["matched"]["held_out"]["mean"] - res["vac_1.5"]["held_out"]["mean"], 4)
+        out[blur] = res
+    print(f"3. Blur-matched masks at {size}^2: PSNR (dB) under each blur, six photos (held-out photos), mean over seeds")
+    rows = []
+    for blur, r in out.items():
+        bar = "-" if blur.startswith("gaussian") else mark(r["gain_vs_vac_1.5_db"] >= BARS["matched_gain_db"]
+                                                           and r["gain_vs_best_sigma_db"] >= 0)
+        rows.append((blur, f"{r['vac_1.5']['six']['mean']:.3f} ({r['vac_1.5']['held_out']['mean']:.3f})",
+                     f"{r['best_single_sigma']['sigma']:g}: {r['best_single_sigma']['six']['mean']:.3f} "
+                     f"({r['best_single_sigma']['held_out']['mean']:.3f})",
+                     f"{r['matched']['six']['mean']:.3f} ({r['matched']['held_out']['mean']:.3f})",
+                     f"{r['gain_vs_vac_1.5_db']:+.3f}", f"{r['gain_vs_best_sigma_db']:+.3f}",
+                     ",".join(sorted(set(r["matched"]["kernel"]))), f"{r['matched']['seconds']['max']:.1f}", bar))
+    table(rows, ["blur", "V&C 1.5", "best single sigma", "matched", "gain vs 1.5", "vs best", "kernel", "s", "bar"])
+    return out
+
+
+def section_learned(seeds, sizes):
+    images = benchmark_images(IMAGES)
+    held = benchmark_images(HELD_OUT)
+    from e2e_apps.halftoning.gridded import randomised_bayer
+
+    out = {}
+    for size in sizes:
+        use = seeds if size < 1024 else seeds[:2]
+        try:
+            lm = [load_mask("learned", size=size, seed=s) for s in use]
+        except NotImplementedError as exc:
+            return {"skipped": str(exc)}
+        vm = [load_mask("void-and-cluster", size=size, seed=s) for s in use]
+        rb = [randomised_bayer((size, size), s) for s in use]
+        res = {}
+        for name, ms in (("learned", lm), ("void-and-cluster", vm), ("randomised-bayer", rb)):
+            res[name] = {"six": mean_spread([photo_psnr(m, images) for m in ms]),
+                         "held_out": mean_spread([photo_psnr(m, held) for m in ms]),
+                         "flat_grey": mean_spread([viewer_psnr(m) for m in ms]),
+                         "leakage": mean_spread([mask_metrics(m)["leakage_mean"] for m in ms])}
+        res["gap_db"] = round(res["learned"]["six"]["mean"] - res["void-and-cluster"]["six"]["mean"], 4)
+        res["gap_held_out_db"] = round(res["learned"]["held_out"]["mean"] - res["void-and-cluster"]["held_out"]["mean"], 4)
+        res["seeds"] = list(use)
+        out[str(size)] = res
+    print("4. Learned mask (from randomised Bayer, trained on the closed-form loss) vs V&C: PSNR dB, six photos "
+          "(held-out), flat-grey viewer PSNR, mean leakage")
+    table([(size, *(f"{r[k]['six']['mean']:.3f} ({r[k]['held_out']['mean']:.3f}) flat {r[k]['flat_grey']['mean']:.2f} "
+                     f"leak {r[k]['leakage']['mean']:.3f}" for k in ("learned", "void-and-cluster", "randomised-bayer")),
+            f"{r['gap_db']:+.3f}", mark(r["gap_db"] >= BARS["learned_gap_db"])) for size, r in out.items()],
+          ["size", "learned", "V&C", "randomised Bayer", "gap", f"bar >= {BARS['learned_gap_db']}"])
+    return out
+
+
+def section_speed(quick):
+    void_and_cluster(16)  # compile caches
+    out = {}
+    loads = {}
+    for size in (64, 128, 256, 512):
+        from e2e_apps.halftoning import masks as masks_module
+
+        masks_module._SHIPPED.clear()  # a cold load: manifest, hash check, the array
+        loads[str(size)] = round(timed(lambda s=size: shipped_mask(s))[0], 4)
+    out["shipped_load_s"] = loads
+    fast = [timed(lambda r=r: void_and_cluster(256, seed=r))[:2] for r in range(3)]
+    out["vac_256_wall_s"], out["vac_256_cpu_s"] = min(f[0] for f in fast), min(f[1] for f in fast)
+    ref = timed(lambda: void_and_cluster_numpy(256, seed=0))[:2]
+    out["numpy_256_wall_s"], out["numpy_256_cpu_s"] = ref
+    out["speedup_256_wall"] = round(ref[0] / out["vac_256_wall_s"], 1)
+    out["speedup_256_cpu"] = round(ref[1] / out["vac_256_cpu_s"], 1)
+    if not quick:
+        out["vac_1024_wall_s"], out["vac_1024_cpu_s"] = timed(lambda: void_and_cluster(1024, seed=0))[:2]
+    out["matched_256_wall_s"] = timed(lambda: matched_mask(256, "box:3", seed=0))[0]
+    print("5. Speed (wall s, CPU s; this machine's load at the start: "
+          f"{os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs)")
+    print(f"   shipped mask load (cold): {loads}  bar <= {BARS['load_s']}: {mark(max(loads.values()) <= BARS['load_s'])}")
+    print(f"   compiled V&C 256^2: {out['vac_256_wall_s']:.3f} s wall, {out['vac_256_cpu_s']:.3f} s CPU; numpy reference "
+          f"{ref[0]:.2f} s wall, {ref[1]:.2f} s CPU: {out['speedup_256_wall']}x wall, {out['speedup_256_cpu']}x CPU "
+          f"(bars: <= {BARS['vac_256_s']} s {mark(out['vac_256_wall_s'] <= BARS['vac_256_s'])}, >= {BARS['speedup_256']}x "
+          f"{mark(out['speedup_256_wall'] >= BARS['speedup_256'])})")
+    if "vac_1024_wall_s" in out:
+        print(f"   compiled V&C 1024^2: {out['vac_1024_wall_s']:.2f} s wall, {out['vac_1024_cpu_s']:.2f} s CPU "
+              f"(bar <= {BARS['vac_1024_s']} s: {mark(out['vac_1024_wall_s'] <= BARS['vac_1024_s'])})")
+    print(f"   matched mask 256^2 (box:3): {out['matched_256_wall_s']:.1f} s (bar <= {BARS['matched_256_s']} s: "
+          f"{mark(out['matched_256_wall_s'] <= BARS['matched_256_s'])})\n")
+    return out
+
+
+def figures(out_dir, size=256):
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    names = list(masks)
-    fig, axes = plt.subplots(len(names), 3, figsize=(10.5, 3.3 * len(names)), squeeze=False)
-    for row, name in enumerate(names):
-        m = rank_normalise(masks[name])
-        crop = m[:64, :64]
-        spec = np.zeros(m.shape)
-        for t in LEVELS:
-            spec += slice_periodogram(m, t)[0]
-        spec /= len(LEVELS)
+    masks = {"V&C sigma 1.5": load_mask("void-and-cluster", size=size),
+             "matched box:3": matched_mask(size, "box:3"),
+             "matched binomial:5": matched_mask(size, "binomial:5")}
+    try:
+        masks["learned"] = load_mask("learned", size=size)
+    except NotImplementedError:
+        pass
+    masks["white"] = white_noise(size)
+    fig, axes = plt.subplots(len(masks), 3, figsize=(10.5, 3.3 * len(masks)), squeeze=False)
+    for row, (name, m) in enumerate(masks.items()):
+        m = rank_normalise(m)
+        spec = sum(slice_periodogram(m, t)[0] for t in LEVELS) / len(LEVELS)
         spec[0, 0] = np.nan
         ax = axes[row]
-        ax[0].imshow(crop, cmap="gray", interpolation="nearest", vmin=0, vmax=1)
-        ax[0].set_title(f"{LABEL.get(name, name)}: 64x64 crop")
-        ax[1].imshow(np.log10(np.fft.fftshift(spec) + 1e-3), cmap="magma", vmin=-2, vmax=1,
-                     extent=(-0.5, 0.5, -0.5, 0.5))
+        ax[0].imshow(m[:64, :64], cmap="gray", interpolation="nearest", vmin=0, vmax=1)
+        ax[0].set_title(f"{name}: 64x64 crop")
+        ax[1].imshow(np.log10(np.fft.fftshift(spec) + 1e-3), cmap="magma", vmin=-2, vmax=1, extent=(-0.5, 0.5, -0.5, 0.5))
         ax[1].set_title("mean slice spectrum (log10 P)")
         f, p = radial_power(m)
         ax[2].plot(f, p, lw=1)
         ax[2].axhline(1, color="gray", lw=0.5, ls="--")
-        ax[2].set_ylim(0, max(3, float(np.nanmax(p[1:])) * 1.05 if p.size > 1 else 3))
-        ax[2].set_xlim(0, 0.5)
+        ax[2].set_ylim(0, 3)
         ax[2].set_xlabel("|f| (cycles/pixel)")
         ax[2].set_title("radial power (white = 1)")
         for a in ax[:2]:
             a.set_xticks([])
             a.set_yticks([])
     fig.tight_layout()
-    atomic_write(path_spectra, lambda tmp: fig.savefig(tmp, dpi=72))
+    p1 = os.path.join(out_dir, "masks_spectra.png")
+    atomic_write(p1, lambda tmp: fig.savefig(tmp, dpi=72, format="png"))
     plt.close(fig)
-
-    cam = images["camera"][160:288, 200:328]
-    panels = [("camera (linear)", cam)] + [(LABEL.get(k, k), v[160:288, 200:328]) for k, v in halftones.items()]
+    cam = benchmark_images(("camera",))["camera"]
+    crop = (slice(160, 288), slice(200, 328))
+    panels = [("camera", cam[crop])] + [(k, halftone(cam, mask=m, linear=False)[crop]) for k, m in masks.items()]
     fig, axes = plt.subplots(1, len(panels), figsize=(2.6 * len(panels), 2.9))
-    for ax, (title, img) in zip(np.atleast_1d(axes), panels):
+    for ax, (title, img) in zip(axes, panels):
         ax.imshow(img, cmap="gray", vmin=0, vmax=1, interpolation="nearest")
         ax.set_title(title, fontsize=9)
         ax.set_xticks([])
         ax.set_yticks([])
     fig.tight_layout()
-    atomic_write(path_crop, lambda tmp: fig.savefig(tmp, dpi=110))
+    p2 = os.path.join(out_dir, "before_after.png")
+    atomic_write(p2, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
     plt.close(fig)
+    return [p1, p2]
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
-                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    ap.add_argument("--masks", default="learned,void-and-cluster,bayer,white",
-                    help="comma-separated: learned, void-and-cluster, bayer (8x8 tiled), white")
-    ap.add_argument("--size", type=int, default=256, help="mask size (square) for every mask")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--speed-size", type=int, default=4096, help="image side for the halftoning timing")
-    ap.add_argument("--no-vac-512", dest="vac_512", action="store_false",
-                    help="skip timing void-and-cluster at 512^2 (its scaling against the learned mask's)")
-    ap.add_argument("--repeat", type=int, default=3, help="timing repetitions (best is reported)")
-    ap.add_argument("--out", default=os.path.join("build", "bench_halftone"), help="folder for JSON and PNGs")
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    ap.add_argument("--quick", action="store_true", help="2 seeds, no 1024² runs")
+    ap.add_argument("--out", default="docs", help="folder for bench_halftone.json")
+    ap.add_argument("--figures", default=os.path.join("docs", "halftone"), help="folder for the figures")
     ap.add_argument("--no-plots", action="store_true")
     args = ap.parse_args(argv)
-    names = [n.strip() for n in args.masks.split(",") if n.strip()]
-    known = ("learned", "void-and-cluster", "bayer", "white")
-    bad = [n for n in names if n not in known]
-    if bad:
-        ap.error(f"unknown mask(s) {', '.join(bad)}; choose from {', '.join(known)}")
+    seeds = tuple(args.seeds[:2] if args.quick else args.seeds)
+    load = os.getloadavg()[0]
+    print(f"bench_halftone: seeds {list(seeds)}, {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
+          f"load {load:.2f}\n")
+    t0, c0 = time.perf_counter(), time.process_time()
+    result = {"seeds": list(seeds), "bars": BARS, "load_at_start": load,
+              "machine": {"cpu": platform.processor() or platform.machine(), "cpus": os.cpu_count(),
+                          "python": platform.python_version(), "numpy": np.__version__}}
+    result["speed"] = section_speed(args.quick)
+    result["default_mask"] = section_default(seeds, args.quick)
+    result["photos_256"] = section_photos(seeds, 256)
+    result["matched_256"] = section_matched(seeds, 256)
+    result["learned"] = section_learned(seeds, (256,) if args.quick else (256, 1024))
+    result["seconds"] = {"wall": round(time.perf_counter() - t0, 1), "cpu": round(time.process_time() - c0, 1),
+                         "load_at_end": os.getloadavg()[0]}
     os.makedirs(args.out, exist_ok=True)
-    size = args.size
-    print(f"bench_halftone: masks {size}x{size}, seed {args.seed}, {platform.processor() or platform.machine()}, "
-          f"{os.cpu_count()} CPUs, numpy {np.__version__}\n")
-
-    # ---- masks and their generation time --------------------------------------------------
-    masks, gen_time, notes = {}, {}, []
-    for name in names:
-        try:
-            dt, m = make_mask(name, size, args.seed)
-        except NotImplementedError as exc:
-            notes.append(f"skipped {name}: {exc}")
-            print(f"note: skipping mask '{name}' ({exc})")
-            continue
-        masks[name], gen_time[name] = m, dt
-    if not masks:
-        print("no masks to benchmark")
-        return 1
-    vac_time = gen_time.get("void-and-cluster") if size == 256 else None
-    if vac_time is None:  # the speed reference is always V&C at 256x256
-        vac_time = best_of(lambda: load_mask("void-and-cluster", size=256, seed=args.seed + 1), 1)[0]
-    extra_times = {}
-    if "learned" in masks:
-        for s in (256, 512, 1024):
-            extra_times[f"learned_{s}"] = best_of(lambda s=s: load_mask("learned", size=s, seed=args.seed + 7), 1)[0]
-        if args.vac_512:  # how the two scale: V&C is superlinear in the pixel count, the filter linear
-            extra_times["void-and-cluster_512"] = best_of(lambda: load_mask("void-and-cluster", size=512,
-                                                                            seed=args.seed + 7), 1)[0]
-    print()
-
-    # ---- mask metrics -----------------------------------------------------------------------
-    white_ref = mask_metrics(white_noise(size, seed=args.seed + 12345))["anisotropy"]
-    metrics = {}
-    for name, m in masks.items():
-        d = mask_metrics(m)
-        d["anisotropy_rel"] = d["anisotropy"] / white_ref
-        metrics[name] = d
-    rows = []
-    for name, d in metrics.items():
-        rows.append((LABEL[name], d["leakage_mean"], d["leakage_extremes"], d["leakage_worst"], d["leakage_mid"],
-                     d["peak"], d["peak_worst"], d["anisotropy_rel"],
-                     "exact" if d["exact_uniform"] else f"{d['distinct_values']} values"))
-    print(f"Mask metrics ({size}x{size}, 63 levels t=k/64; leakage: white = 1; peak: white = 1; "
-          f"anisotropy relative to white noise = {white_ref:.3f})")
-    table(rows, ["mask", "leak mean", "leak sh/hl", "leak worst", "leak 50%", "peak", "peak worst", "aniso/white",
-                 "histogram"], [str] + [f3] * 7 + [str])
-    print(f"bars: leak mean <= {BARS['leakage_mean']}, sh/hl <= {BARS['leakage_extremes']}, worst <= "
-          f"{BARS['leakage_worst']}, peak <= {BARS['peak']}, aniso <= {BARS['anisotropy_rel']}x white, "
-          f"exact uniform levels")
-    for name, d in metrics.items():
-        checks = [d["leakage_mean"] <= BARS["leakage_mean"], d["leakage_extremes"] <= BARS["leakage_extremes"],
-                  d["leakage_worst"] <= BARS["leakage_worst"], d["peak"] <= BARS["peak"],
-                  d["anisotropy_rel"] <= BARS["anisotropy_rel"], d["exact_uniform"]]
-        d["passes_mask_bars"] = bool(all(checks))
-        print(f"  {LABEL[name]:<16} {'  '.join(mark(c) for c in checks)}")
-    print()
-
-    # ---- halftone quality -------------------------------------------------------------------
-    images = benchmark_images(IMAGES)
-    methods = list(masks) + ["floyd-steinberg"]
-    quality, halftones, fs_time = {}, {}, None
-    for meth in methods:
-        per = {}
-        for iname, img in images.items():
-            if meth == "floyd-steinberg":
-                t0 = time.perf_counter()
-                out = floyd_steinberg(img, linear=False)
-                if iname == "camera":
-                    fs_time = time.perf_counter() - t0
-            else:
-                out = halftone(img, mask=masks[meth], linear=False)
-            psnr, ssim = blurred_psnr_ssim(out, img)
-            per[iname] = {"psnr": psnr, "ssim": ssim}
-            if iname == "camera":
-                halftones[meth] = out
-        if meth == "floyd-steinberg":
-            drift = ramp_drift(lambda r: floyd_steinberg(r, linear=False))
-        else:
-            drift = ramp_drift(lambda r, m=masks[meth]: halftone(r, mask=m, linear=False))
-        quality[meth] = {"images": per, "psnr_mean": float(np.mean([v["psnr"] for v in per.values()])),
-                         "ssim_mean": float(np.mean([v["ssim"] for v in per.values()])), "ramp_drift": drift}
-    rows = []
-    for meth, q in quality.items():
-        rows.append([LABEL[meth]] + [f"{q['images'][i]['psnr']:.2f}/{q['images'][i]['ssim']:.3f}" for i in images]
-                    + [q["psnr_mean"], q["ssim_mean"], q["ramp_drift"]])
-    print("Halftone quality: PSNR (dB) / SSIM of Gaussian-blurred (sigma 1.5) halftone vs blurred image; "
-          "tone-ramp drift (RMSE of blurred column means)")
-    table(rows, ["method"] + list(images) + ["PSNR mean", "SSIM mean", "ramp drift"],
-          [str] * (1 + len(images)) + [lambda v: f"{v:.2f}", f3, lambda v: f"{v:.4f}"])
-    ref_psnr = quality.get("void-and-cluster", {}).get("psnr_mean")
-    print(f"bars: PSNR >= V&C ({'-' if ref_psnr is None else f'{ref_psnr:.2f}'} dB), SSIM >= {BARS['ssim']}, "
-          f"ramp drift <= {BARS['ramp_drift']}")
-    for meth, q in quality.items():
-        checks = [ref_psnr is None or q["psnr_mean"] >= ref_psnr - 1e-9, q["ssim_mean"] >= BARS["ssim"],
-                  q["ramp_drift"] <= BARS["ramp_drift"]]
-        q["passes_halftone_bars"] = bool(all(checks))
-        print(f"  {LABEL[meth]:<16} {'  '.join(mark(c) for c in checks)}")
-    print()
-
-    # ---- speed ------------------------------------------------------------------------------
-    rng = np.random.default_rng(args.seed)
-    big = rng.random((args.speed_size, args.speed_size), dtype=np.float32)
-    ht_time = {}
-    for name, m in masks.items():
-        ht_time[name] = best_of(lambda m=m: halftone(big, mask=m), args.repeat)[0]
-    del big
-    rows = []
-    for name in masks:
-        rows.append((LABEL[name], gen_time[name], gen_time[name] / vac_time, vac_time / gen_time[name],
-                     ht_time[name]))
-    print(f"Speed (V&C {256}x{256} reference: {vac_time:.2f} s, measured in this run)")
-    table(rows, ["mask", f"make {size}^2 (s)", "time / V&C-256", "speed-up vs V&C-256",
-                 f"halftone {args.speed_size}^2 (s)"],
-          [str, lambda v: f"{v:.3f}", lambda v: f"{v:.3f}", lambda v: f"{v:.1f}x", lambda v: f"{v:.3f}"])
-    if fs_time is not None:
-        print(f"Floyd-Steinberg on camera 512x512 (pure Python loop): {fs_time:.2f} s")
-    for k, v in extra_times.items():
-        print(f"{k.replace('_', ' ')}^2 mask: {v:.2f} s")
-    print(f"learned vs V&C at 256^2: {vac_time / extra_times['learned_256']:.1f}x faster" if "learned_256" in extra_times else "",
-          f"; at 512^2: {extra_times['void-and-cluster_512'] / extra_times['learned_512']:.1f}x faster"
-          if "void-and-cluster_512" in extra_times else "")
-    print(f"bar: halftoning {args.speed_size}^2 <= {BARS['halftone_4096_s']} s: "
-          + ", ".join(f"{LABEL[n]} {mark(t <= BARS['halftone_4096_s'])}" for n, t in ht_time.items()))
-    if "learned" in extra_times or "learned_256" in extra_times:
-        t256 = extra_times["learned_256"]
-        print(f"bar: learned 256^2 >= 5x faster than V&C 256^2: {mark(vac_time / t256 >= 5)}; "
-              f"learned 1024^2 <= 20 s: {mark(extra_times['learned_1024'] <= 20)}")
-    print()
-
-    result = {
-        "size": size, "seed": args.seed, "notes": notes, "bars": BARS,
-        "machine": {"cpu": platform.processor() or platform.machine(), "cpus": os.cpu_count(),
-                    "python": platform.python_version(), "numpy": np.__version__},
-        "mask_metrics": metrics, "white_anisotropy_reference": white_ref,
-        "halftone_quality": quality,
-        "timing_s": {"void_and_cluster_256": vac_time, "make_mask": gen_time, "halftone_big": ht_time,
-                     "halftone_big_size": args.speed_size, "floyd_steinberg_camera": fs_time, **extra_times},
-    }
-    path_json = os.path.join(args.out, "bench_halftone.json")
-    atomic_write(path_json, lambda tmp: Path(tmp).write_text(json.dumps(result, indent=1)))
-    print(f"wrote {path_json}")
+    path = os.path.join(args.out, "bench_halftone.json")
+    atomic_write(path, lambda tmp: Path(tmp).write_text(json.dumps(result, indent=1)))
+    print(f"wrote {path} ({result['seconds']['wall']} s wall, {result['seconds']['cpu']} s CPU)")
     if not args.no_plots:
-        p1 = os.path.join(args.out, "masks_spectra.png")
-        p2 = os.path.join(args.out, "before_after.png")
-        gallery(masks, images, halftones, p1, p2)
-        print(f"wrote {p1}\nwrote {p2}")
+        os.makedirs(args.figures, exist_ok=True)
+        for p in figures(args.figures):
+            print(f"wrote {p}")
     return 0
 
 

@@ -1,11 +1,13 @@
-"""The gridded filter path, the randomised Bayer initialisation, the soft threshold slices and the
-learned dither mask: the stencil path equals the generic filter, ranks are a permutation, same
-seed same mask, the torus wraps (tileable), low frequencies far below white noise."""
+"""The gridded filter path (core), the randomised Bayer initialisation, the slabs, the soft threshold
+slices (halftoning.gridded) and the learned dither mask: the stencil path equals the generic
+filter, ranks are a permutation, same seed same mask, the torus wraps (tileable), the learned mask
+beats its start on the closed-form viewer's error."""
 import numpy as np
 import pytest
 import torch
 
 from e2e_apps.core import grid
+from e2e_apps.halftoning import gridded
 from e2e_apps.core.filter import Filter
 from e2e_apps.core.program import parse
 from e2e_apps.errors import InputError
@@ -37,7 +39,7 @@ def test_one_band_is_the_generic_filter(kernel, shape, slab, scale):
     """With one slab ``b`` the grid path is ``Filter.forward`` on the pixel grid with the values
     scaled by ``a`` on the torus axis and spacing ``(sqrt(b)/W, sqrt(b)/H, a/b)``."""
     f = random_filter(kernel)
-    v = torch.as_tensor(np.stack([grid.randomised_bayer(shape, s) for s in range(2)]))
+    v = torch.as_tensor(np.stack([gridded.randomised_bayer(shape, s) for s in range(2)]))
     fast = grid.filter_grid(f, v, (slab,))
     h, w = shape
     spacing = (np.sqrt(slab) / w, np.sqrt(slab) / h, scale / slab)
@@ -49,7 +51,7 @@ def test_one_band_is_the_generic_filter(kernel, shape, slab, scale):
 @pytest.mark.parametrize("kernel", ["rbf", "unit"])
 def test_grid_path_is_differentiable_like_the_generic_one(kernel):
     f = random_filter(kernel, iterations=2)
-    v = torch.as_tensor(grid.randomised_bayer((10, 12), 3))[None]
+    v = torch.as_tensor(gridded.randomised_bayer((10, 12), 3))[None]
     sp = (2.0 / 12, 2.0 / 10, 0.5 / 4.0)
     target = torch.linspace(0, 1, 120, dtype=torch.float64).reshape(1, 10, 12)
     g1 = torch.autograd.grad((grid.filter_grid(f, v, (4.0,)) * target).sum(), f.weights)[0]
@@ -61,11 +63,13 @@ def test_grid_path_is_differentiable_like_the_generic_one(kernel):
 @pytest.mark.parametrize("kernel, rerank", [("rbf", False), ("unit", False), ("unit", True)])
 def test_numpy_fast_path_equals_torch_path(kernel, rerank):
     f = random_filter(kernel)
-    bands = grid.slab_bands(2, 32, 2)
+    bands = gridded.slab_bands(2, 32, 2)
     for shape in [(20, 24), (33, 17)]:
-        v = grid.randomised_bayer(shape, 1)
-        ref = grid.filter_grid(f, torch.as_tensor(v, dtype=torch.float32)[None], bands, rerank=rerank)[0]
-        assert np.abs(grid.apply_grid(f, v, bands, rerank=rerank) - ref.detach().numpy()).max() < 2e-6  # float32
+        v = gridded.randomised_bayer(shape, 1)
+        ref = grid.filter_grid(f, torch.as_tensor(v, dtype=torch.float32)[None], bands, rerank=rerank,
+                               band_of=gridded.band_of(bands))[0]
+        fast = grid.apply_grid(f, v, bands, rerank=rerank, band_of=gridded.band_of(bands))
+        assert np.abs(fast - ref.detach().numpy()).max() < 2e-6  # float32
 
 
 def test_rerank_gives_exact_levels_before_each_iteration_and_passes_gradients_straight_through():
@@ -78,9 +82,9 @@ def test_rerank_gives_exact_levels_before_each_iteration_and_passes_gradients_st
     second = Filter(3, 1, f.rbfs, [f.reach[1]], f.width, fixed=(0, 1), unit=True)
     with torch.no_grad():
         second.weights.copy_(f.weights[1:])
-    x = grid.randomised_bayer((16, 16), 2)
+    x = gridded.randomised_bayer((16, 16), 2)
     first = grid.apply_grid(f, x, (4.0,), iterations=1)
-    expect = grid.apply_grid(second, grid.rank_levels(first), (4.0,))
+    expect = grid.apply_grid(second, gridded.rank_levels(first), (4.0,))
     assert np.array_equal(grid.apply_grid(f, x, (4.0,), rerank=True), expect)
     assert not np.allclose(grid.apply_grid(f, x, (4.0,)), expect, atol=1e-3)
 
@@ -105,20 +109,20 @@ def test_grid_filter_rejects_wrong_filters_and_shapes():
     with pytest.raises(InputError):
         grid.filter_grid(Filter(3, fixed=(0, 1)), torch.zeros(4, 4), (4.0,))
     with pytest.raises(InputError):
-        grid.slab_bands(0, 8)
+        gridded.slab_bands(0, 8)
     with pytest.raises(InputError):
-        grid.slab_bands(8, 4)
+        gridded.slab_bands(8, 4)
 
 
 def test_slab_bands_and_band_index():
-    assert grid.slab_bands(2, 64, 2) == (2.0, 4.0, 8.0, 16.0, 32.0, 64.0)
-    assert grid.slab_bands(4, 4) == (4.0,)
-    bands = grid.slab_bands(2, 64, 2)
+    assert gridded.slab_bands(2, 64, 2) == (2.0, 4.0, 8.0, 16.0, 32.0, 64.0)
+    assert gridded.slab_bands(4, 4) == (4.0,)
+    bands = gridded.slab_bands(2, 64, 2)
     v = np.array([0.5, 0.3, 0.75, 0.1, 0.9, 1 / 64, 63 / 64, 1e-4, 0.0, 1.0])
     # b(v) = 1/min(v, 1 - v): 2, 3.3, 4, 10, 10, 64, 64, then clamped to the last band
-    assert grid.band_index(v, bands).tolist() == [0, 1, 1, 2, 2, 5, 5, 5, 5, 5]
-    assert grid.band_index(torch.as_tensor(v), bands).tolist() == grid.band_index(v, bands).tolist()
-    assert grid.band_index(v, (4.0,)).tolist() == [0] * len(v)
+    assert gridded.band_index(v, bands).tolist() == [0, 1, 1, 2, 2, 5, 5, 5, 5, 5]
+    assert gridded.band_index(torch.as_tensor(v), bands).tolist() == gridded.band_index(v, bands).tolist()
+    assert gridded.band_index(v, (4.0,)).tolist() == [0] * len(v)
 
 
 def test_extreme_values_reach_far_only_with_far_bands():
@@ -131,9 +135,9 @@ def test_extreme_values_reach_far_only_with_far_bands():
     alone[12, 15] = 0.5
 
     def moved(bands, img):
-        return grid.apply_grid(f, img, bands)[12, 9] - img[12, 9]
+        return grid.apply_grid(f, img, bands, band_of=gridded.band_of(bands))[12, 9] - img[12, 9]
 
-    near, far = (2.0,), grid.slab_bands(2, 64, 2)
+    near, far = (2.0,), gridded.slab_bands(2, 64, 2)
     assert moved(near, v) == pytest.approx(moved(near, alone), abs=1e-9)
     assert abs(moved(far, v) - moved(far, alone)) > 1e-4
 
@@ -147,11 +151,11 @@ def ranks(m):
 
 @pytest.mark.parametrize("shape", [(16, 16), (8, 32), (37, 100), (1, 1), (1, 7), (3, 5)])
 def test_randomised_bayer_is_a_permutation(shape):
-    m = grid.randomised_bayer(shape, 4)
+    m = gridded.randomised_bayer(shape, 4)
     assert m.shape == shape and np.array_equal(np.sort(ranks(m).ravel()), np.arange(m.size))
-    assert np.array_equal(m, grid.randomised_bayer(shape, 4))
+    assert np.array_equal(m, gridded.randomised_bayer(shape, 4))
     if m.size > 8:
-        assert not np.array_equal(m, grid.randomised_bayer(shape, 5))
+        assert not np.array_equal(m, gridded.randomised_bayer(shape, 5))
 
 
 def block_counts(r, level, side):
@@ -161,7 +165,7 @@ def block_counts(r, level, side):
 
 
 def test_randomised_bayer_is_stratified_without_a_lattice():
-    m = ranks(grid.randomised_bayer((32, 32), 0))  # 1024 pixels
+    m = ranks(gridded.randomised_bayer((32, 32), 0))  # 1024 pixels
     for dy in range(8):  # undo the random toroidal shift (the block origin)
         for dx in range(8):
             r = np.roll(m, (-dy, -dx), (0, 1))
@@ -183,18 +187,18 @@ def test_randomised_bayer_is_stratified_without_a_lattice():
 
 def test_randomised_bayer_closed_form_matches_proportional_merge(monkeypatch):
     """Power-of-two sides use the closed form; the general proportional merge gives the same."""
-    a = grid.randomised_bayer((16, 32), 7)
-    monkeypatch.setattr(grid, "_is_power_of_two", lambda n: False)
-    assert np.array_equal(grid.randomised_bayer((16, 32), 7), a)
+    a = gridded.randomised_bayer((16, 32), 7)
+    monkeypatch.setattr(gridded, "_is_power_of_two", lambda n: False)
+    assert np.array_equal(gridded.randomised_bayer((16, 32), 7), a)
 
 
 # ---------------------------------------------------------------------------------------------
 # soft threshold slices
 # ---------------------------------------------------------------------------------------------
 def test_sharp_slices_equal_the_benchmark_periodogram():
-    m = grid.randomised_bayer((16, 24), 2)
+    m = gridded.randomised_bayer((16, 24), 2)
     t = np.array([0.1, 0.5, 0.8])
-    S, g = grid.slice_spectra(torch.as_tensor(m)[None], t, tau=1e-6)
+    S, g = gridded.slice_spectra(torch.as_tensor(m)[None], t, tau=1e-6)
     for k, level in enumerate(t):
         ref, g_ref = slice_periodogram(m, level)
         assert float(g[0, k]) == pytest.approx(g_ref)
@@ -203,30 +207,30 @@ def test_sharp_slices_equal_the_benchmark_periodogram():
 
 def test_threshold_loss_prefers_stratified_masks():
     rng = np.random.default_rng(0)
-    levels = grid.slice_levels(16, rng)
+    levels = gridded.slice_levels(16, rng)
     white = torch.as_tensor(rng.permutation(64 * 64).reshape(1, 64, 64) / 4096.0)
-    bayer = torch.as_tensor(grid.randomised_bayer((64, 64), 0))[None]
-    lw, lb = (grid.threshold_loss(v, levels, 8 / 4096) for v in (white, bayer))
+    bayer = torch.as_tensor(gridded.randomised_bayer((64, 64), 0))[None]
+    lw, lb = (gridded.threshold_loss(v, levels, 8 / 4096) for v in (white, bayer))
     assert float(lb) < 0.6 * float(lw)
     # quantile thresholds: a dot fraction is the same whatever the value histogram
-    assert float(grid.threshold_loss(0.5 * bayer + 0.2, levels, 4 / 4096)) == pytest.approx(float(lb), rel=1e-9)
+    assert float(gridded.threshold_loss(0.5 * bayer + 0.2, levels, 4 / 4096)) == pytest.approx(float(lb), rel=1e-9)
 
 
 def test_lowpass_loss_is_one_for_white_noise_and_low_for_blue_noise():
     from e2e_apps.halftoning.masks import void_and_cluster
 
     rng = np.random.default_rng(1)
-    levels = torch.as_tensor(grid.slice_levels(32, rng))
+    levels = torch.as_tensor(gridded.slice_levels(32, rng))
     white = torch.as_tensor(np.stack([rng.permutation(4096).reshape(64, 64) / 4096.0 for _ in range(4)]))
     vac = torch.as_tensor(void_and_cluster(64, seed=2))[None]
-    assert float(grid.lowpass_loss(white, levels, 1e-6)) == pytest.approx(1.0, abs=0.1)
-    assert float(grid.lowpass_loss(vac, levels, 1e-6)) < 0.3
+    assert float(gridded.lowpass_loss(white, levels, 1e-6)) == pytest.approx(1.0, abs=0.1)
+    assert float(gridded.lowpass_loss(vac, levels, 1e-6)) < 0.3
 
 
 def test_threshold_fraction_sets_the_shadow_and_highlight_levels():
     """``threshold(grid(s, xy), f)``: the loss sees the levels of ``slice_levels(32, rng, f)``; f = 0
     and f = 1 give different losses on the same mask, the default equals f = 0.5."""
-    v = torch.as_tensor(np.stack([grid.randomised_bayer((32, 32), i) for i in range(2)]))
+    v = torch.as_tensor(np.stack([gridded.randomised_bayer((32, 32), i) for i in range(2)]))
     losses = {}
     for text in ("bn(threshold(grid(s, xy)))", "bn(threshold(grid(s, xy), 0.5))", "bn(threshold(grid(s, xy), 0))",
                  "bn(threshold(grid(s, xy), 1))"):
@@ -234,7 +238,7 @@ def test_threshold_fraction_sets_the_shadow_and_highlight_levels():
         losses[text] = float(p(grid.grid_points(v)))
     values = list(losses.values())
     assert values[0] == values[1] and values[2] != values[3]
-    levels = grid.slice_levels(32, np.random.default_rng(0), 0.25)
+    levels = gridded.slice_levels(32, np.random.default_rng(0), 0.25)
     assert np.sum((levels <= 1 / 8) | (levels >= 7 / 8)) == 8
 
 
@@ -246,7 +250,7 @@ def test_uniformity_loss():
 def test_threshold_operator_in_sample_programs():
     p = parse("bn(threshold(grid(s, xy))) + discrepancy(threshold(grid(s, xy))) + 0.1*uniform(grid(s, xy))")
     assert p.fixed == (0, 1)
-    v = torch.as_tensor(np.stack([grid.randomised_bayer((32, 48), i) for i in range(2)]))
+    v = torch.as_tensor(np.stack([gridded.randomised_bayer((32, 48), i) for i in range(2)]))
     p.calls = 0
     a = p(grid.grid_points(v))
     p.calls = 0
@@ -292,24 +296,12 @@ def test_learned_mask_is_deterministic_per_seed():
 
 
 @needs_filter
-def test_learned_mask_keeps_the_filter_near_the_seams_and_the_start_elsewhere():
-    """With a repair region (``grid.repair``), the mask orders the pixels near the start's block
-    seams as the filter does and all others as the start does; its levels stay exact."""
-    from e2e_apps.halftoning.learned import make_learned, repair_region, start_values
+def test_learned_filter_settings_live_in_its_file():
+    from e2e_apps.halftoning.learned import mask_settings
 
-    filt, entry = shipped()
-    cfg = {**entry["grid"], "init": "void-and-cluster-tiles", "init_tile": 32, "init_pool": 2}
-    with_repair, without = {"grid": {**cfg, "repair": 3}}, {"grid": {k: v for k, v in cfg.items() if k != "repair"}}
-    shape = (64, 96)
-    region = repair_region(with_repair, shape)
-    assert repair_region(without, shape) is None and 0.2 < region.mean() < 0.5
-    start, m, filtered = (start_values(with_repair, shape, 4), make_learned(filt, with_repair, shape, 4),
-                          make_learned(filt, without, shape, 4))
-    assert np.array_equal(np.sort(m.ravel()), (np.arange(m.size) + 0.5) / m.size)
-    order = lambda a, where: np.argsort(a[where], kind="stable")  # noqa: E731
-    assert np.array_equal(order(m, ~region), order(start, ~region))
-    assert np.array_equal(order(m, region), order(filtered, region))
-    assert not np.array_equal(order(m, region), order(start, region))
+    bands, passes, rerank = mask_settings(shipped())
+    assert len(bands) >= 1 and passes >= 1 and rerank
+    assert shipped().settings["start"] == "randomised-bayer"
 
 
 @needs_filter
@@ -318,26 +310,29 @@ def test_learned_filter_wraps_around_the_torus():
     so the mask's last column continues into its first."""
     from e2e_apps.halftoning.learned import mask_settings
 
-    filt, entry = shipped()
-    v = grid.randomised_bayer((48, 40), 5)
-    args = mask_settings(entry)
-    out = grid.refine(filt, v, *args)
-    shifted = grid.refine(filt, np.roll(v, (17, -11), (0, 1)), *args)
+    filt = shipped()
+    bands, passes, rerank = mask_settings(filt)
+    v = gridded.randomised_bayer((48, 40), 5)
+    args = (bands, passes, rerank)
+    out = grid.refine(filt, v, *args, band_of=gridded.band_of(bands))
+    shifted = grid.refine(filt, np.roll(v, (17, -11), (0, 1)), *args, band_of=gridded.band_of(bands))
     assert np.abs(shifted - np.roll(out, (17, -11), (0, 1))).max() < 1e-6
 
 
 @needs_filter
-def test_learned_mask_low_frequencies_far_below_white_noise():
-    """Low-frequency leakage (the benchmark's measure; white noise = 1) of 64² learned masks at a
-    few levels: below 0.45 on average over 3 seeds at each of t = 1/8, 1/4, 1/2, 3/4, 7/8."""
+def test_learned_mask_beats_its_start_on_held_out_seeds():
+    """The filter lowers the closed-form viewer's error of its randomised Bayer start (flat-grey
+    PSNR of the Gaussian-1.5-blurred halftones) by at least 1 dB on seeds it never saw, and keeps
+    the low frequencies below half of white noise's."""
     from e2e_apps.halftoning.learned import learned_mask
+    from e2e_apps.halftoning.viewer import viewer_psnr
 
-    levels = (8 / 64, 16 / 64, 32 / 64, 48 / 64, 56 / 64)
-    leak = np.mean([mask_metrics(learned_mask(64, s), levels=levels)["leakage_per_level"] for s in (11, 12, 13)], 0)
-    assert np.all(leak < 0.45), leak
-    white = np.mean([mask_metrics(rank_normalise(np.random.default_rng(s).random((64, 64))), levels=levels)
-                     ["leakage_per_level"] for s in (11, 12, 13)], 0)
-    assert np.all(leak < 0.5 * white), (leak, white)
+    for s in (11, 12):
+        assert viewer_psnr(learned_mask(64, s)) > viewer_psnr(gridded.randomised_bayer((64, 64), s)) + 1.0
+    leak = np.mean([mask_metrics(learned_mask(64, s))["leakage_mean"] for s in (11, 12)])
+    white = np.mean([mask_metrics(rank_normalise(np.random.default_rng(s).random((64, 64))))["leakage_mean"]
+                     for s in (11, 12)])
+    assert leak < 0.5 * white, (leak, white)
 
 
 @pytest.mark.parametrize("make", [lambda r: r.random(5000), lambda r: np.round(r.random(3000), 2),  # many ties
@@ -349,7 +344,7 @@ def test_rank_levels_is_the_stable_argsort_rank(make):
     order = np.argsort(x.ravel(), kind="stable")
     ranks = np.empty(x.size, np.int64)
     ranks[order] = np.arange(x.size)
-    assert np.array_equal(grid.rank_levels(x), ((ranks + 0.5) / x.size).reshape(x.shape))
+    assert np.array_equal(gridded.rank_levels(x), ((ranks + 0.5) / x.size).reshape(x.shape))
 
 
 

@@ -1,7 +1,7 @@
 """``e2e-mask``: write a tileable dither mask.
 
 e2e-mask WIDTH [HEIGHT] -o mask.png|.tif|.exr|.npy|.xml [--method ...] [--seed S] [--sigma S]
-         [--name NAME] [--force] [-q]
+         [--blur gaussian:S|binomial:K|box:K|FILE.npy] [--name NAME] [--force] [-q]
 """
 import os
 import sys
@@ -39,6 +39,9 @@ def _build_mask_parser():
     p.add_argument("--method", default=DEFAULT_MASK, metavar="METHOD",
                    help=f"{'|'.join(MASK_NAMES)}|bayerN (N a power of two)")
     p.add_argument("--sigma", type=float, default=None, help="void-and-cluster Gaussian std (default 1.5)")
+    p.add_argument("--blur", default=None, metavar="SPEC",
+                   help="make the void-and-cluster mask matched to this blur (the eye at a viewing distance, "
+                        "a printer's dot spread): gaussian:S (px), binomial:K, box:K (K odd) or a kernel FILE.npy")
     p.add_argument("--name", default=None, help="ImageMagick map name for .xml (default e.g. vac64x64)")
     add_common(p, n=None, filter_default=None, output=False, device=False)
     return p
@@ -59,6 +62,14 @@ def _mask_cli(argv):
         raise InputError(f"--method must be one of {', '.join(MASK_NAMES)} or bayerN, got {args.method!r}")
     if args.sigma is not None and method not in ("void-and-cluster", "vac"):
         raise InputError("--sigma applies to --method void-and-cluster only")
+    if args.blur is not None and method not in ("void-and-cluster", "vac"):
+        raise InputError("--blur applies to --method void-and-cluster only")
+    if args.blur is not None and args.sigma is not None:
+        raise InputError("give --sigma or --blur, not both (--blur chooses the kernel for that blur)")
+    if args.blur is not None:
+        from ..halftoning.blur import parse_blur
+
+        parse_blur(args.blur)  # a bad spec fails before any work
     if args.name is not None and not args.output.lower().endswith(".xml"):
         raise InputError("--name applies to .xml (ImageMagick) outputs only")
     ext = os.path.splitext(args.output)[1].lower()
@@ -67,7 +78,8 @@ def _mask_cli(argv):
     check_output_path(args.output, overwrite=args.force, extensions=(ext,))
     t0 = time.perf_counter()
     if method in ("void-and-cluster", "vac"):
-        mask = _vac_with_progress(hw, args.seed, 1.5 if args.sigma is None else args.sigma, args.quiet)
+        params = {"blur": args.blur} if args.blur is not None else ({"sigma": args.sigma} if args.sigma else {})
+        mask = load_mask("void-and-cluster", size=hw, seed=args.seed, **params)
     else:
         try:
             mask = load_mask(method, size=hw, seed=args.seed)
@@ -78,25 +90,6 @@ def _mask_cli(argv):
     export_mask(mask, args.output, name=args.name or map_name(method if method != "vac" else "void-and-cluster",
                                                                  hw), overwrite=args.force)
     say(f"{method} mask {hw[1]}x{hw[0]} -> {args.output} ({dt:.2f}s)")
-
-
-def _vac_with_progress(hw, seed, sigma, quiet):
-    from ..halftoning.masks import void_and_cluster
-
-    if quiet or hw[0] * hw[1] < 128 * 128:
-        return void_and_cluster(hw, seed=seed, sigma=sigma)
-    from tqdm import tqdm
-
-    with tqdm(total=100, desc="void-and-cluster", unit="%", file=sys.stderr, leave=False) as bar:
-        last = [0]
-
-        def progress(frac):
-            pct = int(frac * 100)
-            if pct > last[0]:
-                bar.update(pct - last[0])
-                last[0] = pct
-
-        return void_and_cluster(hw, seed=seed, sigma=sigma, progress=progress)
 
 
 _mask_cli.__module__ = "e2e_apps.cli.mask"

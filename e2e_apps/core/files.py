@@ -36,15 +36,17 @@ def sha256(path):
     return h.hexdigest()
 
 
-def save_filter(filt, path, overwrite=True):
+def save_filter(filt, path, overwrite=True, settings=None):
     """Write ``filt`` to ``path`` (``.npz``) atomically (``overwrite=False``: refuse an existing
-    file); returns its sha256."""
+    file); returns its sha256. ``settings``: an optional JSON-able dict of how an application uses
+    the filter (e.g. a dither mask filter's slabs and passes), read back as ``filt.settings``."""
     config = json.dumps({"format": FORMAT, **filt.config()}, sort_keys=True)
     weights = filt.weights.detach().cpu().double().numpy()
+    extra = {} if settings is None else {"settings": np.array(json.dumps(settings, sort_keys=True))}
 
     def write(tmp):
         with open(tmp, "wb") as fh:
-            np.savez(fh, weights=weights, config=np.array(config))
+            np.savez(fh, weights=weights, config=np.array(config), **extra)
 
     atomic_write(path, write, force=overwrite)
     return sha256(path)
@@ -65,8 +67,9 @@ def read_filter(path, expected_sha256=None):
     except (ValueError, OSError, zipfile.BadZipFile, EOFError):
         raise FilterFileError(f"filter file {str(path)!r} is not a plain-array .npz (corrupt, truncated, or it "
                               f"holds pickled objects, which are never loaded)") from None
-    if set(arrays) != {"weights", "config"}:
-        raise FilterFileError(f"filter file {str(path)!r} must hold arrays 'weights' and 'config', has {sorted(arrays)}")
+    if set(arrays) - {"settings"} != {"weights", "config"}:
+        raise FilterFileError(f"filter file {str(path)!r} must hold arrays 'weights' and 'config' (and optionally "
+                              f"'settings'), has {sorted(arrays)}")
     try:
         config = json.loads(str(arrays["config"]))
         if config.pop("format") != FORMAT:
@@ -81,6 +84,10 @@ def read_filter(path, expected_sha256=None):
                               f"{tuple(filt.weights.shape)}, got {weights.shape}")
     with torch.no_grad():
         filt.weights.copy_(torch.as_tensor(weights))
+    try:
+        filt.settings = json.loads(str(arrays["settings"])) if "settings" in arrays else {}
+    except ValueError:
+        raise FilterFileError(f"filter file {str(path)!r} has bad settings (not JSON)") from None
     return filt
 
 

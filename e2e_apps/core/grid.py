@@ -1,50 +1,28 @@
-"""Gridded patterns on a full pixel grid: the filter as a stencil with a value-adaptive reach,
-randomised Bayer, threshold slices.
+"""Gridded patterns on a full pixel grid: the filter as a stencil of pixel offsets.
 
-A dither mask is a *gridded* 3-D pattern: pixel centres ``x = (c + 1/2)/W``, ``y = (r + 1/2)/H``
-are fixed (``Filter(3, fixed=(0, 1))``, ``grid(s, xy)`` in a sample program) and one value per
-pixel is free. Because the fixed axes form a full regular grid, the neighbours of a pixel are a
-fixed *stencil* of pixel offsets, so no neighbour search is needed. :func:`filter_grid` applies
+A gridded 3-D pattern has pixel centres ``x = (c + 1/2)/W``, ``y = (r + 1/2)/H`` fixed
+(``Filter(3, fixed=(0, 1))``, ``grid(s, xy)`` in a sample program) and one free value per pixel (a
+dither mask is one). Because the fixed axes form a full regular grid, the neighbours of a pixel are
+a fixed *stencil* of pixel offsets, so no neighbour search is needed. :func:`filter_grid` applies
 the :class:`~.filter.Filter` — same kernels (``Filter.kernel_values``), same guarded update
 ``v += Σ k(u) d_v / (1 + Σ |k|)`` (and the unit channel's steps ``±reach/b``, if the filter has
 one) — to value images ``(B, H, W)`` by gathering each pixel's stencil (differentiable, for
-training); :func:`apply_grid` is the same computation compiled with numba, the fast path for
-making masks.
+training); :func:`apply_grid` is the same computation compiled with numba.
 
-Value-adaptive reach. A pixel of value ``v`` matters most to the threshold levels near ``v``, whose
-minority dots (fraction ``m = min(v, 1 - v)``) are ``1/sqrt(m)`` px apart. So each pixel filters in
-the frame of a *slab* ``b ≈ 1/m`` (:func:`band_index`): spacing ``sqrt(b)`` px in x and y and
-``1/b`` in value, i.e. a kernel reach of ``reach·sqrt(b)`` px and ``±reach/b`` in value. Shadow and
-highlight pixels see far but only their few peers; mid-tone pixels see near and a wide value
-range; every pixel has about ``2π reach³`` neighbours in its window, so the cost stays linear in
-the pixel count. Slabs are quantised to bands ``b_min·factor^k`` (:func:`slab_bands`): within a
-band the stencil and the kernel coordinates of every offset are fixed, and trilinear
-interpolation of the tabulated RBF kernel is linear interpolation in ``u_v`` of its bilinear values
-at the table's ``u_v`` nodes, so each offset gets a 1-D table (``kernel_values`` at
-``(u_x, u_y, node)``, differentiable in the weights) and a neighbour costs one 1-D lookup. The
-value axis is an interval (black and white never meet). With a single band the update is exactly
-``Filter.forward`` on :func:`grid_points` with the per-axis spacing of the slab (tests).
-
-Ordering, not only spacing. What a mask needs is a local *rank*: a pixel of value ``v`` should have
-about a fraction ``v`` of its neighbours below it. The offset move ``k d`` vanishes as ``d → 0`` and
-cannot part nearly equal values; the filter's unit channel (``Filter(unit=True)``) moves by steps
-``±reach/b`` whatever ``|d|``, so a constant ``k'`` is exactly a local-rank update. With ``rerank``
-the values are re-ranked to exact uniform levels before every iteration (straight-through in
-training), so a pixel's band and value window follow its threshold level rather than its drifting
-value (without it, ~15 % instead of 4 % of the pixels end in the widest band after 6 iterations).
-
-Initialisation (:func:`randomised_bayer`): the Bayer recursion with a random symmetry of the 2×2
-cell in every block at every level — every threshold level is stratified (jittered), no level is a
-lattice — for any ``H×W``, tileable at its own size. (A white-noise start cannot be fixed by a
-local filter: its low frequencies are wrong at every scale.)
-
-Losses: soft threshold slices ``w = sigmoid((t - v)/τ)`` (:func:`slice_spectra`) at quantile
-levels (:func:`threshold_loss`), the benchmark's low-frequency band and a flat spectrum above
-(:func:`leakage_loss`), and :func:`uniformity_loss`. The sample-program operator
-``threshold(grid(s, xy))`` uses them. The whole mask pipeline (start, :func:`refine`, rank
-normalisation) is :func:`e2e_apps.halftoning.learned.make_learned`.
+Slabs. Each pixel filters in the frame of a *slab* ``b``: spacing ``sqrt(b)`` px in x and y and
+``1/b`` in value, i.e. a kernel reach of ``reach·sqrt(b)`` px and ``±reach/b`` in value. A filter
+may use several slabs (``bands``) and a ``band_of(values) -> band ids`` function choosing a slab
+per pixel (the dither mask's value-adaptive reach is :func:`e2e_apps.halftoning.gridded.band_of`);
+with a single slab every pixel uses it. Within a band the stencil and the kernel coordinates of
+every offset are fixed, and trilinear interpolation of the tabulated RBF kernel is linear
+interpolation in ``u_v`` of its bilinear values at the table's ``u_v`` nodes, so each offset gets
+a 1-D table and a neighbour costs one 1-D lookup. The value axis is an interval. With a single
+band the update is exactly ``Filter.forward`` on :func:`grid_points` with the per-axis spacing of
+the slab (tests). With ``rerank`` the values are re-ranked to exact uniform levels before every
+iteration (straight-through in training).
 """
 import math
+
 import numba
 import numpy as np
 import torch
@@ -52,33 +30,28 @@ import torch
 from ..errors import InputError
 from .filter import TABLE_SIZE
 
-__all__ = ["slab_bands", "band_index", "refine", "rank_levels", "grid_points", "stencil", "filter_grid", "grid_tables", "apply_grid", "randomised_bayer", "slice_spectra",
-           "slice_levels", "leakage_loss", "lowpass_loss", "quantile_levels", "uniformity_loss", "threshold_loss", "radial_index"]
+__all__ = ["refine", "uniform_levels", "grid_points", "stencil", "filter_grid", "grid_tables", "apply_grid",
+           "uniformity_loss"]
 
 
-# ----------------------------------------------------------------------------- geometry
-
-def slab_bands(b_min=2.0, b_max=128.0, factor=2.0):
-    """The slabs ``(b_min, b_min·factor, …)`` up to ``b_max`` of the value-adaptive reach (a single
-    slab ``(b,)`` when ``b_min == b_max``)."""
-    if not (0 < b_min <= b_max) or not factor > 1:
-        raise InputError(f"slab bands need 0 < b_min <= b_max and factor > 1, got {b_min!r}, {b_max!r}, {factor!r} "
-                         f"(e.g. 2, 128, 2)")
-    count = int(math.floor(math.log(b_max / b_min) / math.log(factor) + 1e-9)) + 1
-    return tuple(float(b_min * factor ** k) for k in range(count))
+def uniform_levels(values):
+    """Exact uniform levels ``(rank + 1/2)/N`` of a finite numpy array (ties in raster order)."""
+    flat = np.asarray(values).ravel()
+    ranks = np.empty(flat.size, np.int64)
+    ranks[np.argsort(flat, kind="stable")] = np.arange(flat.size)
+    return ((ranks + 0.5) / flat.size).reshape(np.shape(values))
 
 
-def band_index(values, bands):
-    """Band of each pixel: the slab of ``bands`` nearest (in ``log b``) to ``b(v) = 1/min(v, 1 - v)``,
-    clamped to the first and last. ``values`` numpy or torch (not differentiated)."""
-    b0 = bands[0]
-    step = math.log(bands[1] / b0) if len(bands) > 1 else 1.0
-    if isinstance(values, torch.Tensor):
-        m = torch.minimum(values, 1 - values).clamp(min=1e-9)
-        return torch.round(torch.log(1.0 / (m * b0)) / step).clamp(0, len(bands) - 1).long()
-    m = np.maximum(np.minimum(values, 1 - values), 1e-9)
-    return np.clip(np.rint(np.log(1.0 / (m * b0)) / step), 0, len(bands) - 1).astype(np.int64)
+def _bands_of(values, bands, band_of):
+    if len(bands) == 1 or band_of is None:
+        if len(bands) != 1:
+            raise InputError(f"{len(bands)} slabs need a band_of function choosing one per pixel")
+        return torch.zeros(values.shape, dtype=torch.long, device=values.device) if isinstance(values, torch.Tensor) \
+            else np.zeros(values.shape, np.int64)
+    return band_of(values)
 
+
+# ----------------------------------------------------------------------------- the filter on a grid
 
 def grid_points(values):
     """The point set ``(B, H·W, 3)`` of value images ``(B, H, W)``: columns ``x = (c + 1/2)/W``,
@@ -175,7 +148,7 @@ def _ranked(v, bsz):
     return v + (ranks.reshape(-1) - v).detach()
 
 
-def filter_grid(filt, values, bands, iterations=None, return_all=False, rerank=False):
+def filter_grid(filt, values, bands, iterations=None, return_all=False, rerank=False, band_of=None):
     """Apply a gridded 3-D filter (``fixed=(0, 1)``) to value images with the value-adaptive reach.
 
     Parameters
@@ -184,9 +157,11 @@ def filter_grid(filt, values, bands, iterations=None, return_all=False, rerank=F
         ``dim=3``, ``fixed=(0, 1)`` (axes x, y gridded; v free).
     values : Tensor ``(B, H, W)``
         One value per pixel in ``[0, 1)``; ``x`` = column, ``y`` = row.
-    bands : sequence of slabs ``b`` (:func:`slab_bands`)
-        A pixel of value ``v`` uses the slab of :func:`band_index`: spacing ``sqrt(b)`` px in x and
-        y and ``1/b`` in value, so its kernel reaches ``reach·sqrt(b)`` px and ``±reach/b`` in value.
+    bands : sequence of slabs ``b``
+        A pixel in band ``k`` uses slab ``bands[k]``: spacing ``sqrt(b)`` px in x and y and ``1/b``
+        in value, so its kernel reaches ``reach·sqrt(b)`` px and ``±reach/b`` in value.
+    band_of : callable, optional
+        ``values -> band ids`` (numpy or torch, not differentiated), needed for several bands.
     iterations : int or None
         Apply only the first ``iterations`` levels (default all).
     return_all : bool
@@ -217,7 +192,7 @@ def filter_grid(filt, values, bands, iterations=None, return_all=False, rerank=F
         reach = float(filt.reach[level])
         if rerank and level:
             v = _ranked(v, bsz)
-        band = band_index(v.detach(), bands)
+        band = _bands_of(v.detach(), bands, band_of)
         delta = torch.zeros_like(v)
         table = filt.kernel_table(level, v.dtype) if tabulated else None
         unit_table = filt.kernel_table(level, v.dtype, channel=1) if filt.unit else None
@@ -314,7 +289,7 @@ def grid_tables(filt, shape, bands):
     return out
 
 
-def apply_grid(filt, values, bands, iterations=None, tables=None, rerank=False):
+def apply_grid(filt, values, bands, iterations=None, tables=None, rerank=False, band_of=None):
     """:func:`filter_grid` without gradients, numpy in, numpy out: the fast path for making masks.
 
     ``values`` ``(H, W)``; returns float64 ``(H, W)``, equal to :func:`filter_grid` to float32
@@ -326,227 +301,22 @@ def apply_grid(filt, values, bands, iterations=None, tables=None, rerank=False):
     _check_grid(filt, arr, 2)
     if not _tabulated(filt):  # other families: the torch path
         with torch.no_grad():
-            out = filter_grid(filt, torch.as_tensor(arr, dtype=torch.float32)[None], bands, iterations, rerank=rerank)
+            out = filter_grid(filt, torch.as_tensor(arr, dtype=torch.float32)[None], bands, iterations, rerank=rerank,
+                              band_of=band_of)
         return out[0].double().numpy()
     tables = grid_tables(filt, arr.shape, bands) if tables is None else tables
     v = np.ascontiguousarray(arr, dtype=np.float32).ravel()
     for level in range(filt.iterations if iterations is None else int(iterations)):
         if rerank and level:
-            v = rank_levels(v).astype(np.float32)
+            v = uniform_levels(v).astype(np.float32)
         out = np.empty_like(v)
-        _grid_iteration(v, arr.shape, band_index(v, bands), *tables[level], out)
+        _grid_iteration(v, arr.shape, _bands_of(v, bands, band_of), *tables[level], out)
         v = out
     return v.reshape(arr.shape).astype(np.float64)
 
 
-# ----------------------------------------------------------------------------- initialisation
-
-_CELLS = np.array([[[0, 2], [3, 1]], [[2, 0], [1, 3]], [[3, 1], [0, 2]], [[1, 3], [2, 0]],
-                   [[0, 3], [2, 1]], [[3, 0], [1, 2]], [[2, 1], [0, 3]], [[1, 2], [3, 0]]])
-"""The 8 symmetries (rotations, reflections) of the Bayer 2×2 cell ``[[0, 2], [3, 1]]``: 0 and 1
-always on one diagonal, 2 and 3 on the other."""
-
-
-def _axis_splits(n):
-    """Recursive halving of ``n`` pixels (a block of length ``L`` splits into ``ceil(L/2)`` then
-    ``floor(L/2)``; a single pixel stays). Per split ``j``: each pixel's block index before the split
-    ``(n,)``, its half bit and the length of its half."""
-    start = np.zeros(n, np.int64)
-    length = np.full(n, n, np.int64)
-    block = np.zeros(n, np.int64)
-    pos = np.arange(n)
-    out = []
-    while length.max() > 1:
-        first = (length + 1) // 2
-        bit = (pos - start >= first).astype(np.int64)
-        new_len = np.where(bit == 1, length - first, first)
-        out.append((block.copy(), bit, new_len))
-        start = start + bit * first
-        length = new_len
-        block = 2 * block + bit
-    return out
-
-
-def _is_power_of_two(n):
-    return n & (n - 1) == 0
-
-
-def randomised_bayer(shape, seed=0):
-    """A randomised Bayer threshold array of any ``(H, W)``, values ``(rank + 1/2)/N``.
-
-    The Bayer recursion ``M(2n) = [[4M, 4M+2], [4M+3, 4M+1]]`` with, in every block at every level,
-    an independent random symmetry of the 2×2 cell (:data:`_CELLS`; 0 and 1 stay diagonal, so two
-    dots in a cell are never adjacent): each threshold level ``k/4^j`` puts exactly ``k`` dots in
-    every block of ``4^j`` pixels (stratified, like jittered sampling), but the cell choices differ
-    from block to block, so no level is a lattice.
-
-    A block's order interleaves its sub-blocks' orders *proportionally*: element ``r`` of sub-block
-    ``s`` (``n_s`` pixels, digit ``d_s`` of ``k`` sub-blocks) gets the key ``(r + (d_s + 1/2)/k) / n_s``
-    and the block ranks its pixels by key — for equal sub-blocks this is exactly ``k·r + d_s``, the
-    Bayer rank. Other sizes are generalised, not cropped: each side is halved recursively (odd blocks
-    split ``ceil/floor``), a level splits only the longer side while the nominal block aspect exceeds
-    √2 (blocks stay near-square; 64×1024 first splits x four times, with ``k = 2``), and every prefix
-    of every block's order still holds each sub-block's proportional share (to one pixel). The blocks
-    tile the ``H×W`` torus, so the array is tileable at its own size (a cropped power-of-two array
-    would have a seam). A random toroidal shift removes the fixed block origin. Deterministic per
-    ``seed``. Power-of-two sides use the closed form ``rank = Σ_l d_l · k^(...)`` (fast); other sides
-    sort once per level (O(N log N) per level); both give the same ranks where both apply.
-    """
-    h, w = int(shape[0]), int(shape[1])
-    if h < 1 or w < 1:
-        raise InputError(f"shape must be positive (H, W), got {shape!r}")
-    rng = np.random.default_rng(seed)
-    ys, xs = _axis_splits(h), _axis_splits(w)
-    plan = []  # coarse -> fine: (k, digit (H, W), parent block id (H, W), sub-block size (H, W))
-    iy = ix = 0
-    cy, cx = h, w  # nominal block sides
-    len_y, len_x = np.full(h, h, np.int64), np.full(w, w, np.int64)
-    blk_y, blk_x = np.zeros(h, np.int64), np.zeros(w, np.int64)
-    while iy < len(ys) or ix < len(xs):
-        split_y = iy < len(ys) and (ix >= len(xs) or cy * math.sqrt(2) >= cx)
-        split_x = ix < len(xs) and (iy >= len(ys) or cx * math.sqrt(2) >= cy)
-        yb, xb = np.zeros(h, np.int64), np.zeros(w, np.int64)
-        if split_y:
-            blk_y, yb, len_y = ys[iy]
-        if split_x:
-            blk_x, xb, len_x = xs[ix]
-        nby, nbx = int(blk_y.max()) + 1, int(blk_x.max()) + 1
-        if split_y and split_x:
-            k = 4
-            choice = rng.integers(0, 8, size=(nby, nbx))[blk_y[:, None], blk_x[None, :]]
-            d = _CELLS[choice, yb[:, None], xb[None, :]]
-        else:
-            k = 2
-            flip = rng.integers(0, 2, size=(nby, nbx))[blk_y[:, None], blk_x[None, :]]
-            d = (yb[:, None] + xb[None, :]) ^ flip
-        plan.append((k, d, blk_y[:, None] * nbx + blk_x[None, :], len_y[:, None] * len_x[None, :]))
-        if split_y:
-            blk_y = 2 * blk_y + yb
-            cy, iy = (cy + 1) // 2, iy + 1
-        if split_x:
-            blk_x = 2 * blk_x + xb
-            cx, ix = (cx + 1) // 2, ix + 1
-    if _is_power_of_two(h) and _is_power_of_two(w):  # equal sub-blocks everywhere: closed form
-        rank = np.zeros((h, w), np.int64)
-        scale = 1
-        for k, d, _, _ in plan:  # rank = d_0 + k_0 (d_1 + k_1 (d_2 + ...)): the coarsest digit is least significant
-            rank += d * scale
-            scale *= k
-        rank = rank.reshape(-1)
-    else:
-        rank = np.zeros(h * w, np.float64)
-        for k, d, parent, size in reversed(plan):  # fine -> coarse: merge sub-blocks
-            key = (rank + (d.reshape(-1) + 0.5) / k) / size.reshape(-1)
-            pid = parent.reshape(-1)
-            order = np.lexsort((key, pid))
-            first = np.searchsorted(pid[order], pid[order], side="left")
-            rank = np.empty(h * w, np.float64)
-            rank[order] = np.arange(h * w) - first
-        rank = rank.astype(np.int64)
-    rank = np.roll(rank.reshape(h, w), (int(rng.integers(h)), int(rng.integers(w))), axis=(0, 1))
-    return (rank + 0.5) / (h * w)
-
 
 # ----------------------------------------------------------------------------- losses
-
-def radial_index(shape):
-    """``(|f|, fy, fx)`` in cycles per pixel for an ``(H, W)`` FFT grid (numpy)."""
-    h, w = shape
-    fy = np.fft.fftfreq(h)[:, None]
-    fx = np.fft.fftfreq(w)[None, :]
-    return np.sqrt(fy * fy + fx * fx)
-
-
-def slice_spectra(values, levels, tau):
-    """Soft threshold slices of ``values`` ``(B, H, W)`` at ``levels`` ``(L,)`` (or ``(B, L)``):
-    ``w = sigmoid((t - v)/τ)``. Returns ``(S, g)``: the normalised periodograms ``(B, L, H, W)``
-    and the dot fractions ``g`` ``(B, L)``. ``S = |FFT2(w - g)|² / Σ (w - g)²``: for a hard slice the
-    denominator is ``N g (1 - g)`` (the benchmark's normalisation, white noise = 1); for a soft one it
-    is the slice's own power, so ``Σ_f S = N`` always and the loss cannot be lowered by blurring the
-    values towards a threshold (a grey slice has no spectrum at all), only by moving power out of the
-    low frequencies."""
-    bsz, h, w = values.shape
-    t = torch.as_tensor(levels, dtype=values.dtype, device=values.device)
-    if t.dim() == 1:
-        t = t[None].expand(bsz, -1)
-    wts = torch.sigmoid((t[:, :, None, None] - values[:, None]) / tau)
-    g = wts.mean((-1, -2))
-    centred = wts - g[..., None, None]
-    spec = torch.fft.fft2(centred)
-    power = (centred * centred).sum((-1, -2)).clamp(min=1e-12)  # = N g (1 - g) for a hard slice
-    S = (spec.real ** 2 + spec.imag ** 2) / power[..., None, None]
-    return S, g
-
-
-def slice_levels(count, rng, extremes=0.5):
-    """``count`` threshold levels in (0, 1), stratified, a fraction ``extremes`` of them in the
-    shadows and highlights (t ≤ 1/8 or ≥ 7/8; half each), the rest in between."""
-    ne = int(round(count * extremes))
-    nl = ne // 2
-    nh = ne - nl
-    nm = count - ne
-    lo = (np.arange(nl) + rng.random(nl)) / max(nl, 1) * (1 / 8 - 1 / 128) + 1 / 128
-    hi = 1.0 - ((np.arange(nh) + rng.random(nh)) / max(nh, 1) * (1 / 8 - 1 / 128) + 1 / 128)
-    mid = 1 / 8 + (np.arange(nm) + rng.random(nm)) / max(nm, 1) * 0.75
-    return np.concatenate([lo, mid, hi])
-
-
-def leakage_loss(values, levels, tau, band=0.5, target="step", cut=0.6, shape_weight=0.1):
-    """Blue-noise loss of the soft threshold slices of ``values`` ``(B, H, W)`` at ``levels``.
-
-    Per slice (dot fraction ``g``, minority density ``m = min(g, 1 - g)``, normalised frequency
-    ``ν = |f| / sqrt(m)`` with ``f`` in cycles per pixel):
-
-    * *leakage*: mean of ``S`` over ``0 < ν ≤ band`` — at ``band = 0.5`` this is the benchmark's
-      low-frequency band ``0 < |f| ≤ sqrt(m)/2``;
-    * *shape* (weight ``shape_weight``): mean of ``|S_radial - T(ν)|`` over all rings, ``T`` the
-      ``target`` curve (``"step"``: 0 below ``cut``, 1 above; other names from
-      :func:`.losses.resolve_target`, read at ``ν``), which keeps the rest of the spectrum flat
-      (no peaks, no lattice).
-
-    Returns the mean over slices and batch."""
-    S, g = slice_spectra(values, levels, tau)
-    bsz, nl, h, w = S.shape
-    fr = torch.as_tensor(radial_index((h, w)), dtype=values.dtype, device=values.device)
-    m = torch.minimum(g, 1 - g).clamp(min=1.0 / (h * w))  # (B, L)
-    nu = fr[None, None] / torch.sqrt(m)[..., None, None]  # (B, L, H, W)
-    inband = ((nu <= band) & (fr[None, None] > 0)).to(S.dtype)
-    leak = (S * inband).sum((-1, -2)) / inband.sum((-1, -2)).clamp(min=1)
-    if not shape_weight:
-        return leak.mean()
-    ring = torch.as_tensor(np.floor(radial_index((h, w)) * min(h, w) + 0.5).astype(np.int64), device=values.device)
-    nring = int(ring.max()) + 1
-    onehot = torch.nn.functional.one_hot(ring.reshape(-1), nring).to(S.dtype)  # (HW, R)
-    counts = onehot.sum(0).clamp(min=1)
-    radial = (S.reshape(bsz, nl, -1) @ onehot) / counts  # (B, L, R)
-    fring = torch.arange(nring, dtype=values.dtype, device=values.device) / min(h, w)
-    nur = fring[None, None] / torch.sqrt(m)[..., None]
-    if target == "step":
-        T = (nur >= cut).to(S.dtype)
-    else:
-        from .losses import resolve_target
-
-        tgt = resolve_target(target, 2, 1024)
-        T = torch.as_tensor(tgt.curve(nur.detach().cpu().numpy()), dtype=S.dtype, device=S.device)
-    use = (fring > 0) & (fring <= 0.5)
-    shape = (radial - T)[..., use].abs().mean(-1)
-    return leak.mean() + shape_weight * shape.mean()
-
-
-def lowpass_loss(values, levels, tau, sigmas=(1.0, 3.0), count=4):
-    """Smooth-discrepancy analogue for threshold slices: the mean over slices of
-    ``Σ_f ω(f) S(f) / Σ_f ω(f)`` with ``ω(f) = mean_σ exp(-4π² σ² |f|²)`` over ``count`` widths
-    log-spaced in ``sigmas`` (pixels): the power of a slice that survives a Gaussian blur (what a
-    viewer — and the benchmark's blurred PSNR — sees), relative to white noise (= 1). It weights the
-    lowest frequencies, which the band mean of :func:`leakage_loss` barely sees."""
-    S, g = slice_spectra(values, levels, tau)
-    h, w = S.shape[-2:]
-    f2 = radial_index((h, w)) ** 2
-    wts = np.mean([np.exp(-4 * math.pi ** 2 * s * s * f2) for s in np.geomspace(sigmas[0], sigmas[1], count)], 0)
-    wts[0, 0] = 0.0
-    wt = torch.as_tensor(wts / wts.sum(), dtype=S.dtype, device=S.device)
-    return (S * wt).sum((-1, -2)).mean()
-
 
 def uniformity_loss(values):
     """``12 ×`` the mean squared difference between the sorted values of each image and the uniform
@@ -558,78 +328,13 @@ def uniformity_loss(values):
     return 12.0 * ((torch.sort(flat, dim=1).values - q) ** 2).mean()
 
 
-def quantile_levels(values, levels):
-    """The ``levels``-quantiles ``(B, L)`` of each image's values (differentiable)."""
-    bsz = values.shape[0]
-    flat = torch.sort(values.reshape(bsz, -1), dim=1).values
-    n = flat.shape[1]
-    pos = torch.as_tensor(levels, dtype=values.dtype, device=values.device) * n - 0.5
-    lo = pos.floor().clamp(0, n - 2).long()
-    frac = (pos - lo).clamp(0, 1)
-    return flat[:, lo] * (1 - frac) + flat[:, lo + 1] * frac
 
-
-def threshold_loss(values, levels, tau, **kw):
-    """:func:`leakage_loss` at quantile thresholds: level ``t`` becomes the ``t``-quantile of each
-    image's values, so every slice has dot fraction ``t`` whatever the value histogram (as in the
-    rank-normalised mask); ``τ`` stays in value units (the softness of a slice)."""
-    return leakage_loss(values, quantile_levels(values, levels), tau, **kw)
-
-
-# ----------------------------------------------------------------------------- masks
-
-@numba.njit(cache=True)
-def _bucket_order(flat, most=64):  # pragma: no cover (compiled)
-    """Stable sorting permutation of finite values: a counting sort into ``N`` equal buckets over
-    ``[min, max]``, then an insertion sort within each (linear time for the nearly uniform values
-    of a mask). Returns an empty array when a bucket holds more than ``most`` values (skewed
-    input: sort it another way)."""
-    n = flat.size
-    lo, hi = flat.min(), flat.max()
-    scale = n / (hi - lo) if hi > lo else 0.0
-    key = np.empty(n, np.int64)
-    ends = np.zeros(n + 1, np.int64)
-    for i in range(n):
-        key[i] = min(int((flat[i] - lo) * scale), n - 1)
-        ends[key[i] + 1] += 1
-    for k in range(n):
-        if ends[k + 1] > most:
-            return np.empty(0, np.int64)
-        ends[k + 1] += ends[k]
-    order = np.empty(n, np.int64)
-    for i in range(n):  # raster order within a bucket
-        order[ends[key[i]]] = i
-        ends[key[i]] += 1
-    start = 0
-    for k in range(n):  # ends[k] is now the end of bucket k
-        for a in range(start + 1, ends[k]):
-            x = order[a]
-            b = a - 1
-            while b >= start and flat[order[b]] > flat[x]:
-                order[b + 1] = order[b]
-                b -= 1
-            order[b + 1] = x
-        start = ends[k]
-    return order
-
-
-def rank_levels(values):
-    """Exact uniform levels ``(rank + 1/2)/N`` of a finite array (ties in raster order)."""
-    flat = np.ascontiguousarray(np.asarray(values).ravel())
-    order = _bucket_order(flat) if flat.size > 1 else np.zeros(flat.size, np.int64)
-    if order.size != flat.size:
-        order = np.argsort(flat, kind="stable")
-    ranks = np.empty(flat.size, np.int64)
-    ranks[order] = np.arange(flat.size)
-    return ((ranks + 0.5) / flat.size).reshape(np.shape(values))
-
-
-def refine(filt, values, bands, passes=1, rerank=False):
+def refine(filt, values, bands, passes=1, rerank=False, band_of=None):
     """``passes`` times :func:`apply_grid` with ``bands``, re-ranked to exact uniform levels
-    (:func:`rank_levels`) between passes; the kernel tables are made once. Returns the last pass's
+    (:func:`uniform_levels`) between passes; the kernel tables are made once. Returns the last pass's
     values before rank normalisation."""
     v = np.asarray(values, dtype=np.float64)
     tables = grid_tables(filt, v.shape, bands) if _tabulated(filt) else None
     for p in range(passes):
-        v = apply_grid(filt, rank_levels(v) if p else v, bands, tables=tables, rerank=rerank)
+        v = apply_grid(filt, uniform_levels(v) if p else v, bands, tables=tables, rerank=rerank, band_of=band_of)
     return v

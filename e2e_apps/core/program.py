@@ -21,9 +21,9 @@ Grammar
   (a dither mask: x, y pixel centres in raster order, the free axis the value; 32 fresh levels per
   evaluation, half of them in the shadows and highlights, or the fraction given as
   ``threshold(grid(s, xy), 0.25)`` — 0.25 weights the levels about as the benchmark does), for ``bn`` /
-  ``spectrum`` (the blue-noise slice loss of :func:`e2e_apps.core.grid.threshold_loss`,
+  ``spectrum`` (the blue-noise slice loss of :func:`e2e_apps.halftoning.gridded.threshold_loss`,
   ``target="step"`` by default; ``fmax`` and ``norm`` do not apply) and ``discrepancy`` (the
-  Gaussian low-pass power of the slices, :func:`e2e_apps.core.grid.lowpass_loss`; ``sigma_min`` /
+  Gaussian low-pass power of the slices, :func:`e2e_apps.halftoning.gridded.lowpass_loss`; ``sigma_min`` /
   ``sigma_max`` in pixels, default 1 and 3).
 * ``task(s, family="envmap:assets/envmaps", integrands=32)`` is the task discrepancy: the mean
   squared Monte Carlo error of ``s`` over a family of integrands, each estimate with a fresh random
@@ -327,12 +327,14 @@ class Program:
                 if w < 1 or n % w or (n > 1 and abs(float(xs[-1] - xs[0]) * w - (1 if w > 1 else 0)) > 1e-6):
                     raise ProgramError(f"program {self.text!r}: threshold() needs the pixel grid in raster order "
                                        f"(e2e_apps.core.grid.grid_points)")
+                from ..halftoning import gridded  # the slice losses are the dither mask's
+
                 values = p[..., free[0]].reshape(p.shape[0], n // w, w)
-                levels = grid.slice_levels(32, rng, extremes)
+                levels = gridded.slice_levels(32, rng, extremes)
                 if sigmas is None:
-                    out.append(grid.threshold_loss(values, levels, 8.0 / n, target=target))
+                    out.append(gridded.threshold_loss(values, levels, 8.0 / n, target=target))
                 else:
-                    out.append(grid.lowpass_loss(values, grid.quantile_levels(values, levels), 8.0 / n, sigmas))
+                    out.append(gridded.lowpass_loss(values, gridded.quantile_levels(values, levels), 8.0 / n, sigmas))
             return torch.stack(out).mean()
         return loss
 

@@ -22,8 +22,13 @@ __all__ = ["halftone", "floyd_steinberg", "error_diffusion", "palette_indices", 
            "imagemagick_thresholds", "DEFAULT_MASK", "DEFAULT_MASK_SIZE"]
 
 
-def dither_mask(size, seed=0, method=DEFAULT_MASK):
+def dither_mask(size, seed=0, method=DEFAULT_MASK, blur=None):
     """A tileable dither mask of ``size`` (int or ``(H, W)``) with values in ``(0, 1)``, exact
-    uniform levels. ``method``: ``learned``, ``void-and-cluster`` (default, see
-    :data:`DEFAULT_MASK`), ``bayer``, ``white``."""
-    return load_mask(method, size=size, seed=seed)
+    uniform levels. ``method``: ``void-and-cluster`` (default, see :data:`DEFAULT_MASK`; the
+    shipped 64²..512² masks load at once, other sizes are made on demand), ``learned``, ``bayer``,
+    ``white``. ``blur``: a blur spec (``"gaussian:S"``, ``"binomial:K"``, ``"box:K"``, a kernel
+    ``.npy`` or array; :mod:`.blur`) for the void-and-cluster mask matched to that blur
+    (:func:`e2e_apps.halftoning.viewer.matched_mask`)."""
+    if blur is None:
+        return load_mask(method, size=size, seed=seed)
+    return load_mask(method, size=size, seed=seed, blur=blur)

@@ -8,9 +8,13 @@
 ``.xml``   an ImageMagick threshold map (``thresholds.xml`` format)
 =========  ====================================================================================
 
-ImageMagick: the map has ``levels`` ``1 .. D-1`` with ``divisor = D`` = number of distinct mask
-values + 1 (ties, e.g. a tiled Bayer mask, keep equal levels), in raster order, like the built-in
-``o8x8``. ImageMagick reads ``thresholds.xml`` from the folders in ``MAGICK_CONFIGURE_PATH``::
+ImageMagick: for the ``D`` distinct mask values (dense rank ``r``; ties, e.g. a tiled Bayer mask,
+keep equal levels) the map stores ``levels = 2r + 1`` over ``divisor = 2D``, in raster order.
+ImageMagick's bilevel ordered dither turns a pixel on where ``floor(v · divisor) >= level``, i.e.
+``v >= (r + 1/2)/D``, and :func:`~e2e_apps.halftoning.halftone` where ``v > (r + 1/2)/N``: the same
+pixels for a mask of exact uniform levels, whenever no pixel value equals a threshold (for 8-bit
+images and power-of-two pixel counts none can). ImageMagick reads ``thresholds.xml`` from the
+folders in ``MAGICK_CONFIGURE_PATH``::
 
     e2e-mask 64 -o maps/thresholds.xml --method void-and-cluster
     MAGICK_CONFIGURE_PATH=maps convert in.png -colorspace Gray -ordered-dither vac64x64 out.png
@@ -37,7 +41,7 @@ def imagemagick_thresholds(mask, name, description=None):
     """The text of an ImageMagick ``thresholds.xml`` holding ``mask`` as map ``name``.
 
     >>> print(imagemagick_thresholds([[0.125, 0.625], [0.875, 0.375]], "demo2x2").splitlines()[-6])
-        <levels width="2" height="2" divisor="5">
+        <levels width="2" height="2" divisor="8">
     """
     m = check_mask(np.asarray(mask))
     if not isinstance(name, str) or not _NAME.match(name):
@@ -45,10 +49,10 @@ def imagemagick_thresholds(mask, name, description=None):
                          f"with a digit), got {name!r} (e.g. 'bn64x64')")
     h, w = m.shape
     _, dense = np.unique(m.ravel(), return_inverse=True)
-    levels = dense.reshape(h, w) + 1
-    divisor = int(levels.max()) + 1
+    levels = 2 * dense.reshape(h, w) + 1  # on where v >= (r + 1/2)/D, as the package's v > (r + 1/2)/N
+    divisor = 2 * (int(dense.max()) + 1)
     if description is None:
-        description = f"e2e-apps dither mask {w}x{h} ({divisor - 1} levels)"
+        description = f"e2e-apps dither mask {w}x{h} ({divisor // 2} levels)"
     width = len(str(divisor - 1))
     rows = "\n".join("      " + " ".join(f"{int(v):>{width}d}" for v in row) for row in levels)
     return (

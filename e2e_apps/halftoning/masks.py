@@ -7,8 +7,12 @@ is reproduced with the right number of dots; masks are toroidal, so they tile se
 
 Sources (:func:`load_mask` is the name -> factory registry):
 
+``void-and-cluster``   Ulichney's void-and-cluster (:mod:`.vac`, compiled), the default. Sigma 1.5
+                       masks of 64², 128², 256² and 512² for seed 0 are shipped and load at once
+                       (:func:`shipped_mask`; the same arrays :func:`void_and_cluster` makes); other
+                       sizes, seeds and sigmas are made on demand; ``blur=...`` makes the mask
+                       matched to a blur (:func:`e2e_apps.halftoning.viewer.matched_mask`)
 ``learned``            the trained gridded point-pattern filter (:mod:`e2e_apps.halftoning.learned`)
-``void-and-cluster``   Ulichney's void-and-cluster (1993), our numpy implementation (:func:`void_and_cluster`)
 ``bayer`` / ``bayerN`` recursive Bayer index matrix of order N (default 8), tiled (:func:`bayer`)
 ``white``              a seeded random permutation: white noise (:func:`white_noise`)
 a file                 ``.npy`` or any image OpenImageIO reads; rank-normalised (:func:`load_mask_file`)
@@ -22,17 +26,19 @@ True
 >>> bayer_matrix(2).tolist()
 [[0, 2], [3, 1]]
 """
-import math
+import hashlib
+import json
 import os
+from pathlib import Path
 
+import numba
 import numpy as np
 
-from ..core.grid import randomised_bayer, rank_levels
 from ..errors import ImageError, InputError
+from .vac import void_and_cluster
 
-__all__ = ["rank_normalise", "bayer_matrix", "bayer", "white_noise", "void_and_cluster", "void_and_cluster_tiles", "tile_seams",
-           "load_mask_file",
-           "load_mask", "mask_names", "parse_size", "DEFAULT_MASK_SIZE"]
+__all__ = ["rank_normalise", "bayer_matrix", "bayer", "white_noise", "void_and_cluster", "shipped_mask", "SHIPPED_SIZES",
+           "load_mask_file", "load_mask", "mask_names", "parse_size", "DEFAULT_MASK_SIZE"]
 
 DEFAULT_MASK_SIZE = 128  #: tile size used when none is given: 16384 levels, repeats every 128 px
 _MAX_SIDE = 1 << 14
@@ -69,6 +75,52 @@ def check_mask(m):
     if not np.isfinite(m).all() or m.min() < 0 or m.max() > 1:
         raise InputError("mask values must be finite and in [0, 1]; use rank_normalise(mask)")
     return m
+
+
+@numba.njit(cache=True)
+def _bucket_order(flat, most=64):  # pragma: no cover (compiled)
+    """Stable sorting permutation of finite values: a counting sort into ``N`` equal buckets over
+    ``[min, max]``, then an insertion sort within each (linear time for the nearly uniform values
+    of a mask). Returns an empty array when a bucket holds more than ``most`` values (skewed
+    input: sort it another way)."""
+    n = flat.size
+    lo, hi = flat.min(), flat.max()
+    scale = n / (hi - lo) if hi > lo else 0.0
+    key = np.empty(n, np.int64)
+    ends = np.zeros(n + 1, np.int64)
+    for i in range(n):
+        key[i] = min(int((flat[i] - lo) * scale), n - 1)
+        ends[key[i] + 1] += 1
+    for k in range(n):
+        if ends[k + 1] > most:
+            return np.empty(0, np.int64)
+        ends[k + 1] += ends[k]
+    order = np.empty(n, np.int64)
+    for i in range(n):  # raster order within a bucket
+        order[ends[key[i]]] = i
+        ends[key[i]] += 1
+    start = 0
+    for k in range(n):  # ends[k] is now the end of bucket k
+        for a in range(start + 1, ends[k]):
+            x = order[a]
+            b = a - 1
+            while b >= start and flat[order[b]] > flat[x]:
+                order[b + 1] = order[b]
+                b -= 1
+            order[b + 1] = x
+        start = ends[k]
+    return order
+
+
+def rank_levels(values):
+    """Exact uniform levels ``(rank + 1/2)/N`` of a finite array (ties in raster order)."""
+    flat = np.ascontiguousarray(np.asarray(values).ravel())
+    order = _bucket_order(flat) if flat.size > 1 else np.zeros(flat.size, np.int64)
+    if order.size != flat.size:
+        order = np.argsort(flat, kind="stable")
+    ranks = np.empty(flat.size, np.int64)
+    ranks[order] = np.arange(flat.size)
+    return ((ranks + 0.5) / flat.size).reshape(np.shape(values))
 
 
 def rank_normalise(values):
@@ -123,231 +175,45 @@ def white_noise(size, seed=0):
 
 
 # --------------------------------------------------------------------------------------------
-# void and cluster
+# shipped void-and-cluster masks
 # --------------------------------------------------------------------------------------------
-def _gaussian_1d(n, sigma, radius):
-    """Offsets and weights of a periodic 1-D Gaussian on a ring of ``n`` pixels, truncated at
-    ``radius`` (all ``n`` offsets when the ring is shorter than the window)."""
-    if 2 * radius + 1 >= n:
-        offs = np.arange(n) - n // 2
-    else:
-        offs = np.arange(-radius, radius + 1)
-    images = np.arange(-3, 4)[:, None] * n  # periodic images: exact on small tori
-    wts = np.exp(-((offs[None, :] + images) ** 2) / (2.0 * sigma * sigma)).sum(axis=0)
-    return offs, wts
+SHIPPED_SIZES = (64, 128, 256, 512)  #: square sizes of the shipped sigma 1.5 masks (seed 0)
+SHIPPED_FILE = "masks-vac-s1.5.v1.npz"  #: in filters/: arrays r64 .. r512 of ranks (uint16/uint32)
+SHIPPED_SIGMA = 1.5
+_SHIPPED = {}
 
 
-class _Energy:
-    """Toroidal Gaussian energy of a binary pattern, with O(window) incremental updates."""
-
-    def __init__(self, shape, sigma):
-        h, w = shape
-        radius = int(math.ceil(5.3 * sigma))  # exp(-r^2 / 2 sigma^2) < 1e-6 beyond the window
-        oy, gy = _gaussian_1d(h, sigma, radius)
-        ox, gx = _gaussian_1d(w, sigma, radius)
-        self.kernel = gy[:, None] * gx[None, :]
-        self.rows = (np.arange(h)[:, None] + oy[None, :]) % h  # row indices of the window around y
-        self.cols = (np.arange(w)[:, None] + ox[None, :]) % w
-        full = np.zeros(shape)
-        full[np.ix_(oy % h, ox % w)] = self.kernel
-        self.kernel_fft = np.fft.rfft2(full)
-        self.shape = shape
-
-    def of(self, pattern):
-        """Energy of ``pattern`` everywhere (FFT circular convolution)."""
-        return np.fft.irfft2(np.fft.rfft2(pattern.astype(np.float64)) * self.kernel_fft, s=self.shape)
-
-    def window(self, y, x):
-        return self.rows[y][:, None], self.cols[x][None, :]
-
-
-def void_and_cluster(size, seed=0, sigma=1.5, initial_density=0.1, progress=None):
-    """Ulichney's void-and-cluster dither mask (1993), toroidal, exact uniform levels.
-
-    Energy is the binary pattern filtered with a toroidal Gaussian of std ``sigma`` (computed by FFT
-    once per phase, then updated incrementally over a window of ±ceil(5.3 sigma) pixels, which drops
-    less than 1e-6 of the kernel's peak).
-
-    1. *Initial pattern*: ``initial_density`` of the pixels set at random (seeded), then repeatedly
-       the tightest cluster (highest energy among ones) is moved to the largest void (lowest energy
-       among zeros) until the move would put it back.
-    2. *Phase 1*: from the initial pattern, remove tightest clusters one by one; ranks count down.
-    3. *Phase 2*: from the initial pattern, fill largest voids up to half the pixels; ranks count up.
-    4. *Phase 3*: invert the roles (the zeros are now the minority): the tightest cluster of zeros,
-       measured on the energy of the zero pattern, gets the next rank, until all are ranked.
-
-    Returns ``(rank + 0.5) / N`` as float64 ``(H, W)``. ``progress`` (optional callable) receives the
-    fraction done. Time: O(N·(N + window)); about 1–2 s at 256² on one core.
-    """
-    h, w = parse_size(size)
-    seed = _check_seed(seed)
-    if isinstance(sigma, bool) or not isinstance(sigma, (int, float)) or not 0.3 <= sigma <= 64:
-        raise InputError(f"sigma must be a number in [0.3, 64], got {sigma!r} (e.g. sigma=1.5)")
-    if not (0.0 < initial_density <= 0.5):
-        raise InputError(f"initial_density must be in (0, 0.5], got {initial_density!r} (e.g. 0.1)")
-    n = h * w
-    if n == 1:
-        return np.full((1, 1), 0.5)
-    en = _Energy((h, w), sigma)
-    kernel = en.kernel
-    rng = np.random.default_rng(seed)
-    ones = max(1, min(n // 2, int(round(initial_density * n))))
-
-    # --- initial binary pattern ------------------------------------------------------------
-    proto = np.zeros(n, dtype=bool)
-    proto[rng.choice(n, size=ones, replace=False)] = True
-    proto = proto.reshape(h, w)
-    energy = en.of(proto)
-    cluster = np.where(proto, energy, -np.inf)  # search space: ones
-    void = np.where(proto, np.inf, energy)  # search space: zeros
-    for _ in range(10 * n):
-        c = int(cluster.argmax())
-        cy, cx = divmod(c, w)
-        win = en.window(cy, cx)
-        energy[win] -= kernel
-        cluster[win] -= kernel
-        void[win] -= kernel
-        cluster[cy, cx] = -np.inf
-        void[cy, cx] = energy[cy, cx]
-        proto[cy, cx] = False
-        v = int(void.argmin())
-        vy, vx = divmod(v, w)
-        win = en.window(vy, vx)
-        energy[win] += kernel
-        cluster[win] += kernel
-        void[win] += kernel
-        void[vy, vx] = np.inf
-        cluster[vy, vx] = energy[vy, vx]
-        proto[vy, vx] = True
-        if v == c:
-            break
-    ranks = np.empty(n, dtype=np.int64)
-    rank_flat = ranks  # alias, written by flat index
-    done = [0]
-    tick = max(1, n // 100)
-
-    def report():
-        done[0] += 1
-        if progress is not None and done[0] % tick == 0:
-            progress(done[0] / n)
-
-    # --- phase 1: remove tightest clusters from the initial pattern ------------------------
-    energy = en.of(proto)
-    cluster = np.where(proto, energy, -np.inf)
-    for r in range(ones - 1, -1, -1):
-        c = int(cluster.argmax())
-        cy, cx = divmod(c, w)
-        rank_flat[c] = r
-        cluster[en.window(cy, cx)] -= kernel
-        cluster[cy, cx] = -np.inf
-        report()
-
-    # --- phase 2: fill largest voids up to half ---------------------------------------------
-    half = n // 2
-    pattern = proto.copy()
-    void = np.where(pattern, np.inf, energy)
-    for r in range(ones, half):
-        v = int(void.argmin())
-        vy, vx = divmod(v, w)
-        rank_flat[v] = r
-        void[en.window(vy, vx)] += kernel
-        void[vy, vx] = np.inf
-        pattern[vy, vx] = True
-        report()
-
-    # --- phase 3: tightest clusters of the (now minority) zeros -----------------------------
-    zeros = ~pattern
-    zenergy = en.of(zeros)
-    cluster = np.where(zeros, zenergy, -np.inf)
-    for r in range(max(half, ones), n):
-        c = int(cluster.argmax())
-        cy, cx = divmod(c, w)
-        rank_flat[c] = r
-        cluster[en.window(cy, cx)] -= kernel
-        cluster[cy, cx] = -np.inf
-        report()
-    if progress is not None:
-        progress(1.0)
-    return ((ranks + 0.5) / n).reshape(h, w)
+def shipped_mask(size):
+    """The shipped void-and-cluster mask (sigma 1.5, seed 0) of ``size`` in :data:`SHIPPED_SIZES`
+    (``scripts/make_masks.py`` writes them; the manifest's ``masks`` entry holds the hash and
+    metrics), or ``None`` if that size is not shipped or the file is absent. A fresh float64 copy."""
+    hw = parse_size(size)
+    if hw[0] != hw[1] or hw[0] not in SHIPPED_SIZES:
+        return None
+    if "path" not in _SHIPPED:  # (not through core.files: that loads torch)
+        here = Path(__file__).resolve().parents[1]
+        folder = next((f for f in (here.parent / "filters", here / "filters") if (f / "manifest.json").is_file()), None)
+        path = None if folder is None else folder / SHIPPED_FILE
+        masks = [] if folder is None else json.loads((folder / "manifest.json").read_text()).get("masks", [])
+        entry = next((e for e in masks if e["file"] == SHIPPED_FILE), None)
+        if entry is not None and path.is_file() and hashlib.sha256(path.read_bytes()).hexdigest() != entry["sha256"]:
+            raise ImageError(f"shipped mask file {path} fails its sha256 check (tampered or corrupt); reinstall it")
+        _SHIPPED["path"] = path if entry is not None and path.is_file() else None
+    if _SHIPPED["path"] is None:
+        return None
+    if hw[0] not in _SHIPPED:
+        with np.load(_SHIPPED["path"], allow_pickle=False) as data:
+            _SHIPPED[hw[0]] = data[f"r{hw[0]}"] if f"r{hw[0]}" in data.files else None
+    ranks = _SHIPPED[hw[0]]
+    if ranks is None:
+        return None
+    return (ranks.astype(np.float64) + 0.5) / ranks.size
 
 
 # --------------------------------------------------------------------------------------------
 # files and the registry
 # --------------------------------------------------------------------------------------------
 MASK_FILE_EXTENSIONS = (".npy", ".png", ".tif", ".tiff", ".exr", ".jpg", ".jpeg", ".pgm", ".hdr")
-
-
-def _splits(n, parts):
-    """``parts`` nearly equal lengths summing to ``n`` (the longer ones first)."""
-    return [n // parts + (1 if k < n % parts else 0) for k in range(parts)]
-
-
-def _blocks(h, w, tile):
-    """Row and column lengths of the ``tile``-px blocks of an ``(H, W)`` torus (nearly equal)."""
-    return _splits(h, max(1, round(h / tile))), _splits(w, max(1, round(w / tile)))
-
-
-def tile_seams(size, tile, width):
-    """The pixels within ``width`` px of the block seams of :func:`void_and_cluster_tiles` (blocks
-    of about ``tile`` px): bool ``(H, W)``, ``width`` pixels on each side of every seam (none for a
-    single block along an axis, which has no seam). The learned mask keeps its filter's output
-    there only (:func:`e2e_apps.halftoning.learned.repair_region`)."""
-    h, w = parse_size(size)
-
-    def near(n, lengths):
-        if len(lengths) == 1:
-            return np.zeros(n, bool)
-        starts = np.cumsum([0] + lengths[:-1])
-        d = (np.arange(n)[:, None] - starts[None, :]) % n  # px past each seam (0: first pixel after it)
-        return ((d < width) | (d >= n - width)).any(1)
-
-    rows, cols = _blocks(h, w, tile)
-    return near(h, rows)[:, None] | near(w, cols)[None, :]
-
-
-def void_and_cluster_tiles(size, seed=0, tile=64, pool=None):
-    """A start for the learned mask: void-and-cluster tiles, interleaved like a randomised Bayer.
-
-    The torus is cut into about ``tile``-px blocks (nearly equal sizes for any ``H×W``). Each block
-    holds one of ``pool`` void-and-cluster tiles of its size (seeded), with an independent random
-    shift and symmetry (the 8 of the square for square blocks, else the 4 of the rectangle): a
-    single repeated tile would repeat its amplitude spectrum, and the blocks' sum would peak, the
-    more the more blocks share it. ``pool=None`` takes as many tiles as give each (tile, symmetry)
-    pair about one block, and at least two (one for a single block): two tiles for up to 4×4 square
-    blocks, eight for 8×8, which keeps the spectral peak below 2 as masks grow (one tile for 2×2
-    blocks fails it for some seeds). The
-    levels of the blocks interleave proportionally in a randomised Bayer order over the block grid:
-    the pixel of rank ``r`` in its block of ``n`` pixels, block ``b`` of ``B``, gets the key
-    ``(r + (bayer_rank(b) + 1/2)/B) / n``, so every level puts the same share of dots in every
-    block. The seams between blocks are not blue; the learned filter repairs them. Cost: ``pool``
-    void-and-cluster tiles (about 35 ms each at 64²), then linear.
-
-    Returns exact uniform levels ``(rank + 1/2)/N`` as float64 ``(H, W)``; deterministic per seed."""
-    h, w = parse_size(size)
-    seed = _check_seed(seed)
-    rows, cols = _blocks(h, w, tile)
-    if pool is None:  # at least two tiles, and about one block per (tile, symmetry) pair
-        blocks = len(rows) * len(cols)
-        pool = 1 if blocks == 1 else max(2, -(-blocks // (8 if rows[0] == cols[0] else 4)))
-    rng = np.random.default_rng([seed, 1])
-    order = randomised_bayer((len(rows), len(cols)), seed)  # (rank + 1/2)/B per block
-    tiles = {}
-    key = np.empty((h, w))
-    y = 0
-    for i, bh in enumerate(rows):
-        x = 0
-        for j, bw in enumerate(cols):
-            if (bh, bw) not in tiles:  # ranks 0..n-1
-                tiles[bh, bw] = [np.rint(void_and_cluster((bh, bw), seed=seed * pool + k) * bh * bw - 0.5) for k in range(pool)]
-            t = tiles[bh, bw][int(rng.integers(pool))]
-            t = np.roll(t, (int(rng.integers(bh)), int(rng.integers(bw))), (0, 1))
-            t = t[::-1] if rng.integers(2) else t
-            t = t[:, ::-1] if rng.integers(2) else t
-            t = t.T if bh == bw and rng.integers(2) else t
-            key[y:y + bh, x:x + bw] = (t + order[i, j]) / (bh * bw)
-            x += bw
-        y += bh
-    return rank_normalise(key)
 
 
 def load_mask_file(path, max_pixels=None):
@@ -389,8 +255,8 @@ def load_mask_file(path, max_pixels=None):
     return rank_normalise(img)
 
 
-# The default mask source: void-and-cluster until the learned mask meets its quality bar (issue 3:
-# the learned mask scores 0.25 mean low-frequency leakage against V&C's 0.12).
+# The default mask source: void-and-cluster, until a learned mask scores at least as well (see
+# docs/halftoning.md: the learned mask trained on the closed-form viewer's error is below it).
 DEFAULT_MASK = "void-and-cluster"
 
 _ALIASES = {"vac": "void-and-cluster", "void_and_cluster": "void-and-cluster", "blue": "learned",
@@ -429,8 +295,9 @@ def load_mask(name_or_path, size=None, seed=0, **params):
     seed : int
         For stochastic masks (learned, void-and-cluster, white); Bayer and files ignore it.
     params
-        Extra parameters of the generator: ``sigma`` for void-and-cluster, ``order`` for Bayer.
-        Unknown or unused parameters are errors.
+        Extra parameters of the generator: ``sigma`` (the Gaussian energy kernel, px) or ``blur``
+        (a blur spec or kernel, :func:`e2e_apps.halftoning.blur.parse_blur`: the mask matched to it)
+        for void-and-cluster, ``order`` for Bayer. Unknown or unused parameters are errors.
 
     Returns
     -------
@@ -450,7 +317,7 @@ def load_mask(name_or_path, size=None, seed=0, **params):
         key = "bayer"
     if key in mask_names():
         hw = parse_size(DEFAULT_MASK_SIZE if size is None else size)
-        allowed = {"void-and-cluster": {"sigma"}, "bayer": {"order"}}.get(key, set())
+        allowed = {"void-and-cluster": {"sigma", "blur"}, "bayer": {"order"}}.get(key, set())
         unknown = set(params) - allowed
         if unknown:
             raise InputError(f"mask {key!r} takes no parameter(s) {', '.join(sorted(unknown))}"
@@ -461,9 +328,25 @@ def load_mask(name_or_path, size=None, seed=0, **params):
             return bayer(hw, order=params.get("order", order or 8))
         if key == "white":
             return white_noise(hw, seed)
-        cache_key = (key, hw, seed, tuple(sorted(params.items())))
+        if key == "void-and-cluster" and "sigma" in params and "blur" in params:
+            raise InputError("give sigma or blur, not both (blur makes the mask matched to that blur)")
+        if key == "void-and-cluster" and params.get("blur") is not None and not isinstance(params["blur"], str):
+            blur = np.asarray(params["blur"], dtype=np.float64)  # an array: cache by its bytes
+            params = {"blur": blur}
+            cache_key = (key, hw, seed, "blur", blur.shape, blur.tobytes())
+        else:
+            cache_key = (key, hw, seed, tuple(sorted(params.items())))
+        if key == "void-and-cluster" and seed == 0 and params.get("sigma", SHIPPED_SIGMA) == SHIPPED_SIGMA \
+                and params.get("blur") is None:
+            m = shipped_mask(hw)
+            if m is not None:
+                return m
         if cache_key not in _CACHE:
-            if key == "void-and-cluster":
+            if key == "void-and-cluster" and params.get("blur") is not None:
+                from .viewer import matched_mask
+
+                m = matched_mask(hw, params["blur"], seed=seed)
+            elif key == "void-and-cluster":
                 m = void_and_cluster(hw, seed=seed, **params)
             else:
                 m = _learned(hw, seed)

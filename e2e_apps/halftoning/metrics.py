@@ -32,8 +32,8 @@ import numpy as np
 from ..errors import InputError
 from .masks import rank_normalise
 
-__all__ = ["LEVELS", "slice_periodogram", "mask_metrics", "blurred_psnr_ssim", "ramp_drift", "radial_power",
-           "benchmark_images"]
+__all__ = ["LEVELS", "slice_periodogram", "mask_metrics", "blurred_psnr_ssim", "blurred_psnr", "seam_ratio",
+           "ramp_drift", "radial_power", "benchmark_images"]
 
 LEVELS = tuple(k / 64 for k in range(1, 64))
 EULER_GAMMA = 0.5772156649015329
@@ -155,6 +155,34 @@ def blurred_psnr_ssim(halftone, image, sigma=1.5):
     ssim = float(structural_similarity(a, b, data_range=1.0, gaussian_weights=True, sigma=1.5,
                                        use_sample_covariance=False))
     return psnr, ssim
+
+
+def blurred_psnr(halftone, image, blur="gaussian:1.5"):
+    """PSNR (dB) between the halftone and the image, both blurred with ``blur`` (a spec or kernel,
+    :func:`e2e_apps.halftoning.blur.parse_blur`; reflecting borders)."""
+    from .blur import apply_blur
+
+    mse = float(np.mean((apply_blur(halftone, blur) - apply_blur(image, blur)) ** 2))
+    return float("inf") if mse == 0 else float(10 * np.log10(1.0 / mse))
+
+
+def seam_ratio(mask, blur="gaussian:1.5", width=3):
+    """How a mask behaves across its tile edge: the mean closed-form pair term ``Σ_j A(i−j)|m_i − m_j|``
+    (:mod:`.viewer`; larger is better) of the pixels within ``width`` px of the tile's edges,
+    relative to that of all pixels. About 1 for a mask that tiles seamlessly; a mask cut from a
+    larger one, or with a seam, scores below (its pairs across the edge are arbitrary)."""
+    from .viewer import viewer_window
+
+    m = rank_normalise(mask)
+    h, w = m.shape
+    oy, ox, a = viewer_window(blur, m.shape)
+    term = np.zeros(m.shape)
+    for dy, dx, wt in zip(oy, ox, a):
+        term += wt * np.abs(m - np.roll(m, (int(dy), int(dx)), (0, 1)))
+    edge = np.zeros(m.shape, bool)
+    edge[:width] = edge[-width:] = True
+    edge[:, :width] = edge[:, -width:] = True
+    return float(term[edge].mean() / term.mean())
 
 
 def ramp_drift(dither, width=1024, height=128, sigma=1.5):

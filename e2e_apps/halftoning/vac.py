@@ -1,7 +1,7 @@
 """Void-and-cluster dither masks (Ulichney 1993): a compiled implementation and the numpy reference.
 
 :func:`void_and_cluster` is the fast one (numba). The energy of a binary pattern is the pattern
-filtered with a toroidal kernel (a Gaussian of std ``sigma`` truncated at ``ceil(4 sigma)`` px, or any
+filtered with a toroidal kernel (a Gaussian of std ``sigma`` truncated to a disc of radius ``4 sigma`` px, or any
 2-D kernel, e.g. one derived from a blur, :mod:`e2e_apps.halftoning.viewer`), kept up to date by
 adding or removing the kernel's window around the pixel that changes. The tightest cluster (the
 largest energy among candidates) is found with a two-level max structure: the maximum of every 8×8
@@ -32,7 +32,7 @@ _NEG = -np.inf
 
 # ----------------------------------------------------------------------------- kernels
 
-def gaussian_kernel(sigma, truncate=3.0):
+def gaussian_kernel(sigma, truncate=4.0):
     """A 2-D Gaussian of std ``sigma`` px, peak 1, zero beyond the radius ``truncate·sigma`` (a disc):
     ``(2R+1, 2R+1)`` with ``R = floor(truncate·sigma)``."""
     r = int(math.floor(truncate * sigma))
@@ -240,8 +240,9 @@ def void_and_cluster(size, seed=0, sigma=1.5, initial_density=0.1, kernel=None):
     seed : int
         The random initial pattern (``initial_density`` of the pixels, seeded; no global RNG).
     sigma : float
-        Std (px) of the Gaussian energy kernel, truncated at ``ceil(4 sigma)`` px (weights beyond are
-        below 3.4e-4 of the peak). Ignored when ``kernel`` is given.
+        Std (px) of the Gaussian energy kernel, truncated to a disc of radius ``4 sigma`` px (weights
+        beyond are below 3.4e-4 of the peak; at ``3 sigma`` the mean leakage rises by about 0.006).
+        Ignored when ``kernel`` is given.
     kernel : 2-D array with odd sides, optional
         Any non-negative energy kernel, centred (e.g. the autocorrelation of a blur); wrapped onto the
         torus where it is larger.
@@ -262,8 +263,8 @@ def void_and_cluster(size, seed=0, sigma=1.5, initial_density=0.1, kernel=None):
     if kernel is None:
         kernel = gaussian_kernel(float(sigma))
     oy, ox, wt = torus_window(kernel, (h, w))
-    if (wt < 0).any():
-        raise InputError("a void-and-cluster kernel must be non-negative")
+    if (wt < 0).any() or not ((oy == 0) & (ox == 0) & (wt > 0)).any():
+        raise InputError("a void-and-cluster kernel must be non-negative with a positive centre")
     rng = np.random.default_rng(seed)
     ones = max(1, min(n // 2, int(round(initial_density * n))))
     proto = np.zeros(n, dtype=np.bool_)

@@ -29,7 +29,7 @@ from .vac import gaussian_kernel, torus_window, void_and_cluster
 __all__ = ["autocorrelation", "viewer_window", "viewer_error", "viewer_error_brute", "viewer_psnr", "swap_delta",
            "refine_swaps", "matched_mask", "MATCH_SIGMAS"]
 
-MATCH_SIGMAS = tuple(round(0.5 + 0.1 * k, 2) for k in range(26))  #: the sigma grid of matched_mask, 0.5..3.0 px
+MATCH_SIGMAS = tuple(round(0.5 + 0.25 * k, 2) for k in range(11))  #: matched_mask's coarse sigma grid, 0.5..3.0 px
 
 
 def autocorrelation(kernel):
@@ -174,7 +174,8 @@ def _probe_shape(hw):
 def matched_mask(size, blur, seed=0, sigmas=MATCH_SIGMAS, sweeps=8, return_info=False):
     """A dither mask matched to ``blur`` (spec or kernel, :func:`.blur.parse_blur`): the
     void-and-cluster energy kernel of least viewer's error (module docstring) among Gaussians of
-    ``sigmas`` px and ``A = g ⋆ g``, chosen on probe masks of at most 128² (seeds 0 and 1), made at
+    ``sigmas`` px (the best refined by ±0.1 px) and ``A = g ⋆ g``, chosen on probe masks of at most
+    128² (seeds 0 and 1), made at
     ``size`` for ``seed`` and refined by ``sweeps`` greedy swap sweeps. Deterministic per seed.
 
     Returns float64 ``(H, W)`` exact uniform levels (with ``return_info``: also a dict of the
@@ -185,11 +186,20 @@ def matched_mask(size, blur, seed=0, sigmas=MATCH_SIGMAS, sweeps=8, return_info=
     seed = _check_seed(seed)
     g = parse_blur(blur)
     a_kernel = autocorrelation(g)
-    kernels = {f"gaussian:{s:g}": gaussian_kernel(s) for s in sigmas}
-    kernels["autocorrelation"] = a_kernel / a_kernel.max()
     probe = _probe_shape(hw)
-    scores = {name: float(np.mean([viewer_error(void_and_cluster(probe, seed=s, kernel=k), g) for s in (0, 1)]))
-              for name, k in kernels.items()}
+    kernels, scores = {}, {}
+
+    def score(name, k):
+        kernels[name] = k
+        scores[name] = float(np.mean([viewer_error(void_and_cluster(probe, seed=s, kernel=k), g) for s in (0, 1)]))
+
+    score("autocorrelation", a_kernel / a_kernel.max())
+    for s in sigmas:
+        score(f"gaussian:{s:g}", gaussian_kernel(s))
+    coarse = min((n for n in scores if n.startswith("gaussian:")), key=scores.get)
+    for s in (float(coarse[9:]) - 0.1, float(coarse[9:]) + 0.1):  # refine the best sigma by +-0.1 px
+        if s >= 0.3:
+            score(f"gaussian:{round(s, 2):g}", gaussian_kernel(round(s, 2)))
     best = min(scores, key=scores.get)
     m = void_and_cluster(hw, seed=seed, kernel=kernels[best])
     before = viewer_error(m, g)
