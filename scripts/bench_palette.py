@@ -23,8 +23,10 @@ Compact output (issue 16, item 7): PNG bytes of the 2-level grey halftones of th
 of the ``pico8`` results, compact (1-bit / indexed) against 8-bit grey / 24-bit RGB.
 
 Writes ``OUT/bench_palette.json``, ``OUT/ramp.png`` and ``OUT/palettes.png`` (the README figure:
-``assets/astronaut.png`` in three palettes, ordered and diffused, made by the ``e2e-halftone``
-commands that the JSON and docs/palettes.md list).
+scikit-image's colour astronaut in three palettes, ordered and diffused, made by the
+``e2e-halftone`` commands that the JSON and docs/palettes.md list).
+
+``--only figure`` (or ``quality``, ``ramp``, ``speed``, ``sizes``, comma-separated) runs parts.
 """
 import argparse
 import json
@@ -158,29 +160,31 @@ def save_sheet(panels, path, columns, scale=1):
     atomic_write(path, lambda tmp: sheet.save(tmp, format="PNG", optimize=True))
 
 
-def figure(out_dir):
-    """The README figure, from the CLI commands it lists."""
-    from e2e_apps.cli.halftone import main
-    from e2e_apps.io.images import read_image
+FIGURE_SOURCE = ("python -c \"from skimage import data; from e2e_apps.io.images import write_image; "
+                 "write_image('astronaut_rgb.png', data.astronaut())\"")
+CROP = (slice(20, 276), slice(60, 316))
 
-    src = "assets/astronaut.png"
-    commands, panels = [], []
+
+def figure(out_dir):
+    """The README figure, from the CLI commands it lists (run on scikit-image's colour astronaut)."""
+    from e2e_apps.cli.halftone import main
+    from e2e_apps.io.images import read_image, write_image
+    from skimage import data
+
+    commands, panels = [FIGURE_SOURCE], []
     with tempfile.TemporaryDirectory() as tmp:
+        src = os.path.join(tmp, "astronaut_rgb.png")
+        write_image(src, data.astronaut())
         for method in ("ordered", "floyd-steinberg"):
             for pal in FIGURE_PALETTES:
-                dst = os.path.join(tmp, f"astronaut_{pal}_{method}.png")
-                argv = [src, "--palette", pal] + ([] if method == "ordered" else ["--method", method]) + ["-o", dst, "-q"]
-                cwd = os.getcwd()
-                os.chdir(ROOT)
-                try:
-                    main(argv)
-                finally:
-                    os.chdir(cwd)
-                commands.append("e2e-halftone " + " ".join(argv[:-3] + ["-o", os.path.basename(dst)]))
-                a, _ = read_image(dst, linear=False)
-                panels.append((f"{pal}, {method}", a[40:296, 128:384]))
-    orig, _ = read_image(ROOT / src, linear=False)
-    grid = [("input", orig[40:296, 128:384])] + panels[:3] + [("input", orig[40:296, 128:384])] + panels[3:]
+                name = f"astronaut_{pal}_{method}.png"
+                flags = ["--palette", pal] + ([] if method == "ordered" else ["--method", method])
+                main([src, *flags, "-o", os.path.join(tmp, name), "-q"])
+                commands.append(" ".join(["e2e-halftone", "astronaut_rgb.png", *flags, "-o", name]))
+                a, _ = read_image(os.path.join(tmp, name), linear=False)
+                panels.append((f"{pal}, {method}", a[CROP]))
+        orig, _ = read_image(src, linear=False)
+    grid = [("input", orig[CROP])] + panels[:3] + [("input", orig[CROP])] + panels[3:]
     save_sheet(grid, out_dir / "palettes.png", columns=4)
     return commands
 
@@ -235,64 +239,91 @@ def sizes(mask):
     return {k: {"plain_bytes": v[0], "compact_bytes": v[1], "ratio": v[0] / v[1]} for k, v in out.items()}
 
 
+PARTS = ("quality", "ramp", "figure", "speed", "sizes")
+
+
+def report(res, seeds, repeat):
+    """Print the tables; returns the bars that the parts run can decide."""
+    bars = {}
+    if "summary" in res:
+        print(f"\nblurred CIEDE2000 (σ 1.5, linear light), mask {DEFAULT_MASK} seeds {seeds}; lower is better")
+        print(f"{'set':10s} {'palette':9s} {'ordered':>8s} {'(seeds)':>13s} {'nearest':>8s} {'F-S':>7s} "
+              f"{'ord/near':>8s} {'ord/F-S':>8s} {'worst img':>9s}")
+        for set_name, s in res["summary"].items():
+            for pal, r in s.items():
+                print(f"{set_name:10s} {pal:9s} {r['ordered']:8.3f} {r['ordered_seed_min']:6.3f}-"
+                      f"{r['ordered_seed_max']:<6.3f} {r['nearest']:8.3f} {r['floyd-steinberg']:7.3f} "
+                      f"{r['ordered_vs_nearest']:8.3f} {r['ordered_vs_fs']:8.3f} {r['worst_image_ordered_vs_fs']:9.3f}")
+                bars[f"{set_name}/{pal}/ordered<=0.8*nearest"] = r["ordered_vs_nearest"] <= BARS["ordered_vs_nearest"]
+                bars[f"{set_name}/{pal}/ordered<=1.3*fs"] = r["ordered_vs_fs"] <= BARS["ordered_vs_fs"]
+    if "ramp" in res:
+        print("\nramp banding (largest CIELAB error step over 8 px; nearest-colour shows what banding scores)")
+        for pal in PALETTES:
+            print(f"  {pal:9s} " + "  ".join(f"{m} {res['ramp'][f'{pal}/{m}']['banding']:6.2f}"
+                                             for m in ("ordered", "floyd-steinberg", "nearest")))
+    if "speed" in res:
+        sp = res["speed"]
+        print(f"\nspeed, {sp['size']}² RGB to pico8 (16 colours), {sp['threads']} numba threads, best of {repeat}")
+        for k, v in sp.items():
+            if isinstance(v, dict):
+                print(f"  {k:20s} wall {v['wall_s']:6.2f} s  cpu {v['cpu_s']:6.2f} s")
+        if sp["size"] == 4096:
+            bars["ordered_4096<=2s"] = sp["ordered"]["wall_s"] <= BARS["ordered_4096_s"]
+            bars["diffusion_4096<=4s(every kernel)"] = max(sp[k]["wall_s"] for k in KERNELS) <= BARS["diffusion_4096_s"]
+    if "compact_png" in res:
+        print("\ncompact PNG (six photos): " + "; ".join(
+            f"{k}: {v['plain_bytes']} -> {v['compact_bytes']} bytes ({v['ratio']:.2f}x smaller)"
+            for k, v in res["compact_png"].items()))
+    if bars:
+        print("\nbars: " + ", ".join(f"{k} {'ok' if v else 'FAIL'}" for k, v in bars.items()))
+    return bars
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seeds", type=int, default=3, help="mask seeds for ordered dithering")
     ap.add_argument("--speed-size", type=int, default=4096)
     ap.add_argument("--repeat", type=int, default=2, help="timing repeats (best wall time kept)")
     ap.add_argument("--quick", action="store_true", help="1 seed, 1024² speed image, no figures")
+    ap.add_argument("--only", default=",".join(PARTS), help=f"parts to run, of {','.join(PARTS)} "
+                    "(the JSON is written only when all run)")
     ap.add_argument("--out", default=str(ROOT / "docs" / "palette"))
     args = ap.parse_args()
+    parts = [p.strip() for p in args.only.split(",") if p.strip()]
+    if any(p not in PARTS for p in parts):
+        ap.error(f"--only: choose from {', '.join(PARTS)}")
     if args.quick:
         args.seeds, args.speed_size, args.repeat = 1, 1024, 1
+        parts = [p for p in parts if p != "figure"]
     out_dir = Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
     seeds = list(range(args.seeds))
     t_start = time.time()
     masks = {s: load_mask(DEFAULT_MASK, seed=s) for s in seeds}
-    names = IMAGES + HELD_OUT
-    images = {n: colour_image(n) for n in names}
-    rows = quality(images, seeds, masks)
-    summary = {"benchmark": summarise(rows, IMAGES, seeds), "held_out": summarise(rows, HELD_OUT, seeds)}
-    ramp = ramps(masks[0], out_dir, not args.quick)
-    commands = figure(out_dir) if not args.quick else []
-    sp = speed(args.speed_size, args.repeat)
-    comp = sizes(masks[0])
-
-    print(f"\nblurred CIEDE2000 (σ 1.5, linear light), mask {DEFAULT_MASK} seeds {seeds}; lower is better")
-    print(f"{'set':10s} {'palette':9s} {'ordered':>8s} {'(seeds)':>13s} {'nearest':>8s} {'F-S':>7s} "
-          f"{'ord/near':>8s} {'ord/F-S':>8s} {'worst img':>9s}")
-    bars = {}
-    for set_name, s in summary.items():
-        for pal, r in s.items():
-            print(f"{set_name:10s} {pal:9s} {r['ordered']:8.3f} {r['ordered_seed_min']:6.3f}-{r['ordered_seed_max']:<6.3f} "
-                  f"{r['nearest']:8.3f} {r['floyd-steinberg']:7.3f} {r['ordered_vs_nearest']:8.3f} "
-                  f"{r['ordered_vs_fs']:8.3f} {r['worst_image_ordered_vs_fs']:9.3f}")
-            bars[f"{set_name}/{pal}/ordered<=0.8*nearest"] = r["ordered_vs_nearest"] <= BARS["ordered_vs_nearest"]
-            bars[f"{set_name}/{pal}/ordered<=1.3*fs"] = r["ordered_vs_fs"] <= BARS["ordered_vs_fs"]
-    print("\nramp banding (largest CIELAB error step over 8 px; nearest-colour shows what banding scores)")
-    for pal in PALETTES:
-        print(f"  {pal:9s} " + "  ".join(f"{m} {ramp[f'{pal}/{m}']['banding']:6.2f}"
-                                         for m in ("ordered", "floyd-steinberg", "nearest")))
-    print(f"\nspeed, {sp['size']}² RGB to pico8 (16 colours), {sp['threads']} numba threads, best of {args.repeat}")
-    for k, v in sp.items():
-        if isinstance(v, dict):
-            print(f"  {k:20s} wall {v['wall_s']:6.2f} s  cpu {v['cpu_s']:6.2f} s")
-    worst_ed = max(sp[k]["wall_s"] for k in KERNELS)
-    if sp["size"] == 4096:
-        bars["ordered_4096<=2s"] = sp["ordered"]["wall_s"] <= BARS["ordered_4096_s"]
-        bars["diffusion_4096<=4s(every kernel)"] = worst_ed <= BARS["diffusion_4096_s"]
-    print("\ncompact PNG (six photos): " + "; ".join(
-        f"{k}: {v['plain_bytes']} -> {v['compact_bytes']} bytes ({v['ratio']:.2f}x smaller)" for k, v in comp.items()))
-    print("\nbars: " + ", ".join(f"{k} {'ok' if v else 'FAIL'}" for k, v in bars.items()))
+    res = {}
+    if "quality" in parts:
+        images = {n: colour_image(n) for n in IMAGES + HELD_OUT}
+        res["per_image"] = quality(images, seeds, masks)
+        res["summary"] = {"benchmark": summarise(res["per_image"], IMAGES, seeds),
+                          "held_out": summarise(res["per_image"], HELD_OUT, seeds)}
+    if "ramp" in parts:
+        res["ramp"] = ramps(masks[0], out_dir, not args.quick)
+    if "figure" in parts:
+        res["figure_commands"] = figure(out_dir)
+    if "speed" in parts:
+        res["speed"] = speed(args.speed_size, args.repeat)
+    if "sizes" in parts:
+        res["compact_png"] = sizes(masks[0])
+    bars = report(res, seeds, args.repeat)
     load = os.getloadavg()
     print(f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}; {time.time() - t_start:.0f} s")
-    result = {"config": {"mask": DEFAULT_MASK, "seeds": seeds, "images": IMAGES, "held_out": HELD_OUT,
-                         "palettes": PALETTES, "sigma": 1.5, "machine": platform.machine(),
-                         "cpus": os.cpu_count(), "load_average": load},
-              "summary": summary, "per_image": rows, "ramp": ramp, "speed": sp, "compact_png": comp,
-              "figure_commands": commands, "bars": bars}
-    text = json.dumps(result, indent=1)
+    if len(parts) < len(PARTS) or args.quick:
+        print("a partial run: bench_palette.json not written")
+        return
+    res.update(config={"mask": DEFAULT_MASK, "seeds": seeds, "images": IMAGES, "held_out": HELD_OUT,
+                       "palettes": PALETTES, "sigma": 1.5, "machine": platform.machine(), "cpus": os.cpu_count(),
+                       "load_average": load}, bars=bars)
+    text = json.dumps(res, indent=1)
     atomic_write(out_dir / "bench_palette.json", lambda tmp: Path(tmp).write_text(text))
     print(f"wrote {out_dir / 'bench_palette.json'}")
 

@@ -24,9 +24,9 @@ the error is a vector in linear light; the nearest palette colour is chosen in t
 :func:`~e2e_apps.halftoning.dither.palette_indices` first moves each colour to the nearest point
 of the palette's convex hull (the gamut mapping of ordered dithering), so every target can be
 mixed, and then diffuses without clipping: the error stays bounded. Clipping value plus error
-to the RGB cube instead raised the blurred CIEDE2000 on the benchmark photos from 2.1 to 6.0 for
-``pico8``; diffusing raw out-of-gamut colours without either let error pile up into smears
-that cross whole regions of a colour ramp (same CIEDE2000 on photos, 2.11 vs 2.11).
+to the RGB cube instead raised the blurred CIEDE2000 of ``pico8`` from 2.9 to 6.0 (astronaut,
+coffee, chelsea); diffusing raw out-of-gamut colours with neither scored the same on photos but
+let error pile up into smears across whole regions of a colour ramp.
 """
 import numba
 import numpy as np
