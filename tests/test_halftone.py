@@ -72,47 +72,6 @@ def test_void_and_cluster_small_and_rectangular(size):
     assert m.shape == masks.parse_size(size) and is_permutation(m)
 
 
-@pytest.mark.parametrize("size", [1, (3, 5), (40, 100), (70, 64)])
-def test_void_and_cluster_tiles_any_size_deterministic(size):
-    m = masks.void_and_cluster_tiles(size, seed=2, tile=32)
-    assert m.shape == masks.parse_size(size) and is_permutation(m)
-    assert np.array_equal(m, masks.void_and_cluster_tiles(size, seed=2, tile=32))
-    if m.size > 100:
-        assert not np.array_equal(m, masks.void_and_cluster_tiles(size, seed=3, tile=32))
-
-
-def test_void_and_cluster_tiles_pool_grows_with_the_block_count():
-    """``pool=None``: one tile for one block, at least two otherwise, else a tile per 8 square
-    blocks (per 4 oblong ones)."""
-    tiles = masks.void_and_cluster_tiles
-    assert np.array_equal(tiles(40, 5, 32), tiles(40, 5, 32, 1))
-    assert np.array_equal(tiles(64, 5, 32), tiles(64, 5, 32, 2))
-    assert np.array_equal(tiles(160, 5, 32), tiles(160, 5, 32, 4))  # 25 square blocks
-    assert np.array_equal(tiles((96, 160), 5, 32), tiles((96, 160), 5, 32, 2))  # 15 square blocks
-    assert np.array_equal(tiles((90, 160), 5, 32), tiles((90, 160), 5, 32, 4))  # 15 blocks of 30x32
-    assert not np.array_equal(tiles(160, 5, 32), tiles(160, 5, 32, 3))
-
-
-def test_tile_seams_are_bands_around_the_block_boundaries():
-    m = masks.tile_seams((128, 96), 32, 3)
-    rows = np.flatnonzero(m.all(1))
-    assert list(rows) == [r for b in (0, 32, 64, 96) for r in range(b - 3, b + 3) if r >= 0] + [125, 126, 127]
-    assert m.all(0)[[0, 1, 2, 29, 30, 31, 32, 93, 94, 95]].all() and not m[10:20, 10:20].any()
-    assert m.sum() == 128 * 96 - 4 * 3 * 26 * 26  # 12 blocks, each with a 26×26 interior
-    assert not masks.tile_seams((20, 300), 64, 2)[:, 10:50].any()  # one block of rows: no row seams
-
-
-def test_void_and_cluster_tiles_give_every_block_its_share_of_every_level():
-    """128² in 32-px blocks: each of the 16 blocks holds t·1024 dots of level t (to one dot), and
-    within a block the dots are a (shifted, reflected) void-and-cluster slice."""
-    m = masks.void_and_cluster_tiles(128, seed=1, tile=32)
-    for t in (1 / 64, 1 / 8, 0.3, 0.5, 0.9):
-        counts = (m < t).reshape(4, 32, 4, 32).sum((1, 3))
-        assert np.abs(counts - t * 1024).max() <= 1, (t, counts)
-    block = m[32:64, 64:96]
-    assert mask_metrics(rank_normalise(block))["leakage_mean"] < 0.2  # blue inside the block
-
-
 def test_void_and_cluster_is_a_deterministic_permutation(vac32):
     assert is_permutation(vac32)
     assert np.array_equal(vac32, void_and_cluster(32, seed=3))
@@ -142,9 +101,12 @@ def test_void_and_cluster_tiles_seamlessly(vac32):
 
 
 def test_energy_matches_a_slow_reference():
-    """FFT energy and the incremental window updates equal a direct toroidal Gaussian sum."""
+    """The reference V&C's FFT energy and window updates, and the compiled energy, equal a direct
+    toroidal Gaussian sum."""
+    from e2e_apps.halftoning import vac
+
     for shape in ((9, 9), (24, 20)):
-        en = masks._Energy(shape, 1.5)
+        en = vac._Energy(shape, 1.5)
         rng = np.random.default_rng(0)
         pattern = rng.random(shape) < 0.2
         h, w = shape
@@ -163,6 +125,9 @@ def test_energy_matches_a_slow_reference():
         for y, x in zip(ys, xs):
             inc[en.window(y, x)] += en.kernel
         assert np.allclose(inc, en.of(pattern), atol=1e-9)
+        oy, ox, wt = vac.torus_window(vac.gaussian_kernel(1.5, truncate=5.3), shape)
+        fast = vac._energy_of(pattern.ravel(), h, w, oy, ox, wt).reshape(shape)
+        assert np.allclose(fast, ref, atol=1e-5)
 
 
 def test_load_mask_registry(tmp_path, monkeypatch):
@@ -353,13 +318,13 @@ def test_imagemagick_xml_is_well_formed(tmp_path):
     thr = root.find("threshold")
     assert thr.get("map") == "vac16x16" and thr.find("description").text
     lv = thr.find("levels")
-    assert (lv.get("width"), lv.get("height"), lv.get("divisor")) == ("16", "16", "257")
-    values = np.array(lv.text.split(), dtype=int).reshape(16, 16)
-    assert np.array_equal(np.sort(values.ravel()), np.arange(1, 257))
-    assert np.array_equal(values - 1, ranks_of(m))
+    assert (lv.get("width"), lv.get("height"), lv.get("divisor")) == ("16", "16", "512")
+    values = np.array(lv.text.split(), dtype=int).reshape(16, 16)  # 2r + 1: on where v >= (r + 1/2)/N
+    assert np.array_equal(np.sort(values.ravel()), 2 * np.arange(256) + 1)
+    assert np.array_equal((values - 1) // 2, ranks_of(m))
     tiled = imagemagick_thresholds(bayer(16, order=8), "bayer16x16")
     lv = ET.fromstring(tiled).find("threshold/levels")
-    assert lv.get("divisor") == "65" and len(lv.text.split()) == 256
+    assert lv.get("divisor") == "128" and len(lv.text.split()) == 256
     for bad in ("1abc", "a b", "x,y", ""):
         with pytest.raises(InputError):
             imagemagick_thresholds(m, bad)

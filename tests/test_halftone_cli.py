@@ -226,7 +226,7 @@ def test_mask_command_formats(tmp_path, capsys, ext):
         assert m.shape == (16, 32)
         assert np.array_equal(m, masks.void_and_cluster((16, 32), seed=2))
     else:
-        assert 'width="32" height="16" divisor="513"' in dst.read_text()
+        assert 'width="32" height="16" divisor="1024"' in dst.read_text()
 
 
 def test_mask_command_methods_and_errors(tmp_path, capsys, monkeypatch):
