@@ -16,8 +16,8 @@ Banding: a colour ramp (grey, saturated hues, pastels, dark hues) dithered by ea
 score is the largest change of the blurred output's CIELAB error over 8 px along the ramp, i.e. a
 tone step the input does not have (nearest-colour mapping shows what banding scores).
 
-Speed: a 4096² RGB image to the 16-colour ``pico8``: ordered (all threads and one thread) and every
-error-diffusion kernel (one thread by nature), after a warm-up that compiles; bars ≤ 2 s and ≤ 4 s.
+Speed: a 4096² RGB image to the 16-colour ``pico8``: ordered and every error-diffusion kernel (all
+single-threaded), after a warm-up that compiles; bars ≤ 2 s and ≤ 4 s.
 
 Compact output (issue 16, item 7): PNG bytes of the 2-level grey halftones of the six photos and
 of the ``pico8`` results, compact (1-bit / indexed) against 8-bit grey / 24-bit RGB.
@@ -190,7 +190,6 @@ def figure(out_dir):
 
 
 def speed(size, repeat):
-    import numba
     from skimage.transform import resize
 
     img = resize(colour_image("astronaut"), (size, size), order=1).astype(np.float32)
@@ -198,7 +197,6 @@ def speed(size, repeat):
     palette_indices(img[:64, :64], "pico8", "ordered", mask=mask)  # compile / load the caches
     for k in KERNELS:
         palette_indices(img[:64, :64], "pico8", k)
-    threads = numba.get_num_threads()
 
     def timed(fn):
         best = None
@@ -209,10 +207,7 @@ def speed(size, repeat):
             best = t if best is None or t[0] < best[0] else best
         return {"wall_s": best[0], "cpu_s": best[1]}
 
-    res = {"size": size, "threads": threads, "ordered": timed(lambda: palette_indices(img, "pico8", mask=mask))}
-    numba.set_num_threads(1)
-    res["ordered_1_thread"] = timed(lambda: palette_indices(img, "pico8", mask=mask))
-    numba.set_num_threads(threads)
+    res = {"size": size, "ordered": timed(lambda: palette_indices(img, "pico8", mask=mask))}
     for k in KERNELS:
         res[k] = timed(lambda k=k: palette_indices(img, "pico8", k))
     return res
@@ -263,7 +258,7 @@ def report(res, seeds, repeat):
                                              for m in ("ordered", "floyd-steinberg", "nearest")))
     if "speed" in res:
         sp = res["speed"]
-        print(f"\nspeed, {sp['size']}² RGB to pico8 (16 colours), {sp['threads']} numba threads, best of {repeat}")
+        print(f"\nspeed, {sp['size']}² RGB to pico8 (16 colours), one thread, best of {repeat}")
         for k, v in sp.items():
             if isinstance(v, dict):
                 print(f"  {k:20s} wall {v['wall_s']:6.2f} s  cpu {v['cpu_s']:6.2f} s")

@@ -116,13 +116,13 @@ def _node(x3, g, p, fr):
         fr[c] = u - k
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True)
 def _dither(img, decode, mask, A, a0, proj, start, d, origin, inv, neighbours, simplices, index, out):
     h, w = img.shape[0], img.shape[1]
     mh, mw = mask.shape
     nt = decode.shape[0] - 1
     g = proj.shape[0] - 1
-    for y in numba.prange(h):
+    for y in range(h):
         my = y % mh
         mx = 0
         x3 = np.empty(3)
@@ -173,14 +173,14 @@ def _dither(img, decode, mask, A, a0, proj, start, d, origin, inv, neighbours, s
             out[y, x] = index[simplices[s, pick]]
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True)
 def _project(img, decode, A, a0, back, proj, start, interior, d, origin, inv, neighbours, out):
     """Each pixel (decoded to linear light) moved to its nearest point of the palette's hull, in
     linear light: ``out = back[:, :d] @ z + back[:, 3]`` with ``z`` the pixel's hull coordinates."""
     h, w = img.shape[0], img.shape[1]
     nt = decode.shape[0] - 1
     g = proj.shape[0] - 1
-    for y in numba.prange(h):
+    for y in range(h):
         x3 = np.empty(3)
         z = np.empty(3)
         lam = np.empty(4)
