@@ -158,6 +158,50 @@ def _add_window(p, sign, falling, count, h, w, oy, ox, wt, energy, ntx, cand, sg
             _fix(s, dirty[s, i], tmax, tree)
 
 
+@numba.njit(cache=True, inline="always")
+def _remax(t, h, w, ntx, energy, cand, sgn, tmax, targ, tree, isarg):  # pragma: no cover (compiled)
+    """Re-max tile ``t`` of the single search of a rank phase, keeping ``isarg`` (pixel is its tile's
+    maximum) up to date, and fix its tree path."""
+    old = targ[0, t]
+    _retile(0, t, h, w, ntx, energy, cand, sgn, tmax, targ)
+    if old >= 0:
+        isarg[old] = 0
+    if targ[0, t] >= 0:
+        isarg[targ[0, t]] = 1
+    _fix(0, t, tmax, tree)
+
+
+@numba.njit(cache=True, inline="always")
+def _falling_window(p, sign, h, w, oy, ox, fo, wt, ry, rx, energy, ntx, cand, sgn, tmax, targ, tree, isarg,
+                    dirty):  # pragma: no cover (compiled)
+    """:func:`_add_window` for the single, falling search of a rank phase: a pixel away from the
+    torus edge takes flat offsets ``fo`` (no wrapping), and only pixels flagged in ``isarg`` (their
+    tile's maximum) mark their tile for re-maxing."""
+    y, x = p // w, p % w
+    nd = 0
+    inner = ry <= y < h - ry and rx <= x < w - rx
+    for k in range(oy.size):
+        if inner:
+            q = p + fo[k]
+        else:
+            yy = y + oy[k]
+            xx = x + ox[k]
+            yy = yy + h if yy < 0 else (yy - h if yy >= h else yy)
+            xx = xx + w if xx < 0 else (xx - w if xx >= w else xx)
+            q = yy * w + xx
+        energy[q] += sign * wt[k]
+        if isarg[q]:
+            t = ((q // w) >> _SHIFT) * ntx + ((q % w) >> _SHIFT)
+            seen = False
+            for i in range(nd):
+                seen = seen or dirty[i] == t
+            if not seen:
+                dirty[nd] = t
+                nd += 1
+    for i in range(nd):
+        _remax(dirty[i], h, w, ntx, energy, cand, sgn, tmax, targ, tree, isarg)
+
+
 @numba.njit(cache=True)
 def _energy_of(pattern, h, w, oy, ox, wt):  # pragma: no cover (compiled)
     e = np.zeros(h * w)
@@ -205,16 +249,24 @@ def _initial(proto, h, w, oy, ox, wt):  # pragma: no cover (compiled)
 def _rank_phase(pattern, select, largest, h, w, oy, ox, wt, ranks, first, step, count):  # pragma: no cover
     """Rank ``count`` pixels: starting from the energy of ``pattern``, repeatedly take the candidate
     (``select``) of largest (``largest``) or smallest energy, give it rank ``first + i·step`` and
-    take its kernel out of the energy (largest: a cluster leaves) or put it in (smallest: a void fills)."""
+    take its kernel out of the energy (largest: a cluster leaves) or put it in (smallest: a void fills);
+    either way the candidates' keys only fall."""
     energy = _energy_of(pattern, h, w, oy, ox, wt)
     cand = select.astype(np.uint8).reshape(1, -1)
     sgn = np.array([1.0 if largest else -1.0])
     ntx, tmax, targ, tree, stamp, dirty = _search(cand, sgn, energy, h, w, oy.size)
+    isarg = np.zeros(h * w, np.uint8)
+    for t in range(tmax.shape[1]):
+        if targ[0, t] >= 0:
+            isarg[targ[0, t]] = 1
+    fo = oy * w + ox
+    ry, rx = np.abs(oy).max(), np.abs(ox).max()
     for i in range(count):
         c = targ[0, tree[0, 1]]
         ranks[c] = first + i * step
-        cand[0, c] = 0  # its tile is re-maxed by the window update (c is in its own window)
-        _add_window(c, -sgn[0], True, i + 1, h, w, oy, ox, wt, energy, ntx, cand, sgn, tmax, targ, tree, stamp, dirty)
+        cand[0, c] = 0  # c is its tile's maximum and in its own window: the tile is re-maxed there
+        _falling_window(c, -sgn[0], h, w, oy, ox, fo, wt, ry, rx, energy, ntx, cand, sgn, tmax, targ, tree, isarg,
+                        dirty[0])
 
 
 def _check(size, seed, sigma, initial_density):
