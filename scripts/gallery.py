@@ -214,7 +214,7 @@ def mask_sheet(entry, path, size, r, seed):
     from e2e_apps.halftoning.learned import make_learned
 
     filt = load_filter(entry["id"])  # this entry's filter and settings, not the latest
-    masks = np.stack([make_learned(filt, entry, (size, size), seed + i) for i in range(r)])
+    masks = np.stack([make_learned(filt, (size, size), seed + i) for i in range(r)])  # settings: the file's
     pix = (np.stack(np.meshgrid(np.arange(size), np.arange(size), indexing="xy"), -1) + 0.5) / size  # x = col, y = row
 
     def slice_points(level):
