@@ -1,13 +1,15 @@
-"""Ordered dithering with a tiled mask, and Floyd–Steinberg error diffusion. Numpy in, numpy out.
+"""Ordered dithering with a tiled mask and error diffusion, to K levels per channel or to a fixed
+palette. Numpy in, numpy out.
 
-Conventions shared by :func:`halftone` and :func:`floyd_steinberg`:
+Conventions shared by :func:`halftone`, :func:`error_diffusion` and :func:`palette_indices`:
 
 - ``image`` is ``(H, W)`` or ``(H, W, C)`` with C = 1 (grey), 2 (grey + alpha), 3 (RGB) or 4 (RGBA);
   floats in ``[0, 1]`` (values outside are clipped; NaN/Inf are errors), or uint8/uint16 (scaled by
   the dtype's maximum).
 - The output has the same shape, float32. Colour channels hold the K output *codes*
   ``j / (K-1)``, ``j = 0..K-1``, uniformly spaced in the image's encoding, i.e. exactly what a
-  K-level (e.g. 1-bit) file or device stores. Alpha is copied unchanged.
+  K-level (e.g. 1-bit) file or device stores. Alpha is copied unchanged. With a ``palette`` the
+  output is RGB (plus alpha) holding palette colours; :func:`palette_indices` returns indices.
 - ``linear=True`` (default): the values are sRGB-encoded, like every 8-bit image; the choice
   between the two codes around a value is made in *linear light*, so the blurred output emits the
   same light as the input (dithering in gamma space makes mid-tones too dark/light). With K = 2
