@@ -63,6 +63,28 @@ def p3_profile():
     return header + body
 
 
+def grey_profile(gamma):
+    """An ICC v4 GRAY profile whose kTRC is the pure power ``gamma`` (a ``curv`` with one entry)."""
+    def mluc(text):
+        t = text.encode("utf-16-be")
+        return b"mluc\0\0\0\0" + struct.pack(">II", 1, 12) + b"enUS" + struct.pack(">II", len(t), 28) + t
+
+    tags = [(b"desc", mluc(f"Gray gamma {gamma}")), (b"cprt", mluc("public domain")),
+            (b"wtpt", b"XYZ \0\0\0\0" + b"".join(_s15(c) for c in D50)),
+            (b"kTRC", b"curv\0\0\0\0" + struct.pack(">IH", 1, int(round(gamma * 256))))]
+    offset = 128 + 4 + 12 * len(tags)
+    table, blob = b"", b""
+    for sig, data in tags:
+        data += b"\0" * (-len(data) % 4)
+        table += sig + struct.pack(">II", offset + len(blob), len(data))
+        blob += data
+    body = struct.pack(">I", len(tags)) + table + blob
+    header = (struct.pack(">I", 128 + len(body)) + b"\0\0\0\0" + bytes([4, 0x30, 0, 0]) + b"mntrGRAYXYZ "
+              + struct.pack(">6H", 2024, 1, 1, 0, 0, 0) + b"acsp" + b"\0" * 28
+              + b"".join(_s15(c) for c in D50) + b"\0" * 48)
+    return header + body
+
+
 def write_tagged(path, array_u16, icc):
     """A 16-bit PNG or TIFF with an embedded ICC profile (OpenImageIO writes it; libpng refuses
     profiles it finds malformed or of the wrong colour space, TIFF takes any bytes)."""
@@ -121,6 +143,17 @@ def test_tagged_16_bit_png_is_converted_with_full_precision(tmp_path):
     assert info_raw.transfer == "srgb" and np.abs(raw[2, 0] - [1, 0, 0]).max() < 1e-6
     stored, _ = read_image(tmp_path / "p3.png", linear=False)
     assert np.array_equal(np.rint(stored * 65535).astype(np.uint16), img)
+
+
+def test_grey_profile(tmp_path):
+    prof = read_profile(grey_profile(1.8))
+    assert prof.space == "GRAY" and prof.matrix is None and prof.matrix_shaper and not prof.is_srgb
+    ramp = np.linspace(0, 65535, 256).round().astype(np.uint16)
+    write_tagged(tmp_path / "g.png", np.repeat(ramp[None, :, None], 2, axis=0), grey_profile(1.8))
+    lin, info = read_image(tmp_path / "g.png")
+    assert lin.shape == (2, 256) and info.transfer == "icc"
+    g = round(1.8 * 256) / 256  # the curv tag stores the exponent as u8Fixed8
+    assert np.abs(lin[0] - (ramp / 65535.0) ** g).max() < 1e-6
 
 
 def test_srgb_tagged_images_are_read_as_before(tmp_path):
