@@ -41,7 +41,7 @@ def commands(work):
     """name -> (argv without -o, output path): each takes a few seconds on one core."""
     py = [sys.executable, "-m"]
     return {
-        "halftone": (py + ["e2e_apps.cli.halftone", str(work / "big.png"), "--size", "256", "-q"], work / "ht.png"),
+        "halftone": (py + ["e2e_apps.cli.halftone", str(work / "big.png"), "--mask-size", "256", "-q"], work / "ht.png"),
         "stipple": (py + ["e2e_apps.cli.stipple", str(work / "big.png"), "-n", "20000", "-q"], work / "st.svg"),
         "train": (py + ["e2e_apps.cli.train", "bn(s)", "-n", "256", "--steps", "60", "--iterations", "4", "-q"],
                   work / "tr.npz"),

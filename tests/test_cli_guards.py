@@ -52,7 +52,7 @@ CASES = [
     ("halftone", "grey.png --levels 300 -o new.jpg"), ("halftone", "grey.png -o old.png"),
     ("halftone", "grey.png -o grey.png --force"), ("halftone", "grey.png -o link.png --force"),
     ("halftone", "grey.png grey2.png -o one_out.png"), ("halftone", "grey.png --mask pink -o new.png"),
-    ("halftone", "grey.png --size 0 -o new.png"), ("halftone", "grey.png --max-pixels -1 -o new.png"),
+    ("halftone", "grey.png --mask-size 0 -o new.png"), ("halftone", "grey.png --max-pixels -1 -o new.png"),
     ("halftone", "grey.png --export-mask m.gif -o new.png"), ("halftone", "grey.png --method floyd-steinberg --mask bayer"),
     ("halftone", "grey.png --seed -1 -o new.png"), ("halftone", "grey.png -o new.gif"), ("halftone", "adir -o new.png"),
     ("halftone", "grey.png sub/grey.png -o outdir/"), ("halftone", "grey.png --bogus"),

@@ -15,7 +15,7 @@ from e2e_apps.halftoning import halftone, learned, masks
 from e2e_apps.io.images import read_image, srgb_to_linear, write_image
 
 ROOT = Path(__file__).resolve().parents[1]
-VAC = ["--mask", "void-and-cluster", "--size", "32"]  # the learned mask may be pending: be explicit
+VAC = ["--mask", "void-and-cluster", "--mask-size", "32"]  # the learned mask may be pending: be explicit
 
 
 
@@ -101,10 +101,10 @@ def test_overwrite_policy(grey, tmp_path, capsys):
     assert run(main, [grey, *VAC, "-q"], capsys)[0] == 0
     first = sha(dst)
     before = listing(tmp_path)
-    rc, _, err = run(main, [grey, "--mask", "white", "--size", 32], capsys)
+    rc, _, err = run(main, [grey, "--mask", "white", "--mask-size", 32], capsys)
     assert_clean_failure(rc, err, tmp_path, before, [(dst, first)])
     assert "--force" in err
-    assert run(main, [grey, "--mask", "white", "--size", 32, "--force", "-q"], capsys)[0] == 0
+    assert run(main, [grey, "--mask", "white", "--mask-size", 32, "--force", "-q"], capsys)[0] == 0
     assert sha(dst) != first
 
 
@@ -128,7 +128,7 @@ def test_batch_is_all_or_nothing(grey, tmp_path, capsys):
 def test_export_mask(grey, tmp_path, capsys):
     rc, out, _ = run(main, [grey, *VAC, "--export-mask", tmp_path / "thresholds.xml"], capsys)
     assert rc == 0 and (tmp_path / "thresholds.xml").exists() and "vac32x32" in (tmp_path / "thresholds.xml").read_text()
-    rc, _, _ = run(main, ["--export-mask", tmp_path / "m.png", "--mask", "white", "--size", 16, "-q"], capsys)
+    rc, _, _ = run(main, ["--export-mask", tmp_path / "m.png", "--mask", "white", "--mask-size", 16, "-q"], capsys)
     assert rc == 0 and read_image(tmp_path / "m.png", linear=False)[0].shape == (16, 16)
     rc, _, err = run(main, [grey, "--method", "floyd-steinberg", "--export-mask", tmp_path / "x.png"], capsys)
     assert rc == 2 and "ordered" in err
@@ -136,10 +136,10 @@ def test_export_mask(grey, tmp_path, capsys):
 
 def test_default_mask_and_learned_mask(grey, capsys, monkeypatch):
     monkeypatch.setattr(masks, "_CACHE", {})
-    rc, out, _ = run(main, [grey, "--size", 16], capsys)
+    rc, out, _ = run(main, [grey, "--mask-size", 16], capsys)
     assert rc == 0 and f"mask {masks.DEFAULT_MASK} 16x16" in out
     monkeypatch.setattr(learned, "learned_mask", lambda shape, seed: np.random.default_rng(seed).random(shape))
-    rc, out, _ = run(main, [grey, "--size", 16, "--mask", "learned", "--force"], capsys)
+    rc, out, _ = run(main, [grey, "--mask-size", 16, "--mask", "learned", "--force"], capsys)
     assert rc == 0 and "mask learned 16x16" in out
 
     def pending(shape, seed):
@@ -175,7 +175,7 @@ def test_pixel_limit_and_override(grey, tmp_path, capsys):
 
 
 @pytest.mark.parametrize("argv,needle", [
-    (["--levels", "1"], "--levels"), (["--size", "0"], "--size"), (["--mask", "pink"], "unknown mask"),
+    (["--levels", "1"], "--levels"), (["--mask-size", "0"], "--mask-size"), (["--mask", "pink"], "unknown mask"),
     (["--method", "floyd-steinberg", "--mask", "bayer"], "--mask"), (["--seed", "-1"], "--seed"),
     (["--levels", "x"], "levels"), (["-o", "out.gif"], ".gif")])
 def test_bad_options(grey, tmp_path, capsys, argv, needle):

@@ -1,7 +1,7 @@
 """``e2e-halftone``: halftone images (``e2e-mask``, which writes a dither mask, is :mod:`.mask`).
 
 e2e-halftone IN... [-o OUT|DIR] [--levels K | --palette P] [--method ordered|nearest|KERNEL]
-             [--mask NAME|FILE] [--size N] [--seed S] [--serpentine/--no-serpentine]
+             [--mask NAME|FILE] [--mask-size N] [--seed S] [--serpentine/--no-serpentine]
              [--linear/--no-linear] [--icc/--no-icc] [--export-mask PATH] [--max-pixels N] [--force] [-q]
 e2e-halftone --palette list | --method list
 
@@ -42,7 +42,7 @@ import time
 
 from ..errors import InputError
 from ..io.images import DEFAULT_MAX_PIXELS, READ_EXTENSIONS, WRITE_FORMATS
-from .common import add_common, check_shared, entry, number, parser
+from .common import add_common, check_shared, count, deprecated, entry, number, parser, pixels
 from .mask import DEFAULT_MASK, DEFAULT_MASK_SIZE, EXPORT_EXTENSIONS, MASK_NAMES, map_name
 
 SUFFIX = "_halftone"
@@ -76,11 +76,12 @@ def _build_halftone_parser():
                    help="decode sRGB and dither in linear light (--no-linear: take values as linear)")
     p.add_argument("--icc", action=argparse.BooleanOptionalAction, default=True,
                    help="honour embedded ICC profiles (--no-icc: take the values as sRGB)")
-    p.add_argument("--size", type=_int, default=None, metavar="N",
+    p.add_argument("--mask-size", type=count, default=None, metavar="N",
                    help=f"tile size of a generated mask (default {DEFAULT_MASK_SIZE})")
+    deprecated(p, "--size", "--mask-size", type=count)
     p.add_argument("--export-mask", default=None, metavar="PATH",
                    help="also write the mask used: .png (16-bit), .tif, .exr, .npy or .xml (ImageMagick)")
-    p.add_argument("--max-pixels", type=_int, default=DEFAULT_MAX_PIXELS, metavar="N",
+    p.add_argument("--max-pixels", type=pixels, default=DEFAULT_MAX_PIXELS, metavar="N",
                    help="refuse larger images (decompression-bomb guard); 0 = no limit")
     add_common(p, n=None, filter_default=None, output=False, device=False)
     return p
@@ -135,7 +136,7 @@ def _mask_for(args):
 
     name = args.mask or DEFAULT_MASK
     try:
-        m = load_mask(name, size=args.size, seed=args.seed)
+        m = load_mask(name, size=args.mask_size, seed=args.seed)
     except NotImplementedError as exc:
         raise InputError(f"--mask {name}: the learned mask is not available in this build ({exc}); "
                          f"use --mask void-and-cluster") from None
@@ -222,11 +223,11 @@ def _halftone_cli(argv):
     from ..halftoning.masks import parse_size
     from ..io.images import check_output_path, read_header
 
-    if args.size is not None:
-        parse_size(args.size, "--size", "--size 128")
+    if args.mask_size is not None:
+        parse_size(args.mask_size, "--mask-size", "--mask-size 128")
     check_shared(args)
     if args.method != "ordered":
-        for flag, value in (("--mask", args.mask), ("--size", args.size), ("--export-mask", args.export_mask)):
+        for flag, value in (("--mask", args.mask), ("--mask-size", args.mask_size), ("--export-mask", args.export_mask)):
             if value is not None:
                 raise InputError(f"{flag} applies to --method ordered, not {args.method}")
     palette = None
