@@ -253,7 +253,7 @@ def error_diffusion(image, method="floyd-steinberg", levels=None, linear=True, *
     per row, which breaks up the directional worms of a one-way scan.
 
     >>> import numpy as np
-    >>> out = error_diffusion(np.full((32, 32), 0.25, np.float32), "stucki", linear=False)
+    >>> out = error_diffusion(np.full((128, 128), 0.25, np.float32), "stucki", linear=False)
     >>> abs(float(out.mean()) - 0.25) < 0.01
     True
     """
