@@ -13,11 +13,15 @@ tests check it against the brute-force level average, :func:`viewer_error_brute`
 
 So the loss is local (``A`` has the blur's support doubled), the swap of two values changes it by
 an O(support) sum (:func:`swap_delta`), and it scores any mask for any blur without an image.
-:func:`matched_mask` uses it: it picks, among void-and-cluster masks with Gaussian energy kernels
-of ``sigma`` in a grid and one with the energy kernel ``A`` itself, the one of least ``E`` (on
-probe masks of at most 128² over two seeds), makes it at the requested size and then improves it
-by greedy swaps of nearby values (:func:`refine_swaps`). ``10 log10(1/E)`` is the flat-grey PSNR
-(dB) of the blurred halftones (:func:`viewer_psnr`).
+``10 log10(1/E)`` is the flat-grey PSNR (dB) of the blurred halftones (:func:`viewer_psnr`).
+
+:func:`matched_mask` picks, among void-and-cluster masks with Gaussian energy kernels of
+``sigma`` in a grid and one with the energy kernel ``A`` itself, the one whose halftone of a
+synthetic smooth field (seeded white noise low-passed by a Gaussian of 6 px, :func:`probe_field`)
+is closest to the field under the blur, on probe masks of at most 128² over two seeds; flat greys
+alone prefer a slightly wider kernel than images with gradients do (σ 1.75 against 1.5 under a
+Gaussian blur of 1.5: +0.17 dB on flat greys, −0.10 dB on photos). It makes the chosen mask at
+the requested size and improves it by greedy swaps on ``E`` (:func:`refine_swaps`).
 """
 import numba
 import numpy as np
@@ -27,7 +31,7 @@ from .blur import parse_blur
 from .vac import gaussian_kernel, torus_window, void_and_cluster
 
 __all__ = ["autocorrelation", "viewer_window", "viewer_error", "viewer_error_brute", "viewer_psnr", "swap_delta",
-           "refine_swaps", "matched_mask", "MATCH_SIGMAS"]
+           "refine_swaps", "probe_field", "probe_psnr", "matched_mask", "MATCH_SIGMAS"]
 
 MATCH_SIGMAS = tuple(round(0.5 + 0.25 * k, 2) for k in range(11))  #: matched_mask's coarse sigma grid, 0.5..3.0 px
 
@@ -171,15 +175,36 @@ def _probe_shape(hw):
     return (min(hw[0], 128), min(hw[1], 128))
 
 
+def probe_field(size=256, smooth=6.0, seed=12345):
+    """The synthetic image :func:`matched_mask` scores candidates on: white noise low-passed by a
+    toroidal Gaussian of ``smooth`` px, stretched to [0, 1]; float64 ``(size, size)``."""
+    from scipy.ndimage import gaussian_filter
+
+    f = gaussian_filter(np.random.default_rng(seed).random((size, size)), smooth, mode="wrap")
+    return (f - f.min()) / (f.max() - f.min())
+
+
+def probe_psnr(mask, blur, field=None):
+    """PSNR (dB) between ``field`` (default :func:`probe_field`) and its halftone by ``mask``
+    (tiled; on where the field exceeds the mask), both blurred on the torus with ``blur``."""
+    from .blur import apply_blur
+
+    f = probe_field() if field is None else field
+    reps = (-(-f.shape[0] // mask.shape[0]), -(-f.shape[1] // mask.shape[1]))
+    b = (f > np.tile(mask, reps)[: f.shape[0], : f.shape[1]]).astype(np.float64)
+    mse = float(np.mean((apply_blur(b, blur, mode="wrap") - apply_blur(f, blur, mode="wrap")) ** 2))
+    return float(10 * np.log10(1.0 / mse))
+
+
 def matched_mask(size, blur, seed=0, sigmas=MATCH_SIGMAS, sweeps=8, return_info=False):
     """A dither mask matched to ``blur`` (spec or kernel, :func:`.blur.parse_blur`): the
-    void-and-cluster energy kernel of least viewer's error (module docstring) among Gaussians of
-    ``sigmas`` px (the best refined by ±0.1 px) and ``A = g ⋆ g``, chosen on probe masks of at most
+    void-and-cluster energy kernel of best :func:`probe_psnr` (module docstring) among Gaussians of
+    ``sigmas`` px (the best refined by ±0.1, then ±0.05 px) and ``A = g ⋆ g``, chosen on probe masks of at most
     128² (seeds 0 and 1), made at
     ``size`` for ``seed`` and refined by ``sweeps`` greedy swap sweeps. Deterministic per seed.
 
     Returns float64 ``(H, W)`` exact uniform levels (with ``return_info``: also a dict of the
-    candidates' probe errors, the choice and the error before and after the swaps)."""
+    candidates' probe PSNRs (dB), the choice and the viewer's error before and after the swaps)."""
     from .masks import _check_seed, parse_size
 
     hw = parse_size(size)
@@ -187,20 +212,22 @@ def matched_mask(size, blur, seed=0, sigmas=MATCH_SIGMAS, sweeps=8, return_info=
     g = parse_blur(blur)
     a_kernel = autocorrelation(g)
     probe = _probe_shape(hw)
+    field = probe_field()
     kernels, scores = {}, {}
 
-    def score(name, k):
+    def score(name, k):  # higher is better
         kernels[name] = k
-        scores[name] = float(np.mean([viewer_error(void_and_cluster(probe, seed=s, kernel=k), g) for s in (0, 1)]))
+        scores[name] = float(np.mean([probe_psnr(void_and_cluster(probe, seed=s, kernel=k), g, field) for s in (0, 1)]))
 
     score("autocorrelation", a_kernel / a_kernel.max())
     for s in sigmas:
         score(f"gaussian:{s:g}", gaussian_kernel(s))
-    coarse = min((n for n in scores if n.startswith("gaussian:")), key=scores.get)
-    for s in (float(coarse[9:]) - 0.1, float(coarse[9:]) + 0.1):  # refine the best sigma by +-0.1 px
-        if s >= 0.3:
-            score(f"gaussian:{round(s, 2):g}", gaussian_kernel(round(s, 2)))
-    best = min(scores, key=scores.get)
+    for step in (0.1, 0.05):  # refine the best sigma: +-0.1 px, then +-0.05 px
+        centre = float(max((n for n in scores if n.startswith("gaussian:")), key=scores.get)[9:])
+        for s in (round(centre - step, 2), round(centre + step, 2)):
+            if s >= 0.3 and f"gaussian:{s:g}" not in scores:
+                score(f"gaussian:{s:g}", gaussian_kernel(s))
+    best = max(scores, key=scores.get)
     m = void_and_cluster(hw, seed=seed, kernel=kernels[best])
     before = viewer_error(m, g)
     if sweeps:
@@ -209,5 +236,5 @@ def matched_mask(size, blur, seed=0, sigmas=MATCH_SIGMAS, sweeps=8, return_info=
         kept = 0
     if not return_info:
         return m
-    return m, {"probe_errors": scores, "kernel": best, "error_vac": before, "error": viewer_error(m, g),
+    return m, {"probe_psnr_db": scores, "kernel": best, "error_vac": before, "error": viewer_error(m, g),
                "swaps_kept": kept}
