@@ -30,7 +30,8 @@ from ..core import losses
 from ..errors import InputError, check_count
 from .integration import INTEGRANDS, IntegrandFamily, integration_error
 from .plots import plot_sheet, save_compact_figure, save_figure, write_json
-from .spatial import CENTRE_DENSITY, l2_star_discrepancy, nearest_neighbour_distances, packing_distance, pcf, relative_radius
+from .spatial import (CENTRE_DENSITY, l2_star_discrepancy, nearest_neighbour_distances, packing_distance, pcf,
+                      relative_radius)
 from .spectra import (_auto_fmax, anisotropy_db, effective_nyquist, projection_spectra, projection_spectrum_2d,
                       radial_spectrum, spectrum_2d)
 from ._validate import _check_points
@@ -75,7 +76,8 @@ def report(points, seed=0, integrands=None):
         out["anisotropy_db"] = None
     out["effective_nyquist"] = effective_nyquist(arr, fmax=fmax)
     out["l2_star_discrepancy"] = l2_star_discrepancy(arr) if n <= L2_STAR_MAX_POINTS else None
-    count = check_count("integrands", integrands, example=256) if integrands is not None else (256 if n <= 65536 else 64)
+    count = (check_count("integrands", integrands, example=256) if integrands is not None
+             else (256 if n <= 65536 else 64))
     out["integrands"] = count
     for kind in ("gaussian", "heaviside"):
         family = IntegrandFamily(kind, dim, count, seed, True)

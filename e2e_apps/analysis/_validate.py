@@ -17,7 +17,8 @@ def _check_points(points, name="points", min_n=2):
     single = arr.ndim == 2
     arr = arr[None] if single else arr
     if arr.shape[0] < 1 or arr.shape[1] < min_n:
-        raise InputError(f"{name} needs at least {min_n} points per pattern, got shape {np.shape(points)} (e.g. (1024, 2))")
+        raise InputError(f"{name} needs at least {min_n} points per pattern, "
+                         f"got shape {np.shape(points)} (e.g. (1024, 2))")
     if not np.all(np.isfinite(arr)):
         raise InputError(f"{name} contain NaN or Inf; pass finite coordinates in [0, 1)")
     lo, hi = arr.min(), arr.max()

@@ -43,7 +43,8 @@ class IntegrandFamily:
 
     def __init__(self, kind, dim, count=256, seed=0, periodic=True, widths=None):
         if kind not in INTEGRANDS:
-            raise InputError(f"integrand must be one of {', '.join(INTEGRANDS)}, got {kind!r} (e.g. integrand='gaussian')")
+            raise InputError(f"integrand must be one of {', '.join(INTEGRANDS)}, "
+                             f"got {kind!r} (e.g. integrand='gaussian')")
         self.kind, self.dim = kind, check_count("dim", dim, example=2)
         self.count = check_count("count", count, example=256)
         self.periodic = bool(periodic)
@@ -63,12 +64,14 @@ class IntegrandFamily:
                 self.integrals = (self.sigma * math.sqrt(2 * math.pi)) ** dim
                 # ∫ over the torus of the wrapped Gaussian squared, per axis: Σ_m σ√π exp(-m²/4σ²)
                 m = np.arange(-6, 7)[None, :]
-                self.second_moments = (s[:, 0] * math.sqrt(math.pi) * np.exp(-m.T**2 / (4 * s[:, 0] ** 2)).sum(0)) ** dim
+                self.second_moments = (s[:, 0] * math.sqrt(math.pi)
+                                       * np.exp(-m.T**2 / (4 * s[:, 0] ** 2)).sum(0)) ** dim
             else:
                 from scipy.special import erf
 
                 c = self.centre
-                per_axis = s * math.sqrt(math.pi / 2) * (erf((1 - c) / (s * math.sqrt(2))) + erf(c / (s * math.sqrt(2))))
+                per_axis = s * math.sqrt(math.pi / 2) * (erf((1 - c) / (s * math.sqrt(2)))
+                                                         + erf(c / (s * math.sqrt(2))))
                 self.integrals = per_axis.prod(1)
                 self.second_moments = (s * math.sqrt(math.pi) / 2 * (erf((1 - c) / s) + erf(c / s))).prod(1)
         else:
@@ -123,7 +126,8 @@ def _check_widths(kind, widths):
     except (TypeError, ValueError):
         raise InputError(f"widths must be two numbers (low, high), got {widths!r} (e.g. widths=(0.02, 0.05))") from None
     if not (0 < lo <= hi <= 0.5):  # disks: no self-overlap on the torus; Gaussians: exact moments
-        raise InputError(f"{kind} widths must satisfy 0 < low <= high <= 0.5, got {widths!r} (e.g. widths=(0.02, 0.05))")
+        raise InputError(f"{kind} widths must satisfy 0 < low <= high <= 0.5, "
+                         f"got {widths!r} (e.g. widths=(0.02, 0.05))")
     return lo, hi
 
 

@@ -22,7 +22,8 @@ def _check_fmax(fmax, n, dim):
 
 
 def _power_bytes(n, dim, fmax):
-    """Rough peak bytes of :func:`losses.power` for one pattern (measured: ~22 B per matrix entry in 2D, ~16 B above)."""
+    """Rough peak bytes of :func:`losses.power` for one pattern
+    (measured: ~22 B per matrix entry in 2D, ~16 B above)."""
     if dim == 2:
         return 24 * n * (3 * fmax + 2)
     return 20 * n * len(losses.frequencies(dim, fmax)[0])
@@ -158,7 +159,8 @@ def anisotropy_db(points, fmax=None, band=(0.5, 2.0)):
     try:
         lo, hi = (float(b) for b in band)
     except (TypeError, ValueError):
-        raise InputError(f"band must be two numbers (low, high) in units of N^(1/D), got {band!r} (e.g. band=(0.5, 2.0))") from None
+        raise InputError("band must be two numbers (low, high) in units of N^(1/D), "
+                         f"got {band!r} (e.g. band=(0.5, 2.0))") from None
     if not (0 <= lo < hi):
         raise InputError(f"band must satisfy 0 <= low < high, got {band!r} (e.g. band=(0.5, 2.0))")
     P = _mean_power(arr, fmax)

@@ -50,8 +50,8 @@ DEFAULT_MAX_POINTS = 10_000_000
 #: name, ``flag`` for switches or ``str`` (checked by the tests against every parser).
 FLAGS = {"-n": "count", "--max-points": "count", "--seed": "seed", "--filter": "str", "--noise": "str",
          "--device": "str", "--density": "str", "--mask": "str", "--mask-size": "count", "--method": "str",
-         "--linear": "flag", "--max-pixels": "pixels", "--preview": "str", "--json": "str", "--output": "str", "--force": "flag",
-         "--quiet": "flag", "--traceback": "flag"}
+         "--linear": "flag", "--max-pixels": "pixels", "--preview": "str", "--json": "str", "--output": "str",
+         "--force": "flag", "--quiet": "flag", "--traceback": "flag"}
 
 
 class Parser(argparse.ArgumentParser):
@@ -76,7 +76,8 @@ def number(kind, expected, minimum=None, maximum=None):
 
     def convert(text):
         try:
-            value = kind(float(text)) if kind is int and "e" in text.lower() and float(text).is_integer() else kind(text)
+            value = (kind(float(text)) if kind is int and "e" in text.lower() and float(text).is_integer()
+                     else kind(text))
         except (ValueError, OverflowError):
             raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}") from None
         if value != value or value in (float("inf"), float("-inf")) or \

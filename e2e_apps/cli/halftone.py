@@ -181,7 +181,8 @@ def _process(src, args, mask, palette):
         work = colour
     if palette is not None:
         notes.append("alpha kept: written as RGBA, not indexed")
-    codes = halftone(work, mask=mask if method == "ordered" else None, levels=None if palette is not None else args.levels,
+    codes = halftone(work, mask=mask if method == "ordered" else None,
+                     levels=None if palette is not None else args.levels,
                      linear=args.linear, palette=palette, method=method, serpentine=args.serpentine)
     return codes, None, info, notes
 
@@ -227,7 +228,8 @@ def _halftone_cli(argv):
         parse_size(args.mask_size, "--mask-size", "--mask-size 128")
     check_shared(args)
     if args.method != "ordered":
-        for flag, value in (("--mask", args.mask), ("--mask-size", args.mask_size), ("--export-mask", args.export_mask)):
+        for flag, value in (("--mask", args.mask), ("--mask-size", args.mask_size),
+                            ("--export-mask", args.export_mask)):
             if value is not None:
                 raise InputError(f"{flag} applies to --method ordered, not {args.method}")
     palette = None

@@ -36,7 +36,8 @@ def _build_parser():
     p.add_argument("--noise", default="pink", metavar="COLOUR", help=f"noise colour: {'|'.join(NOISES)}")
     where = p.add_argument_group("where (default: the unit square)")
     where.add_argument("--region", type=float, nargs=2, metavar=("W", "H"), default=None,
-                       help="rectangle [0,W]x[0,H] (default 1 1, or the image size in pixels with --region-mask/--density)")
+                       help="rectangle [0,W]x[0,H] (default 1 1, or the image size in pixels "
+                            "with --region-mask/--density)")
     where.add_argument("--region-mask", default=None, metavar="MASK", help="image: objects where it is white (>= 0.5)")
     deprecated(where, "--mask", "--region-mask")
     where.add_argument("--density", default=None, metavar="MAP", help="image: relative density (white = most)")

@@ -34,14 +34,18 @@ def build_parser():
     p.add_argument("--steps", type=number(int, "an integer >= 1", 1), default=DEFAULTS["steps"], help="optimiser steps")
     p.add_argument("--iterations", type=number(int, "an integer in 1..64", 1, 64), default=SUPPRESS,
                    help=f"filter iterations L (default {DEFAULTS['iterations']})")
-    p.add_argument("--kernel", choices=["rbf", "radial"], default=SUPPRESS, help=f"kernel family (default {DEFAULTS['kernel']})")
+    p.add_argument("--kernel", choices=["rbf", "radial"], default=SUPPRESS,
+                   help=f"kernel family (default {DEFAULTS['kernel']})")
     p.add_argument("--reach", type=positive, nargs="+", default=SUPPRESS,
                    help=f"receptive field in mean spacings (one, or one per iteration; default {DEFAULTS['reach']})")
-    p.add_argument("--init", default=SUPPRESS, help="initial points: random, jitter, stratified, lhs, sobol, halton, owen "
-                                                   f"(default {DEFAULTS['init']})")
-    p.add_argument("--batch", type=number(int, "an integer >= 1", 1), default=DEFAULTS["batch"], help="patterns per step")
+    p.add_argument("--init", default=SUPPRESS,
+                   help="initial points: random, jitter, stratified, lhs, sobol, halton, owen "
+                        f"(default {DEFAULTS['init']})")
+    p.add_argument("--batch", type=number(int, "an integer >= 1", 1), default=DEFAULTS["batch"],
+                   help="patterns per step")
     p.add_argument("--lr", type=positive, default=DEFAULTS["lr"], help="initial learning rate")
-    p.add_argument("--lr-final", type=positive, default=DEFAULTS["lr_final"], help="final learning rate (exponential decay)")
+    p.add_argument("--lr-final", type=positive, default=DEFAULTS["lr_final"],
+                   help="final learning rate (exponential decay)")
     p.add_argument("--checkpoint", help="checkpoint path (default: OUTPUT.ckpt); rerunning resumes")
     add_common(p, n=DEFAULTS["n"], filter_default=None, max_points=1_000_000)
     return p

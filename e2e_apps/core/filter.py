@@ -31,7 +31,8 @@ then diverges. We use ``1 + Σ_j |k|`` (≥ 1): every step is shorter than the r
 Evaluation: for ``D <= 3`` the RBF kernel is tabulated on a regular grid over ``[-1, 1]^D`` (the
 table is ``Φ @ w_l``, so it stays differentiable in the weights) and read with multilinear
 interpolation; this makes the cost per neighbour pair independent of ``m``. The error against
-the direct sum is below 2e-3 of the kernel's peak in 1D/2D and 1e-2 in 3D (see the tests). ``D > 3`` evaluates the sum directly.
+the direct sum is below 2e-3 of the kernel's peak in 1D/2D and 1e-2 in 3D (see the tests).
+``D > 3`` evaluates the sum directly.
 
 Global stage (``global_steps > 0``): after local iteration ``global_at`` (default: after the last),
 that many Gauss–Newton steps drive the lowest Fourier modes ``0 < |k| <= K`` of the set to zero
@@ -134,7 +135,8 @@ class Filter(nn.Module):
         if any(f < 0 or f >= dim for f in fixed) or len(fixed) >= dim:
             raise InputError(f"fixed dims must be distinct axes in 0..{dim - 1} leaving one free, got {fixed}")
         if not (int(global_steps) == global_steps >= 0 and int(global_K) == global_K >= 1):
-            raise InputError(f"global_steps must be an integer >= 0 and global_K >= 1, got {global_steps!r}, {global_K!r}")
+            raise InputError("global_steps must be an integer >= 0 and global_K >= 1, "
+                             f"got {global_steps!r}, {global_K!r}")
         if global_steps and fixed:
             raise InputError("the global stage is for free patterns; a gridded filter (fixed axes) cannot have one")
         global_at = iterations if global_at is None else global_at
@@ -156,7 +158,8 @@ class Filter(nn.Module):
             axis = torch.linspace(-1.0, 1.0, size, dtype=torch.float64)
             # Gaussians factor over axes: one (size, m) factor per axis, multiplied on the grid
             # (axis 0 slowest), instead of size^D * m exponentials.
-            factors = torch.exp(-((axis[:, None] - self.means.T[:, None, :]) ** 2) / (2.0 * self.width**2))  # (D, size, m)
+            factors = torch.exp(-((axis[:, None] - self.means.T[:, None, :]) ** 2)
+                                / (2.0 * self.width**2))  # (D, size, m)
             basis = factors[0]
             for f in factors[1:]:
                 basis = (basis[:, None, :] * f[None, :, :]).reshape(-1, rbfs)
@@ -209,7 +212,8 @@ class Filter(nn.Module):
         m = self.rbfs
         if self.kernel == "radial":
             rho = torch.sqrt((u * u).sum(-1, keepdim=True) + 1e-18)
-            return torch.clamp(1.0 - torch.abs(rho * (m - 1) - torch.arange(m, dtype=u.dtype, device=u.device)), min=0.0)
+            return torch.clamp(1.0 - torch.abs(rho * (m - 1) - torch.arange(m, dtype=u.dtype, device=u.device)),
+                               min=0.0)
         mu = self.means.to(u.dtype)  # |u - μ|² expanded: a matmul, no (E, m, D) temporary
         sq = (u * u).sum(-1, keepdim=True) - 2.0 * (u @ mu.T) + (mu * mu).sum(-1)
         return torch.exp(sq * (-0.5 / self.width**2))
@@ -319,7 +323,8 @@ class Filter(nn.Module):
         bsz, n, dim = x.shape
         if n < 2:
             return x
-        spacing = np.broadcast_to(np.asarray(n ** (-1.0 / dim) if spacing is None else spacing, dtype=np.float64), (dim,))
+        spacing = np.broadcast_to(np.asarray(n ** (-1.0 / dim) if spacing is None else spacing, dtype=np.float64),
+                                  (dim,))
         scale = 1.0 / spacing  # kernel-space metric: distances in mean spacings
         ref, list_reach = None, 0.0
         modes = self.stage_modes(n) if density is None else np.zeros((0, dim))

@@ -263,7 +263,8 @@ def table_target(path, n=None, dim=None, name=None):
         raise InputError(f"target table {str(path)!r} cannot be read ({exc.strerror or type(exc).__name__}); "
                          f"expected a text file of two columns 'f P(f)'") from None
     except ValueError:  # its message quotes the file's content: never echo it
-        raise InputError(f"target table {str(path)!r} is not a table of numbers; expected two columns 'f P(f)'") from None
+        raise InputError(f"target table {str(path)!r} is not a table of numbers; "
+                         "expected two columns 'f P(f)'") from None
     if table.shape[1] != 2 or not np.all(np.isfinite(table)):
         raise InputError(f"target table {str(path)!r} must have two finite columns 'f P(f)', got shape {table.shape}")
     match = re.search(r"-d(\d+)-n(\d+)", path.name)
@@ -394,7 +395,8 @@ def resolve_pcf_target(spec, dim=2, rmax=2.5, bins=128):
         r = (np.arange(bins) + 0.5) * rmax / bins
         return np.interp(r, table[:, 0], table[:, 1], right=1.0)
     if not path.is_dir():
-        folders = sorted((targets_dir() / "pointsets").glob(f"{spec}-d{dim}-n*"), key=lambda p: int(p.name.rsplit("-n", 1)[1]))
+        folders = sorted((targets_dir() / "pointsets").glob(f"{spec}-d{dim}-n*"),
+                         key=lambda p: int(p.name.rsplit("-n", 1)[1]))
         if not folders:
             raise InputError(f"PCF target {spec!r}: no folder of point sets and no {spec}-d{dim}-n* sets in "
                              f"{targets_dir() / 'pointsets'}; pass a folder of .txt point sets or an 'r g' table")

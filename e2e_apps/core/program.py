@@ -89,7 +89,8 @@ def concentric_disk(x):
     first = a.abs() > b.abs()
     r = torch.where(first, a, b)
     safe = torch.where(first, a, b).abs().clamp(min=1e-12)
-    phi = torch.where(first, (math.pi / 4) * b / safe * torch.sign(a), math.pi / 2 - (math.pi / 4) * a / safe * torch.sign(b))
+    phi = torch.where(first, (math.pi / 4) * b / safe * torch.sign(a),
+                      math.pi / 2 - (math.pi / 4) * a / safe * torch.sign(b))
     phi = torch.where(first, phi, torch.where(b < 0, phi + math.pi, phi))
     phi = torch.where(first & (a < 0), phi + math.pi, phi)
     r = r.abs()
@@ -166,7 +167,8 @@ class Program:
 
     def __call__(self, x):
         if x.shape[-1] <= self.max_axis:
-            raise ProgramError(f"program {self.text!r} names axis {AXES[self.max_axis]} but the pattern is {x.shape[-1]}D")
+            raise ProgramError(f"program {self.text!r} names axis {AXES[self.max_axis]} "
+                               f"but the pattern is {x.shape[-1]}D")
         return self._fn(x)
 
     def __repr__(self):
@@ -266,7 +268,8 @@ class Program:
             if norm not in ("l1", "l2"):
                 self._error(node, f"norm must be 'l1' or 'l2', got {norm!r}")
             fmax = kw.get("fmax")
-            return lambda p: losses.spectrum_loss(p, self._target(kw.get("target"), p), int(fmax) if fmax else None, norm)
+            return lambda p: losses.spectrum_loss(p, self._target(kw.get("target"), p),
+                                                  int(fmax) if fmax else None, norm)
         if name in ("pcf", "histogram"):
             rmax = float(kw.get("rmax", 2.5))
             return lambda p: losses.pcf_loss(p, self._pcf_target(kw.get("target"), p, rmax), rmax)
@@ -276,7 +279,8 @@ class Program:
         if name == "separation":
             radius = float(kw.get("radius", 0.8))
             if not 0 < radius <= 1:
-                self._error(node, f"separation radius must be in (0, 1] (relative to the packing distance), got {radius}")
+                self._error(node, "separation radius must be in (0, 1] (relative to the packing distance), "
+                                  f"got {radius}")
             return lambda p: losses.separation(p, radius)
         if name == "task":
             return self._task_loss(node, kw)
@@ -362,7 +366,8 @@ class Program:
             if len(first.args) != 1:  # op(loss(S, kw), extra) is rewritten as loss(op(S, extra), kw)
                 self._error(first, f"{first.func.id}() takes exactly one point set, e.g. {first.func.id}(s)")
             moved = ast.copy_location(ast.Call(func=node.func, args=[first.args[0], *node.args[1:]], keywords=[]), node)
-            return self._build(ast.copy_location(ast.Call(func=first.func, args=[moved], keywords=first.keywords), first))
+            return self._build(ast.copy_location(ast.Call(func=first.func, args=[moved], keywords=first.keywords),
+                                                 first))
         kind, sets = self._build(first)
         if kind != "set":
             self._error(first, f"{name}() takes a point set such as s, got a {kind}")

@@ -106,7 +106,8 @@ def train(program, *, checkpoint=None, device="cpu", progress=True, log=None, re
     """
     unknown = set(options) - set(TrainConfig.__dataclass_fields__)
     if unknown:
-        raise InputError(f"unknown training options {sorted(unknown)}; known: {sorted(TrainConfig.__dataclass_fields__)}")
+        raise InputError(f"unknown training options {sorted(unknown)}; "
+                         f"known: {sorted(TrainConfig.__dataclass_fields__)}")
     if "reach" in options:
         options["reach"] = [float(r) for r in np.atleast_1d(options["reach"])]
     cfg = TrainConfig(program=program, **options)
@@ -122,7 +123,8 @@ def train(program, *, checkpoint=None, device="cpu", progress=True, log=None, re
         begin = load_filter(cfg.start)
         local = lambda c: {k: v for k, v in c.items() if k not in ("global_steps", "global_K")}  # noqa: E731
         if local(begin.config()) != local(filt.config()):  # a global stage may be added or dropped
-            raise InputError(f"start filter {cfg.start!r} has another configuration: {begin.config()} vs {filt.config()}")
+            raise InputError(f"start filter {cfg.start!r} has another configuration: "
+                             f"{begin.config()} vs {filt.config()}")
         filt.load_state_dict(begin.state_dict())
     filt = filt.to(device=device, dtype=dtype)
     opt = torch.optim.Adam(filt.parameters(), lr=cfg.lr)

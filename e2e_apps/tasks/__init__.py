@@ -59,8 +59,8 @@ def bilinear(padded, u):
     col = u[..., 0] * w + 0.5  # padded texel index: centre of texel j sits at j + 1
     row = u[..., 1] * h + 0.5
     grid = torch.stack([2 * col / (w + 1) - 1, 2 * row / (h + 1) - 1], -1)[:, None]
-    out = F.grid_sample(padded[:, None].to(device=u.device, dtype=u.dtype), grid, mode="bilinear", padding_mode="border",
-                        align_corners=True)
+    out = F.grid_sample(padded[:, None].to(device=u.device, dtype=u.dtype), grid, mode="bilinear",
+                        padding_mode="border", align_corners=True)
     return out[:, 0, 0]
 
 

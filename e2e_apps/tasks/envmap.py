@@ -53,7 +53,8 @@ def envmap_luminance(image, name="envmap", percentile=FIREFLY_PERCENTILE):
     if a.ndim == 2:
         a = a[..., None]
     if a.ndim != 3 or a.shape[-1] not in (1, 2, 3, 4):
-        raise InputError(f"{name}: an environment map must be (H, W) or (H, W, C) with C in 1..4, got {np.shape(image)}")
+        raise InputError(f"{name}: an environment map must be (H, W) or (H, W, C) with C in 1..4, "
+                         f"got {np.shape(image)}")
     h, w = a.shape[:2]
     if h < 2 or w != 2 * h:
         raise InputError(f"{name}: an equirectangular map must be twice as wide as high (e.g. 256x128), got {w}x{h}")
