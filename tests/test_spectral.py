@@ -36,6 +36,21 @@ def test_measure_matches_direct_sum(dim, axes):
     assert np.allclose(sp.measure(x, k), direct(x, k), atol=1e-10)
 
 
+@numba.njit(cache=False)
+def _cis_all(x):
+    c, s = np.empty_like(x), np.empty_like(x)
+    for i in range(x.shape[0]):
+        c[i], s[i] = sp._cis(x[i])
+    return c, s
+
+
+def test_branch_free_cis_matches_cos_and_sin():
+    x = np.concatenate([np.random.default_rng(0).random(20000), np.arange(9) / 8, np.arange(8) / 8 + 1e-17,
+                        [np.nextafter(1.0, 0.0), 0.0]])
+    c, s = _cis_all(x)
+    assert np.abs(c - np.cos(2 * np.pi * x)).max() < 2e-15 and np.abs(s - np.sin(2 * np.pi * x)).max() < 2e-15
+
+
 @pytest.mark.parametrize("dim,axes", [(2, None), (3, (0, 2)), (1, None)])
 def test_numpy_and_torch_steps_agree(dim, axes):
     x = initial_points(400, dim, "jitter", seed=3)

@@ -57,7 +57,8 @@ def apply_filter(filt, points, spacing=None, density=None, device="cpu"):
     else:  # local iterations, the global stage, the remaining local iterations
         out = apply_fast(filt.part(0, filt.global_at), x, spacing)
         out = descend(out, filt.stage_modes(len(x)), filt.global_steps, filt.global_step_size)
-        out = apply_fast(filt.part(filt.global_at, filt.iterations), out, spacing)
+        if filt.global_at < filt.iterations:
+            out = apply_fast(filt.part(filt.global_at, filt.iterations), out, spacing)
     out[:, list(filt.fixed)] = x[:, list(filt.fixed)]
     return out
 

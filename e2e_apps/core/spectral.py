@@ -23,14 +23,18 @@ chosen axes (``low_modes(dim, K, axes)``) drive the spectrum of that projection,
 then has zero components on the other axes, so only the chosen axes move.
 
 Cost per step O(N M) with ``M ≈ π K²/2`` modes in 2D (no neighbour search). The numba path builds
-``e^{-2πi k·x}`` from products of the 1-D powers ``e^{-2πi k_d x_d}``, ``|k_d| <= K``; it threads
-over fixed chunks of points whose partial sums are added in a fixed order, so the result does not
-depend on the number of threads.
+``e^{-2πi k·x}`` from products of the 1-D powers ``e^{-2πi k_d x_d}``, ``|k_d| <= K`` (repeated
+complex products of ``e^{-2πi x_d}``, itself from a branch-free Taylor form, :func:`_cis`); modes with
+at most two nonzero components (every 2-D mode and every mode of a 2-D projection) run in blocks of
+points with the loop over points innermost, so that it vectorises. It threads over fixed chunks of
+points whose partial sums are added in a fixed order, so the result does not depend on the number
+of threads. :func:`descend` skips the last step's re-measurement (no one reads it).
 
 Measured on ``blue-d2`` output (``scripts/proto_global_stage.py``): the defaults (``K = min(7,
 0.25 √N)``, 2 diagonal steps, ``s = 1``) take the mean power over 1.5 < |k| < 6.5 from ~5e-3 to
 <= 1e-9 for N = 1024…65536 and the smooth-Gaussian (σ = 0.08) integration MSE to <= 1e-4 of jittered
-sampling's; moves stay below 0.1 mean spacings. 2 steps at 10^6 points: ~1.8 s on one thread.
+sampling's; moves stay below 0.1 mean spacings. ``descend`` with 2 steps (74 modes) at 10^6 points:
+about 0.25 CPU s on one thread (``scripts/bench_speed.py``).
 """
 import math
 from functools import lru_cache
