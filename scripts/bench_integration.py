@@ -173,10 +173,12 @@ def bar_report(rows, labels, seeds, white_mse):
             ref = m != main
             for s in seeds:
                 v = stats(row, f"{m} @{s}").mean() / jit[s]
-                checks.append((f"N={n} {m} @{s} MSE / jitter <= {BAR_JITTER}", v, "<=", BAR_JITTER, BAR_JITTER_GOAL, ref))
+                checks.append((f"N={n} {m} @{s} MSE / jitter <= {BAR_JITTER}", v, "<=",
+                               BAR_JITTER, BAR_JITTER_GOAL, ref))
             if b is not None and n == BAR_BNOT_N:
                 v = stats(row, f"{m} @{seeds[0]}").mean() / b.mean()
-                checks.append((f"N={n} {m} @{seeds[0]} MSE / bnot <= {BAR_BNOT}", v, "<=", BAR_BNOT, BAR_BNOT_GOAL, ref))
+                checks.append((f"N={n} {m} @{seeds[0]} MSE / bnot <= {BAR_BNOT}", v, "<=",
+                               BAR_BNOT, BAR_BNOT_GOAL, ref))
     for row in rows:
         if "direct_check" in row:
             dev = max(abs(a / d - 1) for pairs in row["direct_check"].values() for a, d in pairs)
@@ -241,15 +243,18 @@ def plot(results, ns, path, bar_rows, labels, seed):
     fig = Figure(figsize=(17, 7.5), dpi=90)
     grid = fig.subplots(2, 4)
     axes = grid[:, :3].T.ravel()  # columns: narrow, wide, Heaviside; rows: periodic, not
-    styles = {"white": ("0.5", "o"), "jitter": ("C0", "s"), "owen": ("C2", "^"), "bnot": ("C1", "D"), "ours": ("C3", "*")}
+    styles = {"white": ("0.5", "o"), "jitter": ("C0", "s"), "owen": ("C2", "^"), "bnot": ("C1", "D"),
+              "ours": ("C3", "*")}
     if bar_rows:  # last column: the Core v2 bar (MSE, and the ratio to jittered)
         top, bottom = grid[:, 3]
         bns = [row["n"] for row in bar_rows]
-        mean = {m: [np.mean([t[0] for t in row["sets"][f"{m} @{seed}"]]) for row in bar_rows] for m in (*labels, "jitter")}
+        mean = {m: [np.mean([t[0] for t in row["sets"][f"{m} @{seed}"]]) for row in bar_rows]
+                for m in (*labels, "jitter")}
         for m, (c, mk) in zip((*labels, "jitter"), (("C3", "*"), ("C4", "v"), ("C0", "s"))):
             top.loglog(bns, mean[m], color=c, marker=mk, ms=4, lw=1.2, label=m)
             if m != "jitter":
-                bottom.loglog(bns, np.array(mean[m]) / mean["jitter"], color=c, marker=mk, ms=4, lw=1.2, label=f"{m} / jitter")
+                bottom.loglog(bns, np.array(mean[m]) / mean["jitter"], color=c, marker=mk, ms=4, lw=1.2,
+                              label=f"{m} / jitter")
         b = [(row["n"], np.mean([t[0] for t in row["sets"]["bnot"]])) for row in bar_rows if "bnot" in row["sets"]]
         if b:
             top.loglog(*zip(*b), "D", color="C1", label="bnot")
@@ -288,7 +293,8 @@ def plot(results, ns, path, bar_rows, labels, seed):
 def run(argv):
     ap = parser("bench_integration", __doc__.split("\n\n")[0])
     ap.add_argument("--filter", default="blue-d2", help="shipped filter id or .npz file ('ours')")
-    ap.add_argument("--compare", default="blue-d2.v1", help="a second filter beside --filter in the Core v2 bar ('': none)")
+    ap.add_argument("--compare", default="blue-d2.v1",
+                    help="a second filter beside --filter in the Core v2 bar ('': none)")
     ap.add_argument("--ns", type=int, nargs="*", default=[64, 128, 256, 512, 1024, 2048, 4096],
                     help="point counts of the six families (none: skip them)")
     ap.add_argument("--realisations", type=int, default=32, help="sets per sampler and N (BNOT: all its sets)")
@@ -298,7 +304,8 @@ def run(argv):
     ap.add_argument("--bar-realisations", type=int, default=None,
                     help="sets per N and seed set in the bar (default: 32 up to N = 16384, 16 at 32768, 8 at 65536)")
     ap.add_argument("--bar-integrands", type=int, default=1024, help="random shifts (integrands) in the bar")
-    ap.add_argument("--seed", type=int, default=1000, help="first held-out seed of the samplers (realisation i: seed + i)")
+    ap.add_argument("--seed", type=int, default=1000,
+                    help="first held-out seed of the samplers (realisation i: seed + i)")
     ap.add_argument("--seed2", type=int, default=5000, help="first seed of the bar's second held-out set (-1: none)")
     ap.add_argument("--integrand-seed", type=int, default=0, help="seed of the random integrands")
     ap.add_argument("--quick", action="store_true",
@@ -320,7 +327,8 @@ def run(argv):
         raise InputError(f"--ns and --bar-ns must all be >= 4, got {args.ns} and {args.bar_ns}")
     most = max([args.realisations] + [args.bar_realisations or bar_realisations(n) for n in args.bar_ns])
     if args.seed2 >= 0 and abs(args.seed2 - args.seed) < most:
-        raise InputError(f"--seed2 {args.seed2} overlaps the seeds from --seed {args.seed}; choose a disjoint range (e.g. 5000)")
+        raise InputError(f"--seed2 {args.seed2} overlaps the seeds from --seed {args.seed}; "
+                         "choose a disjoint range (e.g. 5000)")
     ns = sorted(set(args.ns))
     filters = {}
     for name in [args.filter] + ([args.compare] if args.compare else []):
@@ -348,7 +356,8 @@ def run(argv):
                     continue
                 per_set = np.array([((fam(a).mean(1) - fam.integrals) ** 2).mean() for a in x])
                 results[key][m]["mse"].append(float(per_set.mean()))
-                results[key][m]["stderr"].append(float(per_set.std(ddof=1) / math.sqrt(len(per_set))) if len(per_set) > 1 else None)
+                results[key][m]["stderr"].append(float(per_set.std(ddof=1) / math.sqrt(len(per_set)))
+                                                 if len(per_set) > 1 else None)
             bar.update()
     bar.close()
     for key in results:
@@ -379,7 +388,8 @@ def run(argv):
 
 def family_report(results, ns, args, bnot, bnot_ns, white_expect):
     print(f"# MC integration MSE / exact white-noise MSE (lower is better); {args.integrands} integrands per family, "
-          f"{args.realisations} sets per sampler and N; BNOT: fixed sets at N = {', '.join(map(str, bnot_ns)) or 'none found'}"
+          f"{args.realisations} sets per sampler and N; "
+          f"BNOT: fixed sets at N = {', '.join(map(str, bnot_ns)) or 'none found'}"
           f" ({', '.join(f'{len(bnot[k])} sets' for k in bnot_ns)}); ours = {args.filter}; slope = least-squares fit "
           f"of log MSE on log N over the N a sampler has (BNOT: {len(bnot_ns)} N)")
     for key, label, *_ in FAMILIES:

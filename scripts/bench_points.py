@@ -228,7 +228,8 @@ def main_table(args, labels, sets_of, target, tdir, checks, log):
             sets[name], seconds[name] = sets_of(method, n, R, seed)
     log("generating poisson (scipy.stats.qmc.PoissonDisk) ...")
     sets["poisson"], seconds["poisson"], radius = gen_poisson(n, R, seed)
-    notes["poisson"] = f"radius {radius:.5f} (calibrated), fill_space then random subsample to N; unit square, not periodic"
+    notes["poisson"] = (f"radius {radius:.5f} (calibrated), fill_space then random subsample to N; "
+                        "unit square, not periodic")
     folder = tdir / "pointsets" / f"bnot-d2-n{n}"
     if folder.is_dir():
         sets["bnot"], seconds["bnot"] = np.mod(losses.load_pointsets(folder), 1.0), None
@@ -264,7 +265,8 @@ def main_table(args, labels, sets_of, target, tdir, checks, log):
         lines.append(f"{name:<12} {fmt(m['L1'], '6.2f'):>6} {m['P1']:7.3f} {m['P2']:7.3f} {m['rho_min']:6.3f} "
                      f"{m['rho_avg']:6.3f} {m['anisotropy_db']:7.2f} {m['effective_nyquist']:6.3f} "
                      f"{m['l2_star']:8.2e} {m['mse_gaussian_vs_white']:8.2e} {m['mse_heaviside_vs_white']:8.2e} "
-                     f"{fmt(None if s is None else 1e3 * s, '8.3g'):>8} {fmt(None if s is None else s / pd_time, '7.2g'):>7}")
+                     f"{fmt(None if s is None else 1e3 * s, '8.3g'):>8} "
+                     f"{fmt(None if s is None else s / pd_time, '7.2g'):>7}")
     print("\n".join(lines))
 
     ratios = {}
@@ -315,7 +317,8 @@ def low_frequencies(args, labels, sets_of, tdir, checks, log):
         for method in (*labels, "jitter"):
             for s in seeds:
                 p = band_power(sets_of(method, n, r, s)[0])
-                row["methods"][f"{method} @{s}"] = {"mean": float(p.mean()), "min": float(p.min()), "max": float(p.max())}
+                row["methods"][f"{method} @{s}"] = {"mean": float(p.mean()), "min": float(p.min()),
+                                                    "max": float(p.max())}
         if n in bnot:
             p = band_power(bnot[n])
             row["methods"]["bnot"] = {"mean": float(p.mean()), "min": float(p.min()), "max": float(p.max()),
@@ -440,15 +443,18 @@ def projective(args, checks, log):
             for i in ids:
                 p, sob, rho_min, ref = cols[f"{i} @{s}"], cols[f"sobol @{s}"], rho[f"{i} @{s}"][0], i != ids[0]
                 tag = f"[{i} @{s}]"
-                a = check(checks, f"{base} max projection P <= {PROJ_BAR} {tag}", p.max(), "<=", PROJ_BAR, PROJ_GOAL, ref)
+                a = check(checks, f"{base} max projection P <= {PROJ_BAR} {tag}", p.max(), "<=",
+                          PROJ_BAR, PROJ_GOAL, ref)
                 b = check(checks, f"{base} share of projections below Sobol's {tag}", (p < sob).mean(), ">=", 1.0,
                           reference=ref)
                 c = check(checks, f"{base} rho_min >= {PROJ_RHO_MIN} {tag}", rho_min, ">=", PROJ_RHO_MIN, reference=ref)
                 print(f"  {tag}: max {p.max():.4f} <= {PROJ_BAR} {a} (goal <= {PROJ_GOAL} "
-                      f"{'met' if p.max() <= PROJ_GOAL else 'not met'}); below Sobol in {int((p < sob).sum())}/{len(p)} "
+                      f"{'met' if p.max() <= PROJ_GOAL else 'not met'}); "
+                      f"below Sobol in {int((p < sob).sum())}/{len(p)} "
                       f"projections {b}; ρ_min {rho_min:.3f} >= {PROJ_RHO_MIN} {c}")
         out.append({"filter": base, "ids": ids, "dim": dim, "n": n, "realisations": r, "fcut": fcut,
-                    "axes": [list(a) for a in axes], "projection_low_frequency_power": {k: v.tolist() for k, v in cols.items()},
+                    "axes": [list(a) for a in axes],
+                    "projection_low_frequency_power": {k: v.tolist() for k, v in cols.items()},
                     "rho_full": {k: list(v) for k, v in rho.items()}})
     return out
 
@@ -490,8 +496,9 @@ def main(argv=None):
     if len(args.lowf_realisations) != len(args.lowf_n):
         ap.error(f"give one --lowf-realisations per --lowf-n, got {args.lowf_realisations} for {args.lowf_n}")
     if args.seed2 >= 0 and abs(args.seed2 - args.seed) < max(args.realisations, args.scaling_realisations,
-                                                                args.projective_realisations, *args.lowf_realisations, 1):
-        ap.error(f"--seed2 {args.seed2} overlaps the seeds from --seed {args.seed}; choose a disjoint range (e.g. 5000)")
+                                                             args.projective_realisations, *args.lowf_realisations, 1):
+        ap.error(f"--seed2 {args.seed2} overlaps the seeds from --seed {args.seed}; "
+                 "choose a disjoint range (e.g. 5000)")
     out = Path(args.out)
     json_path = Path(args.json) if args.json else out / "bench_points.json"
     png_path = out / "bench_points.png"
@@ -563,7 +570,8 @@ def plot(spectra, pcfs, target, n, path, labels, lowf, seed):
         f = np.arange(1, len(P) + 1) / scale
         a.plot(f, P, lw=2.0 if name in labels else 1.0, color=colours.get(name), label=name)
     if target is not None:
-        a.plot(np.arange(1, len(target) + 1) / scale, target, ls="--", lw=1.0, color="k", alpha=0.6, label="BNOT target")
+        a.plot(np.arange(1, len(target) + 1) / scale, target, ls="--", lw=1.0, color="k", alpha=0.6,
+               label="BNOT target")
     a.axhline(1.0, color="0.8", lw=0.6)
     top = max(2.2, 1.05 * max(float(np.max(P[: int(2 * scale)])) for P in spectra.values()))
     a.set(xlabel=r"frequency $f/\sqrt{N}$", ylabel="radial mean P(f)", xlim=(0, 2), ylim=(0, top),
@@ -578,7 +586,8 @@ def plot(spectra, pcfs, target, n, path, labels, lowf, seed):
         ns = [row["n"] for row in lowf]
         for name in (*labels, "jitter"):
             m = [row["methods"][f"{name} @{seed}"] for row in lowf]
-            c.errorbar(ns, [v["mean"] for v in m], yerr=[[v["mean"] - v["min"] for v in m], [v["max"] - v["mean"] for v in m]],
+            c.errorbar(ns, [v["mean"] for v in m],
+                       yerr=[[v["mean"] - v["min"] for v in m], [v["max"] - v["mean"] for v in m]],
                        marker="o", ms=4, lw=1.2, capsize=3, color=colours.get(name), label=name)
         bn = [(row["n"], row["methods"]["bnot"]["mean"]) for row in lowf if "bnot" in row["methods"]]
         if bn:

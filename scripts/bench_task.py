@@ -24,7 +24,8 @@ interval over the integrands, and the task-trained filter's RMSE ratio to ``blue
 was fine-tuned from. Goal: task-trained ``×jit < 1`` and ``×sobol <= 1.2``.
 
 Writes ``<out>/bench_task.json`` and ``<out>/bench_task.png``. :func:`ship_task_filter` is the
-training driver of the ``task`` recipes (``scripts/train.py task-envmap-d2``): it records this evaluation in the manifest.
+training driver of the ``task`` recipes (``scripts/train.py task-envmap-d2``): it records this
+evaluation in the manifest.
 
     python scripts/bench_task.py                      # about 30 s on one core
     python scripts/bench_task.py --envmap my_sky.exr --out out/
@@ -112,7 +113,8 @@ def table(name, n, rows, task_key):
     t = rows[task_key]
     ok_j, ok_s = t["x_jitter"] < GOAL_JITTER, t["x_sobol"] <= GOAL_SOBOL
     cb = t["x_blue_d2_ci95"]
-    lines.append(f"{task_key} vs blue-d2 (its starting point): RMSE ratio {t['x_blue_d2']:.3f}, 95% CI {cb[0]:.2f}-{cb[1]:.2f}")
+    lines.append(f"{task_key} vs blue-d2 (its starting point): RMSE ratio {t['x_blue_d2']:.3f}, "
+                 f"95% CI {cb[0]:.2f}-{cb[1]:.2f}")
     lines.append(f"goal: {task_key} beats jittered ({'met' if ok_j else 'NOT met'}: ×jit {t['x_jitter']:.3f}), "
                  f"within {GOAL_SOBOL}× of Sobol ({'met' if ok_s else 'NOT met'}: ×sobol {t['x_sobol']:.3f})")
     return "\n".join(lines)
@@ -171,7 +173,8 @@ def ship_task_filter(name, recipe, options, device="cpu", dry_run=False):
         "licence": "BSD-3-Clause (this package)",
         "N_train": cfg["n"],
         "dimensions": {"free": [0, 1], "fixed": []},
-        "training": {"seconds": report["seconds"], "steps": cfg["steps"], "stages": [{**cfg, "seconds": report["seconds"]}],
+        "training": {"seconds": report["seconds"], "steps": cfg["steps"],
+                     "stages": [{**cfg, "seconds": report["seconds"]}],
                      "device": device, "machine": f"{platform.machine()}, {torch.get_num_threads()} torch threads",
                      **recipe_record(name)},
         "evaluation": {"held_out_family": family.spec, "n": n, "integrands": 256, "sets": 32,
@@ -187,7 +190,8 @@ def ship_task_filter(name, recipe, options, device="cpu", dry_run=False):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description="Held-out Monte Carlo error of task-trained patterns vs the standard samplers.")
+    p = argparse.ArgumentParser(description="Held-out Monte Carlo error of task-trained patterns "
+                                            "vs the standard samplers.")
     p.add_argument("--envmap", help="an EXR/HDR map or a folder of them: an extra held-out row")
     p.add_argument("--integrands", type=int, default=256, help="held-out integrands per family")
     p.add_argument("--sets", type=int, default=32, help="point sets (realisations) per sampler")

@@ -41,7 +41,8 @@ def commands(work):
     """name -> (argv without -o, output path): each takes a few seconds on one core."""
     py = [sys.executable, "-m"]
     return {
-        "halftone": (py + ["e2e_apps.cli.halftone", str(work / "big.png"), "--mask-size", "256", "-q"], work / "ht.png"),
+        "halftone": (py + ["e2e_apps.cli.halftone", str(work / "big.png"), "--mask-size", "256", "-q"],
+                     work / "ht.png"),
         "stipple": (py + ["e2e_apps.cli.stipple", str(work / "big.png"), "-n", "20000", "-q"], work / "st.svg"),
         "train": (py + ["e2e_apps.cli.train", "bn(s)", "-n", "256", "--steps", "60", "--iterations", "4", "-q"],
                   work / "tr.npz"),
@@ -146,7 +147,8 @@ def main():
         rows, races = drill(work, env), race(work, env)
     finally:
         shutil.rmtree(work, ignore_errors=True)
-    head = f"{'command':<9} {'signal':<8} {'at':<26} {'rc':>4} {'err':>4} {'tb':>3} {'output':<7} {'tmp':>4} {'next run clean':>15} ok"
+    head = (f"{'command':<9} {'signal':<8} {'at':<26} {'rc':>4} {'err':>4} {'tb':>3} {'output':<7} {'tmp':>4} "
+            f"{'next run clean':>15} ok")
     print(head)
     for r in rows:
         print(f"{r['command']:<9} {r['signal']:<8} {r['at']:<26} {r['rc']:>4} {r['stderr_lines']:>4} "
@@ -155,7 +157,8 @@ def main():
     print()
     for r in races:
         print(f"{r['case']:<38} exit codes {r['exit_codes']}  output {r['output']}  one run's file "
-              f"{'yes' if r['file_is_one_run'] else 'NO'}  temporaries {r['temporaries']}  {'ok' if r['ok'] else 'FAIL'}")
+              f"{'yes' if r['file_is_one_run'] else 'NO'}  temporaries {r['temporaries']}  "
+              f"{'ok' if r['ok'] else 'FAIL'}")
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     Path(args.json).write_text(json.dumps({"interrupts": rows, "races": races}, indent=2) + "\n")
     sys.exit(0 if all(r["ok"] for r in rows + races) else 1)

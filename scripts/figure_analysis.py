@@ -189,7 +189,8 @@ def run(argv):
 
     cols = [("P1", "P(1) 2D"), ("low2d", "low 2D"), ("aniso_db", "aniso dB"), ("low1d", "low 1D"),
             ("rho2d", "ρ_min 2D")] + [(f"low2d_proj_d{d}", f"low proj {d}D") for d in (3, 4, 5)] + \
-           [(f"rho_min_d{d}", f"ρ_min {d}D") for d in (3, 4, 5)] + [("low3d_proj_d5", "low 3D⊂5D"), ("low4d_proj_d5", "low 4D⊂5D")]
+           [(f"rho_min_d{d}", f"ρ_min {d}D") for d in (3, 4, 5)] + \
+           [("low3d_proj_d5", "low 3D⊂5D"), ("low4d_proj_d5", "low 4D⊂5D")]
     print(f"# N = {n}, {r} realisations. low = mean power at f <= 0.5 N^(1/k) (white = 1): 2D set, its 1D "
           "projections, the worst 2D projection of the 3D/4D/5D sets, the mean 3D and 4D projection of the 5D set; "
           "ρ_min = d_min / d_max in the full dimension")

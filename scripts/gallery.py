@@ -292,13 +292,18 @@ def filters_markdown(entries, sheets, errors):
         elif e["id"] in errors:
             lines += [f"*No sheet: {errors[e['id']]}*", ""]
         lines += ["- **program**: " + " then ".join(f"`{p}`" for p in programs),
-                  f"- **target**: {cell(e.get('target'))}" + (f" — {e['target_provenance']}" if e.get("target_provenance") else ""),
-                  f"- **dimensions**: {e.get('dim', '?')}D, free axes {dims.get('free', '?')}, fixed axes {dims.get('fixed', [])}",
-                  f"- **filter**: {e.get('iterations', '?')} iterations, {e.get('rbfs', '?')} RBFs, `{e.get('kernel', '?')}` kernel{' with a unit channel' if e.get('unit') else ''}, "
-                  f"reach {cell(sorted(set(e['reach'])) if isinstance(e.get('reach'), list) else e.get('reach'))} mean spacings, "
+                  f"- **target**: {cell(e.get('target'))}"
+                  + (f" — {e['target_provenance']}" if e.get("target_provenance") else ""),
+                  f"- **dimensions**: {e.get('dim', '?')}D, free axes {dims.get('free', '?')}, "
+                  f"fixed axes {dims.get('fixed', [])}",
+                  f"- **filter**: {e.get('iterations', '?')} iterations, {e.get('rbfs', '?')} RBFs, "
+                  f"`{e.get('kernel', '?')}` kernel{' with a unit channel' if e.get('unit') else ''}, "
+                  f"reach {cell(sorted(set(e['reach'])) if isinstance(e.get('reach'), list) else e.get('reach'))} "
+                  "mean spacings, "
                   f"initialisation `{e.get('init', '?')}`",
                   f"- **training**: N = {cell(e.get('N_train'))}, {steps or '?'} steps, {duration(seconds)}"
-                  + (f" on {e['training'].get('machine') or e['training'].get('device')}" if e.get("training", {}).get("machine") else "")
+                  + (f" on {e['training'].get('machine') or e['training'].get('device')}"
+                     if e.get("training", {}).get("machine") else "")
                   + (f", `python {script}`" if script else ""),
                   f"- **licence**: {cell(e.get('licence'))}", ""]
         use = {k: v for k, v in (e.get("grid") or {}).items() if k not in ("spacing", "use")}
@@ -314,10 +319,12 @@ def filters_markdown(entries, sheets, errors):
 def run(argv):
     ap = parser("gallery", __doc__.split("\n\n")[0])
     ap.add_argument("--out", default="docs", help="output folder (gallery/<id>.png and filters.md)")
-    ap.add_argument("-n", type=int, default=1024, help="points per set (masks: 256² pixels, 2×2 blocks of a tiled start)")
+    ap.add_argument("-n", type=int, default=1024,
+                    help="points per set (masks: 256² pixels, 2×2 blocks of a tiled start)")
     ap.add_argument("--realisations", type=int, default=8, help="held-out sets averaged in each spectrum")
     ap.add_argument("--seed", type=int, default=20_000, help="first held-out seed")
-    ap.add_argument("--only", nargs="*", default=None, help="redraw only these filter ids (filters.md always lists all)")
+    ap.add_argument("--only", nargs="*", default=None,
+                    help="redraw only these filter ids (filters.md always lists all)")
     ap.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     args = ap.parse_args(argv)
     if args.n < 64 or args.realisations < 1:
@@ -329,7 +336,8 @@ def run(argv):
     if args.only:
         unknown = [i for i in args.only if i not in known]
         if unknown:
-            raise InputError(f"--only: unknown filter(s) {', '.join(unknown)}; shipped: {', '.join(sorted(base_id(e['id']) for e in entries))}")
+            raise InputError(f"--only: unknown filter(s) {', '.join(unknown)}; "
+                             f"shipped: {', '.join(sorted(base_id(e['id']) for e in entries))}")
     out = Path(args.out)
     sheets, errors = set(), {}
     todo = [e for e in entries if not args.only or e["id"] in args.only or base_id(e["id"]) in args.only]

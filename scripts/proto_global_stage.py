@@ -41,7 +41,8 @@ def realisations(n, quick):
 def mse_exact(sets):
     """Shift-averaged MSE of the width-SIGMA periodic Gaussian, mean over the sets ``(R, N, 2)``."""
     n = sets.shape[1]
-    return float(np.mean([(2 * math.pi * SIGMA**2) ** 2 * 2 * np.sum(MSE_WEIGHT * np.abs(sp.measure(x, MSE_MODES)) ** 2) / n**2
+    return float(np.mean([(2 * math.pi * SIGMA**2) ** 2 * 2
+                          * np.sum(MSE_WEIGHT * np.abs(sp.measure(x, MSE_MODES)) ** 2) / n**2
                           for x in sets]))
 
 
@@ -164,7 +165,8 @@ def timing():
 
 
 def rho(p):
-    return 1.0 + 0.6 * np.cos(2 * np.pi * p[:, 0]) * np.sin(2 * np.pi * p[:, 1]) + 0.2 * np.cos(2 * np.pi * (2 * p[:, 0] + p[:, 1]))
+    return (1.0 + 0.6 * np.cos(2 * np.pi * p[:, 0]) * np.sin(2 * np.pi * p[:, 1])
+            + 0.2 * np.cos(2 * np.pi * (2 * p[:, 0] + p[:, 1])))
 
 
 def residual_band(x, density, K=7):
