@@ -45,7 +45,6 @@ sys.path.insert(0, str(ROOT))
 from e2e_apps.halftoning import DEFAULT_MASK, load_mask, palette_indices  # noqa: E402
 from e2e_apps.halftoning.colour import blurred_ciede2000  # noqa: E402
 from e2e_apps.halftoning.diffusion import KERNELS  # noqa: E402
-from e2e_apps.halftoning.palettes import load_palette  # noqa: E402
 from e2e_apps.io.outputs import atomic_write  # noqa: E402
 
 IMAGES = ("camera", "astronaut", "coffee", "moon", "chelsea", "brick")
