@@ -33,7 +33,8 @@ def test_round_trip_with_a_unit_channel_and_files_without_one(tmp_path):
     g = files.read_filter(tmp_path / "u.npz", files.save_filter(f, tmp_path / "u.npz"))
     assert g.unit and g.config() == f.config() and torch.equal(g.weights, f.weights)
     old = {k: v for k, v in Filter(2, iterations=2, rbfs=6).config().items() if k != "unit"}  # a file from before
-    np.savez(tmp_path / "old.npz", weights=np.zeros((2, 6)), config=np.array(json.dumps({"format": files.FORMAT, **old})))
+    np.savez(tmp_path / "old.npz", weights=np.zeros((2, 6)),
+             config=np.array(json.dumps({"format": files.FORMAT, **old})))
     assert not files.read_filter(tmp_path / "old.npz").unit
     with pytest.raises(InputError, match="unit channel"):
         Filter(2, kernel="radial", unit=True)
@@ -135,7 +136,8 @@ def test_training_is_deterministic_and_lowers_the_loss():
     b, rep_b = train("bn(s, target='step')", **opts)
     assert torch.equal(a.weights, b.weights)
     from e2e_apps.core.train import evaluate
-    assert evaluate(a, "bn(s)", n=256, target="step") < evaluate(Filter(2, 4, kernel="radial", init="stratified"), "bn(s)", n=256, target="step")
+    assert (evaluate(a, "bn(s)", n=256, target="step")
+            < evaluate(Filter(2, 4, kernel="radial", init="stratified"), "bn(s)", n=256, target="step"))
 
 
 def test_exact_copy_is_the_filter_as_loaded_from_its_file(tmp_path):

@@ -15,7 +15,8 @@ from e2e_apps.errors import InputError
 def random_filter(dim=2, kernel="rbf", seed=0, scale=0.3, **kw):
     f = Filter(dim, iterations=3, kernel=kernel, **kw)
     with torch.no_grad():
-        f.weights.copy_(scale * torch.randn(f.weights.shape, generator=torch.Generator().manual_seed(seed), dtype=torch.float64))
+        f.weights.copy_(scale * torch.randn(f.weights.shape, generator=torch.Generator().manual_seed(seed),
+                                            dtype=torch.float64))
     return f
 
 

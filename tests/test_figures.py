@@ -175,7 +175,8 @@ def test_integration_slope_and_verdict():
     res = {}
     for key, *_ in bench.FAMILIES:  # ours beats jittered except on one family, where it also loses to white
         ours = [0.5 / n**2 for n in ns] if key != "gauss-wide-np" else [2 / n for n in ns]
-        res[key] = {"white": white, "jitter": {"mse": [1 / n**1.5 for n in ns]}, "owen": {"mse": [1 / n**3 for n in ns]},
+        res[key] = {"white": white, "jitter": {"mse": [1 / n**1.5 for n in ns]},
+                    "owen": {"mse": [1 / n**3 for n in ns]},
                     "bnot": {"mse": [None, 1 / 256**1.2, None]}, "ours": {"mse": ours}}
     text = "\n".join(bench.verdict(res, ns))
     assert "narrow Gaussian, periodic: met" in text

@@ -110,7 +110,8 @@ def test_unreadable_checkpoint_is_refused_then_discarded_on_request(tmp_path):
 def test_train_cli_refuses_a_finished_output_and_replaces_it_with_force(tmp_path, capsys):
     from e2e_apps.cli.train import main
 
-    argv = ["bn(s)", "-n", "32", "--steps", "1", "--iterations", "1", "--batch", "1", "-q", "-o", str(tmp_path / "f.npz")]
+    argv = ["bn(s)", "-n", "32", "--steps", "1", "--iterations", "1", "--batch", "1", "-q",
+            "-o", str(tmp_path / "f.npz")]
     assert main(argv) == 0
     first = (tmp_path / "f.npz").read_bytes()
     with pytest.raises(SystemExit) as exc:

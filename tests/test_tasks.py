@@ -129,7 +129,8 @@ def test_an_exr_with_nan_or_the_wrong_shape_is_refused(tmp_path):
         return tmp_path / name
 
     sky = procedural_sky(32, seed=0)
-    assert np.allclose(read_envmap(write_hdr("sky.hdr", sky)), envmap_luminance(sky), rtol=0.02)  # RGBE: 8-bit mantissas
+    assert np.allclose(read_envmap(write_hdr("sky.hdr", sky)), envmap_luminance(sky),
+                       rtol=0.02)  # RGBE: 8-bit mantissas
     bad = np.ones((8, 16, 3))
     bad[2, 3, 1] = np.nan
     with pytest.raises(InputError, match="NaN"):
@@ -240,7 +241,8 @@ def test_train_cli_trains_for_a_task(tmp_path):
                     "--batch", "2", "-o", str(out), "-q"])
     assert e2e_apps.sample(16, filter=str(out)).shape == (16, 2)
     tuned = tmp_path / "tuned.npz"  # --start: the architecture comes from the start filter
-    train_cli.main(["--task", "font", "-n", "16", "--steps", "1", "--batch", "2", "--start", "blue-d2", "-o", str(tuned), "-q"])
+    train_cli.main(["--task", "font", "-n", "16", "--steps", "1", "--batch", "2", "--start", "blue-d2",
+                    "-o", str(tuned), "-q"])
     assert e2e_apps.load_filter(str(tuned)).config() == e2e_apps.load_filter("blue-d2").config()
 
 
@@ -260,6 +262,7 @@ def test_shipped_task_filters(fid, n):
 def test_task_filters_beat_jitter_on_held_out_integrands(fid, n, family_of):
     """Measured: MSE/white ≈ 0.16 (font) and 0.25 (envmap) against jittered's ≈ 0.41 and 0.45."""
     filt, fam = e2e_apps.load_filter(fid), family_of()
-    ours = fam.loss(torch.as_tensor(apply_filter(filt, initial_points(n, 2, filt.init, seed=50, batch=16))), seed=9, integrands=64)
+    ours = fam.loss(torch.as_tensor(apply_filter(filt, initial_points(n, 2, filt.init, seed=50, batch=16))),
+                    seed=9, integrands=64)
     jitter = fam.loss(torch.as_tensor(initial_points(n, 2, "jitter", seed=50, batch=16)), seed=9, integrands=64)
     assert ours.item() < 0.75 * jitter.item() and jitter.item() < 0.7

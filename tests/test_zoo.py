@@ -15,7 +15,8 @@ from e2e_apps.errors import InputError
 
 SPECTRA = losses.spectra_dir()  # shipped in the package: these tests always run
 POINTSETS = losses.targets_dir() / "pointsets"  # ../shared/targets only: not in a user's clone
-needs_pointsets = pytest.mark.skipif(not POINTSETS.is_dir(), reason="reference point sets (../shared/targets) not present")
+needs_pointsets = pytest.mark.skipif(not POINTSETS.is_dir(),
+                                     reason="reference point sets (../shared/targets) not present")
 ZOO = {"pink-d2": 2, "green-d2": 2, "red-d2": 2, "violet-d2": 2, "blue-proj-d3": 3, "blue-proj-d4": 4,
        "blue-proj-d5": 5, "blue-prog-d2": 2, "pcf-bnot-d2": 2}
 
