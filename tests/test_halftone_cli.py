@@ -127,7 +127,8 @@ def test_batch_is_all_or_nothing(grey, tmp_path, capsys):
 
 def test_export_mask(grey, tmp_path, capsys):
     rc, out, _ = run(main, [grey, *VAC, "--export-mask", tmp_path / "thresholds.xml"], capsys)
-    assert rc == 0 and (tmp_path / "thresholds.xml").exists() and "vac32x32" in (tmp_path / "thresholds.xml").read_text()
+    assert (rc == 0 and (tmp_path / "thresholds.xml").exists()
+            and "vac32x32" in (tmp_path / "thresholds.xml").read_text())
     rc, _, _ = run(main, ["--export-mask", tmp_path / "m.png", "--mask", "white", "--mask-size", 16, "-q"], capsys)
     assert rc == 0 and read_image(tmp_path / "m.png", linear=False)[0].shape == (16, 16)
     rc, _, err = run(main, [grey, "--method", "floyd-steinberg", "--export-mask", tmp_path / "x.png"], capsys)
