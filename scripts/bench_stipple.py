@@ -427,9 +427,10 @@ def main(argv=None):
             f"{r['seconds']['filter']:.2f}",
             f"{r['seconds'].get('cli', float('nan')):.2f} / {r['cpu_seconds'].get('cli', float('nan')):.2f}",
             f"{r['seconds']['lloyd']:.1f}{' (cached)' if r['lloyd_cached'] else ''}",
-            f"{r['seconds']['lloyd'] / r['seconds'].get('cli', float('nan')):.1f}x"] for r in results],
+            f"{r['seconds']['lloyd'] / r['seconds'].get('cli', float('nan')):.1f}x",
+            f"{r['cpu_seconds']['lloyd'] / r['cpu_seconds'].get('cli', float('nan')):.1f}x"] for r in results],
           ["image", "n", "ours s (wall / CPU)", "filter s", "CLI s, start-up incl. (wall / CPU)", "Lloyd s",
-           "Lloyd / CLI"])
+           "Lloyd / CLI", "in CPU s"])
 
     big = None
     if args.speed_n:
