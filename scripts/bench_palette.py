@@ -112,7 +112,7 @@ def banding(out, img, band=32, step=8, sigma=1.5):
     from scipy.ndimage import gaussian_filter
     from skimage.color import rgb2lab
 
-    from e2e_apps.io.images import linear_to_srgb, srgb_to_linear
+    from e2e_apps.io.colour import linear_to_srgb, srgb_to_linear
 
     def lab(a):
         lin = srgb_to_linear(np.clip(a.astype(np.float64), 0, 1))

@@ -22,7 +22,7 @@ if str(ROOT) not in sys.path:
 
 from e2e_apps import analysis  # noqa: E402
 from e2e_apps.io.outputs import atomic_write  # noqa: E402
-from e2e_apps.io.images import linear_to_srgb  # noqa: E402
+from e2e_apps.io.colour import linear_to_srgb  # noqa: E402
 from e2e_apps.placement import ObjectType, assets, available_noises, place  # noqa: E402
 
 PETALS = {"blue": (84, 128, 230), "green": (120, 200, 90), "pink": (236, 112, 170), "white": (240, 240, 235),

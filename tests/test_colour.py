@@ -12,7 +12,8 @@ from e2e_apps.cli.halftone import main
 from e2e_apps.errors import ImageError
 from e2e_apps.halftoning.colour import blurred_ciede2000, oklab, opponent
 from e2e_apps.io.icc import read_profile, srgb_profile_bytes
-from e2e_apps.io.images import linear_to_srgb, read_header, read_image, srgb_to_linear
+from e2e_apps.io.colour import linear_to_srgb, srgb_to_linear
+from e2e_apps.io.images import read_header, read_image
 
 BRADFORD = np.array([[0.8951, 0.2664, -0.1614], [-0.7502, 1.7135, 0.0367], [0.0389, -0.0685, 1.0296]])
 D50 = np.array([0.9642, 1.0, 0.8249])

@@ -8,7 +8,7 @@ from e2e_apps.halftoning import error_diffusion, floyd_steinberg, halftone, pale
 from e2e_apps.halftoning.colour import opponent_matrix
 from e2e_apps.halftoning.diffusion import KERNELS, kernel_weights
 from e2e_apps.halftoning.palettes import load_palette
-from e2e_apps.io.images import srgb_to_linear
+from e2e_apps.io.colour import srgb_to_linear
 
 
 def test_kernel_tables():
@@ -124,7 +124,7 @@ def test_palette_flat_patches_keep_their_light():
     pal = load_palette("pico8")
     lin = srgb_to_linear(pal.rgb)
     rng = np.random.default_rng(6)
-    from e2e_apps.io.images import linear_to_srgb
+    from e2e_apps.io.colour import linear_to_srgb
 
     for _ in range(5):
         k = rng.choice(16, 3, replace=False)

@@ -14,7 +14,8 @@ from e2e_apps.halftoning import (bayer, bayer_matrix, dither_mask, export_mask, 
 from e2e_apps.halftoning import learned, masks
 from e2e_apps.halftoning.dither import channel_offsets
 from e2e_apps.halftoning.metrics import blurred_psnr_ssim, mask_metrics, ramp_drift, slice_periodogram
-from e2e_apps.io.images import read_image, srgb_to_linear, write_image
+from e2e_apps.io.colour import srgb_to_linear
+from e2e_apps.io.images import read_image, write_image
 
 
 @pytest.fixture(scope="module")

@@ -12,7 +12,8 @@ from clitools import assert_clean_failure, bad_image, listing, run, sha
 from e2e_apps.cli.halftone import main
 from e2e_apps.cli.mask import main as mask_main
 from e2e_apps.halftoning import halftone, learned, masks
-from e2e_apps.io.images import read_image, srgb_to_linear, write_image
+from e2e_apps.io.colour import srgb_to_linear
+from e2e_apps.io.images import read_image, write_image
 
 ROOT = Path(__file__).resolve().parents[1]
 VAC = ["--mask", "void-and-cluster", "--mask-size", "32"]  # the learned mask may be pending: be explicit

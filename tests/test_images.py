@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from e2e_apps.errors import E2EError, ImageError, InputError, OutputError
-from e2e_apps.io import images
-from e2e_apps.io.images import (BatchWriter, linear_to_srgb, read_header, read_image, same_file, srgb_to_linear,
-                                write_image)
+from e2e_apps.io import colour, images
+from e2e_apps.io.colour import linear_to_srgb, srgb_to_linear
+from e2e_apps.io.images import BatchWriter, read_header, read_image, write_image
 
 
 # ---------------------------------------------------------------------------------------------
@@ -196,6 +196,47 @@ def test_truncated_files(tmp_path, ext, capfd):
     assert capfd.readouterr().err == ""  # libpng & co. kept quiet on fd 2
 
 
+def test_png_errors_leave_fd2_as_it_was_even_from_many_threads(tmp_path, capfd):
+    """libpng prints its errors on fd 2 itself; reads silence that and always put fd 2 back."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    bad, good = _truncated(tmp_path, ".png"), tmp_path / "good.png"
+    before = os.fstat(2)
+
+    def read(i):
+        if i % 2:
+            return read_image(good)[0].shape
+        with pytest.raises(ImageError):
+            read_image(bad)
+
+    with ThreadPoolExecutor(8) as pool:
+        list(pool.map(read, range(64)))
+    after = os.fstat(2)
+    assert (after.st_dev, after.st_ino) == (before.st_dev, before.st_ino)
+    os.write(2, b"still here\n")
+    assert capfd.readouterr().err == "still here\n"
+
+
+def test_openimageio_limits_stay_the_process_choice(tmp_path):
+    """Reading never changes OpenImageIO's global size limit; a limit the process set is obeyed, in one line."""
+    import OpenImageIO as oiio
+
+    old = oiio.get_int_attribute("limits:imagesize_MB")
+    (tmp_path / "bomb.png").write_bytes(png_bytes(200000, 200000))
+    with pytest.raises(ImageError):
+        read_image(tmp_path / "bomb.png", max_pixels=0)
+    assert oiio.get_int_attribute("limits:imagesize_MB") == old
+    write_image(tmp_path / "a.png", np.zeros((1024, 1024, 3)))  # 3 MB uncompressed
+    oiio.attribute("limits:imagesize_MB", 1)
+    try:
+        with pytest.raises(ImageError) as exc:
+            read_header(tmp_path / "a.png")
+    finally:
+        oiio.attribute("limits:imagesize_MB", old)
+    assert "1024x1024" in one_line(exc)
+    assert read_header(tmp_path / "a.png").width == 1024
+
+
 def make_bad_input(folder, kind):
     """A bad input file of the given kind inside ``folder``; returns its path."""
     path = folder / f"{kind}.png"
@@ -366,14 +407,6 @@ def test_written_files_get_the_usual_permissions(tmp_path):
     assert stat.S_IMODE((tmp_path / "a.png").stat().st_mode) == 0o666 & ~umask
 
 
-def test_same_file(tmp_path):
-    a = tmp_path / "a.png"
-    a.write_bytes(b"x")
-    os.link(a, tmp_path / "hard.png")
-    assert same_file(a, tmp_path / "hard.png") and same_file(a, tmp_path / "." / "a.png")
-    assert not same_file(a, tmp_path / "b.png")
-
-
 @pytest.mark.parametrize("colorspace,is_float,expect", [
     ("", False, "srgb"), ("", True, "linear"), ("srgb_rec709_scene", False, "srgb"), ("sRGB", True, "srgb"),
     ("lin_rec709_scene", False, "linear"), ("Linear", False, "linear"), ("scene_linear", False, "linear"),
@@ -381,7 +414,7 @@ def test_same_file(tmp_path):
     ("g22_rec709_scene", False, "gamma2.2"), ("g18_rec709", True, "gamma1.8"), ("Gamma1.0", False, "linear"),
     ("weird-name", False, "srgb"), ("weird-name", True, "linear")])
 def test_linear_rule_by_declared_colour_space(colorspace, is_float, expect):
-    assert images._transfer(colorspace, is_float, 0.0) == expect
+    assert colour.transfer_curve(colorspace, is_float, 0.0) == expect
     if expect.startswith("gamma"):
         g = float(expect[5:])
-        assert np.allclose(images.to_linear(np.float32([0.5]), expect), 0.5 ** g)
+        assert np.allclose(colour.to_linear(np.float32([0.5]), expect), 0.5 ** g)

@@ -10,7 +10,8 @@ from e2e_apps.cli.halftone import main
 from e2e_apps.errors import InputError
 from e2e_apps.halftoning import halftone, palette_indices, void_and_cluster
 from e2e_apps.halftoning.palettes import BUILTIN_PALETTES, load_palette, palette_names
-from e2e_apps.io.images import read_image, srgb_to_linear, write_image, write_indexed
+from e2e_apps.io.colour import srgb_to_linear
+from e2e_apps.io.images import read_image, write_image, write_indexed
 
 
 @pytest.fixture(scope="module")
@@ -109,7 +110,7 @@ def test_flat_patches_keep_their_light(vac32):
     for w, k in zip(weights, picks):
         target = w @ lin_pal[k]
         img = np.broadcast_to(np.linspace(0, 1, 2)[0] * 0 + target, (64, 64, 3)).astype(np.float32)
-        from e2e_apps.io.images import linear_to_srgb
+        from e2e_apps.io.colour import linear_to_srgb
 
         ind, _ = palette_indices(linear_to_srgb(img), pal, mask=vac32)
         mean = lin_pal[ind].reshape(-1, 3).mean(axis=0)
@@ -150,7 +151,7 @@ def test_palette_output_and_determinism(vac32):
 def test_out_of_gamut_colours_keep_luminance(vac32):
     """A colour photo on a black/white palette keeps its tones: the projection favours luminance."""
     lin = np.array([[0.8, 0.1, 0.1], [0.1, 0.6, 0.1], [0.1, 0.1, 0.9]])
-    from e2e_apps.io.images import linear_to_srgb
+    from e2e_apps.io.colour import linear_to_srgb
 
     for c in lin:
         img = np.broadcast_to(linear_to_srgb(c).astype(np.float32), (64, 64, 3))

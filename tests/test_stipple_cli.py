@@ -10,7 +10,8 @@ import pytest
 from clitools import assert_clean_failure, bad_image, listing, run, sha
 
 from e2e_apps.cli.stipple import main
-from e2e_apps.io.images import read_image, srgb_to_linear, write_image
+from e2e_apps.io.colour import srgb_to_linear
+from e2e_apps.io.images import read_image, write_image
 from e2e_apps.stippling import path_length
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -28,7 +28,7 @@ PNG outputs are compact: a palette result is an indexed PNG (``PLTE`` in the pal
 result with at most 256 colours indexed. TIFF and EXR store the codes as before.
 
 Colour handling (``--linear``, the default): 8/16-bit inputs are taken as sRGB, EXR/float inputs as
-linear light (see :mod:`e2e_apps.io.images`), and an embedded ICC profile (Display P3, Adobe RGB, …)
+linear light (see :mod:`e2e_apps.io.colour`), and an embedded ICC profile (Display P3, Adobe RGB, …)
 is honoured: the colour is converted to linear sRGB (``--no-icc`` ignores profiles; an unreadable one
 is an error). The dither preserves linear light; the output holds K codes uniformly spaced in sRGB
 or the palette's colours (tagged sRGB), or their linear values in an EXR. A 16-bit input keeps its
@@ -158,7 +158,8 @@ def _process(src, args, mask, palette):
     import numpy as np
 
     from ..halftoning.dither import halftone, palette_indices
-    from ..io.images import linear_to_srgb, read_image, to_linear
+    from ..io.colour import linear_to_srgb, to_linear
+    from ..io.images import read_image
 
     img, info = read_image(src, linear=False, max_pixels=args.max_pixels, icc=args.icc and args.linear)
     alpha = img[..., -1] if info.alpha is not None else None
@@ -288,7 +289,8 @@ def _halftone_cli(argv):
 def _write_all(args, inputs, outputs, protect, mask_name, mask, palette, report):
     """Halftone every input into a temporary file; rename them all only when all succeeded."""
     from ..halftoning.export import export_mask
-    from ..io.images import BatchWriter, srgb_to_linear
+    from ..io.colour import srgb_to_linear
+    from ..io.images import BatchWriter
 
     colorspace = "sRGB" if args.linear else None
     with BatchWriter() as bw:

@@ -54,7 +54,7 @@ def blurred_ciede2000(halftone, image, sigma=1.5, linear=True):
     from scipy.ndimage import gaussian_filter
     from skimage.color import deltaE_ciede2000, rgb2lab
 
-    from ..io.images import linear_to_srgb, srgb_to_linear
+    from ..io.colour import linear_to_srgb, srgb_to_linear
 
     def prep(a):
         a = np.asarray(a, dtype=np.float64)

@@ -35,7 +35,7 @@ the tests check) and their sum stays blue.
 import numpy as np
 
 from ..errors import InputError
-from ..io.images import linear_to_srgb, srgb_to_linear
+from ..io.colour import linear_to_srgb, srgb_to_linear
 from .masks import DEFAULT_MASK, check_mask, load_mask
 
 __all__ = ["halftone", "error_diffusion", "floyd_steinberg", "palette_indices", "channel_offsets", "tile_mask"]

@@ -20,6 +20,7 @@ import struct
 import numpy as np
 
 from ..errors import ImageError
+from .colour import srgb_to_linear
 
 __all__ = ["Profile", "read_profile", "srgb_profile_bytes"]
 
@@ -99,10 +100,6 @@ def _srgb_matrix():
     return _SRGB_M
 
 
-def _srgb_curve(x):
-    return np.where(x <= 0.04045, x / 12.92, np.power((np.clip(x, 0.04045, None) + 0.055) / 1.055, 2.4))
-
-
 @dataclasses.dataclass(frozen=True, eq=False)
 class Profile:
     """A parsed ICC profile. ``space``: "RGB" or "GRAY"; ``matrix``: stored linear -> linear sRGB
@@ -138,7 +135,7 @@ class Profile:
         u8 = np.rint(np.clip(v if mode == "RGB" else v[..., 0], 0, 1) * 255).astype(np.uint8)
         out = np.asarray(cms.applyTransform(Image.fromarray(u8, mode), t), dtype=np.float32) / 255
         out = out if mode == "RGB" else out[..., None]
-        return _srgb_curve(out.astype(np.float64)).astype(np.float32)
+        return srgb_to_linear(out.astype(np.float64)).astype(np.float32)
 
 
 def read_profile(data, where="ICC profile"):
@@ -169,6 +166,6 @@ def read_profile(data, where="ICC profile"):
         m = np.array([prof.red_colorant[0], prof.green_colorant[0], prof.blue_colorant[0]], dtype=np.float64).T
         matrix = np.linalg.solve(_srgb_matrix(), m)
     x = np.linspace(0, 1, 1025)
-    srgb = all(np.abs(c(x) - _srgb_curve(x)).max() < 2e-3 for c in curves) and \
+    srgb = all(np.abs(c(x) - srgb_to_linear(x)).max() < 2e-3 for c in curves) and \
         (matrix is None or np.abs(matrix - np.eye(3)).max() < 2e-3)
     return Profile(data, desc, space, matrix, curves, bool(srgb))

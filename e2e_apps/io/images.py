@@ -1,56 +1,25 @@
-"""Image files in and out, through OpenImageIO: numpy arrays, linear light, safe writes.
+"""Image files in and out through OpenImageIO: float32 numpy arrays, atomic writes.
 
-Reading
--------
-:func:`read_image` returns ``(array, info)``: a float32 array ``(H, W)`` (one channel) or ``(H, W, C)``
-(C = 2 grey+alpha, 3 RGB, 4 RGBA; alpha is always last), and an :class:`ImageInfo` with the channel
-names, the alpha index, the stored sample format and bit depth, the declared colour space and the
-transfer curve that was assumed.
+:func:`read_image` returns ``(array, info)``: float32 ``(H, W)`` or ``(H, W, C)`` (C = 2 grey+alpha,
+3 RGB, 4 RGBA; alpha last and *straight*) and an :class:`ImageInfo`. With ``linear=True`` (default) the
+colour is decoded to linear light by the rule of :func:`~e2e_apps.io.colour.transfer_curve`, or, when the
+file embeds a non-sRGB ICC profile, converted to linear sRGB by :mod:`e2e_apps.io.icc` (unclipped: a
+wide-gamut colour may fall outside ``[0, 1]``; ``icc=False`` ignores the profile). ``linear=False``
+returns the stored values, integers scaled to ``[0, 1]``. Palette images come back as RGB, CMYK as RGB
+(``R = (1-C)(1-K)`` for a raw ``C M Y K`` channel set), associated alpha (EXR) divided out. Only the first
+subimage is read. The pixel count is checked against ``max_pixels`` from the header, before any pixel is
+decoded.
 
-The linear rule (``linear=True``, the default): integer images (8- and 16-bit PNG, JPEG, TIFF, …)
-are display-encoded and are decoded from sRGB (IEC 61966-2-1) to linear light, unless the file
-declares a linear colour space (``oiio:ColorSpace`` such as ``lin_rec709``/``linear``/``raw``) or a
-pure gamma (``Gamma2.2``/``g22_…``, decoded with that exponent). Float images (EXR, HDR, float or half
-TIFF) are taken as already linear unless the file declares sRGB. Alpha is never transformed.
-
-An embedded ICC profile (PNG ``iCCP``, JPEG, TIFF) overrides the rule: unless it is an sRGB profile,
-the colour is converted to linear sRGB (relative colorimetric; :mod:`e2e_apps.io.icc`), in float64
-for matrix/TRC profiles such as Display P3 or Adobe RGB (a 16-bit input keeps its precision), by
-littlecms at 8 bits for lookup-table profiles. The converted values are not clipped: a wide-gamut
-colour outside sRGB has components below 0 or above 1. ``icc=False`` ignores the profile; a
-profile littlecms cannot read is an :class:`ImageError`.
-``linear=False`` returns the stored values, only scaled to ``[0, 1]`` for integer formats.
-
-Other rules: palette images come back expanded to RGB (OpenImageIO's expansion); CMYK JPEG/TIFF come
-back as RGB (OpenImageIO converts them; a raw ``C M Y K`` channel set is converted here with
-``R = (1-C)(1-K)``); alpha comes back *straight* (un-associated): PNG/TIFF are read with
-OpenImageIO's ``oiio:UnassociatedAlpha`` hint, and associated-alpha files (EXR) are divided by alpha
-where alpha > 0. Only the first subimage is read. The pixel count is checked against ``max_pixels``
-from the header, before any pixel is decoded, so a tiny file that declares 200000×200000 pixels is
-refused in microseconds.
-
-Writing
--------
 :func:`write_image` picks the format from the extension (``.png``, ``.jpg``/``.jpeg``, ``.tif``/``.tiff``,
-``.exr``) and the sample format from ``bits`` (8, 16, ``"half"``, ``"float"``). With ``linear=True``
-the array holds linear light and is sRGB-encoded for integer formats (float formats store linear
-light as is); with ``linear=False`` the values are stored as given. The write is atomic (a temporary
-file in the same folder, then :func:`os.replace`), never replaces a path passed in ``protect``
-(the inputs), and replaces an existing file only with ``overwrite=True``.
-
-Compact PNG (``compact=True``, 8-bit PNG): a grey image whose values are all 1-, 2- or 4-bit codes
-(``j/1``, ``j/3``, ``j/15``) is stored at that bit depth, and an image with at most 256 distinct
-colours as an indexed PNG (``PLTE``, ``tRNS`` for alpha) of 1, 2, 4 or 8 bits; the pixels read back
-are identical. :func:`write_indexed` writes palette indices with the palette in the order given.
-Both go through Pillow (OpenImageIO writes neither); sRGB-tagged ones get an ``sRGB`` chunk.
+``.exr``) and the sample format from ``bits`` (8, 16, ``"half"``, ``"float"``); ``linear=True`` sRGB-encodes
+linear light for integer formats. Writes follow :mod:`e2e_apps.io.outputs` (atomic, ``protect`` = inputs
+never written, ``overwrite``). ``compact=True`` and :func:`write_indexed` store low-bit-depth and indexed
+PNGs (:mod:`e2e_apps.io.png`).
 
 Every failure raises :class:`~e2e_apps.errors.ImageError` (an ``OSError``) or
 :class:`~e2e_apps.errors.InputError` (a ``ValueError``) with a one-line message naming the file.
 
-Examples
---------
 >>> import numpy as np, tempfile, os
->>> from e2e_apps.io.images import read_image, write_image
 >>> folder = tempfile.mkdtemp()
 >>> ramp = np.tile(np.linspace(0, 1, 64, dtype=np.float32), (16, 1))
 >>> write_image(os.path.join(folder, "ramp.png"), ramp, bits=16)
@@ -63,16 +32,17 @@ import dataclasses
 import os
 import re
 import sys
-import tempfile
+import threading
 
 import numpy as np
 
 from ..errors import ImageError, InputError
-from .outputs import Batch, check_output, same_file
+from . import png
+from .colour import linear_to_srgb, to_linear, transfer_curve
+from .outputs import Batch, check_output
 
-__all__ = ["read_image", "write_image", "write_indexed", "read_header", "ImageInfo", "BatchWriter", "srgb_to_linear",
-           "linear_to_srgb", "to_linear", "same_file", "check_output_path", "DEFAULT_MAX_PIXELS", "WRITE_FORMATS",
-           "READ_EXTENSIONS"]
+__all__ = ["read_image", "write_image", "write_indexed", "read_header", "ImageInfo", "BatchWriter",
+           "check_output_path", "DEFAULT_MAX_PIXELS", "WRITE_FORMATS", "READ_EXTENSIONS"]
 
 DEFAULT_MAX_PIXELS = 1 << 28  # 268 435 456 pixels: a 16384 x 16384 image; about 4 GiB as float32 RGBA
 
@@ -100,87 +70,60 @@ def _oiio():
 
 
 # --------------------------------------------------------------------------------------------
-# transfer curves
-# --------------------------------------------------------------------------------------------
-def srgb_to_linear(x):
-    """Decode sRGB-encoded values in ``[0, 1]`` to linear light (IEC 61966-2-1, exact piecewise form).
-
-    Keeps float32 as float32; integer arrays are first scaled by their dtype's maximum.
-
-    >>> float(srgb_to_linear(np.float32(0.5)))  # doctest: +ELLIPSIS
-    0.2140...
-    """
-    x = _as_unit_float(x)
-    dt = x.dtype.type
-    y = np.asarray(np.maximum(x, dt(0.04045)))
-    y += dt(0.055)
-    y *= dt(1 / 1.055)
-    np.power(y, dt(2.4), out=y)
-    np.copyto(y, x * dt(1 / 12.92), where=x <= dt(0.04045))
-    return y if y.ndim else y[()]
-
-
-def linear_to_srgb(x):
-    """Encode linear light in ``[0, 1]`` to sRGB (inverse of :func:`srgb_to_linear`).
-
-    >>> float(linear_to_srgb(srgb_to_linear(np.float32(0.5))))  # doctest: +ELLIPSIS
-    0.5...
-    """
-    x = _as_unit_float(x)
-    dt = x.dtype.type
-    y = np.asarray(np.maximum(x, dt(0.0031308)))
-    np.power(y, dt(1 / 2.4), out=y)
-    y *= dt(1.055)
-    y -= dt(0.055)
-    np.copyto(y, x * dt(12.92), where=x <= dt(0.0031308))
-    return y if y.ndim else y[()]
-
-
-def _as_unit_float(x):
-    x = np.asarray(x)
-    if x.dtype == np.bool_:
-        return x.astype(np.float32)
-    if np.issubdtype(x.dtype, np.integer):
-        return x.astype(np.float32) / np.float32(np.iinfo(x.dtype).max)
-    if x.dtype in (np.float32, np.float64):
-        return x
-    return x.astype(np.float32)
-
-
-# --------------------------------------------------------------------------------------------
 # helpers
 # --------------------------------------------------------------------------------------------
-@contextlib.contextmanager
-def _quiet_stderr():
-    """Keep C libraries (libpng, libjpeg, libtiff) from printing on file descriptor 2 while
-    OpenImageIO runs; their messages also reach OpenImageIO's own error string, which we report."""
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+_fd2_lock = threading.Lock()
+_fd2_users = 0  # nesting depth of _quiet_libpng, over all threads
+_fd2_saved = None  # the real file descriptor 2 while silenced
+
+
+def _is_png(path):
     try:
-        sys.stderr.flush()
-        saved = os.dup(2)
-    except (OSError, ValueError, AttributeError):
+        with open(path, "rb") as fh:
+            return fh.read(8) == _PNG_SIGNATURE
+    except OSError:
+        return False
+
+
+@contextlib.contextmanager
+def _quiet_libpng(active=True):
+    """Point file descriptor 2 at ``/dev/null`` while OpenImageIO opens or decodes a PNG (``active``).
+
+    A process-wide side effect, kept because nothing narrower exists: libpng's default error handler
+    prints (``libpng error: IHDR: CRC error``, ``… Read error: hit end of file …``) with
+    ``fprintf(stderr)`` after OpenImageIO's handler has recorded the same text, which we report from
+    ``geterror()``; OpenImageIO 3.2 has no setting to stop it. libjpeg, libtiff and OpenEXR report
+    through OpenImageIO only, so other formats and all writes leave fd 2 alone. Thread-safe: the first
+    of overlapping users (any thread) redirects and the last restores, so fd 2 always comes back; while
+    a PNG is being opened or decoded, what other threads print on fd 2 is lost too.
+    """
+    global _fd2_users, _fd2_saved
+    if not active:
         yield
         return
-    try:
-        with tempfile.TemporaryFile() as sink:
-            os.dup2(sink.fileno(), 2)
+    with _fd2_lock:
+        if _fd2_users == 0:
             try:
-                yield
-            finally:
-                os.dup2(saved, 2)
-    finally:
-        os.close(saved)
-
-
-@contextlib.contextmanager
-def _no_oiio_size_limit(oiio):
-    """OpenImageIO refuses some huge headers on its own with a multi-line message; lift its limit
-    while opening so that *our* pixel limit decides, with one clear line."""
-    old = oiio.get_int_attribute("limits:imagesize_MB", 0)
-    oiio.attribute("limits:imagesize_MB", 1 << 30)
+                sys.stderr.flush()
+                saved = os.dup(2)
+                sink = os.open(os.devnull, os.O_WRONLY)
+            except (OSError, ValueError, AttributeError):  # no fd 2 (embedded interpreters): nothing to silence
+                saved = None
+            else:
+                os.dup2(sink, 2)
+                os.close(sink)
+            _fd2_saved = saved
+        _fd2_users += 1
     try:
         yield
     finally:
-        oiio.attribute("limits:imagesize_MB", old)
+        with _fd2_lock:
+            _fd2_users -= 1
+            if _fd2_users == 0 and _fd2_saved is not None:
+                os.dup2(_fd2_saved, 2)
+                os.close(_fd2_saved)
+                _fd2_saved = None
 
 
 def _first_line(msg, default="unknown error"):
@@ -189,18 +132,6 @@ def _first_line(msg, default="unknown error"):
         if line:
             return line
     return default
-
-
-def _png_dimensions(path):
-    """(width, height) from a PNG's IHDR, for messages; None if not a PNG."""
-    try:
-        with open(path, "rb") as fh:
-            head = fh.read(24)
-    except OSError:
-        return None
-    if len(head) == 24 and head[:8] == b"\x89PNG\r\n\x1a\n" and head[12:16] == b"IHDR":
-        return int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
-    return None
 
 
 def _check_max_pixels(max_pixels):
@@ -273,35 +204,6 @@ def _format_name(typedesc):
             "int": "int32"}.get(s, s)
 
 
-def _transfer(colorspace, is_float, gamma_attr):
-    """The transfer curve of the stored values (see the module docstring for the rule)."""
-    cs = (colorspace or "").strip().lower()
-    if cs:
-        if re.search(r"(^|[^a-z])(lin|linear|raw|scene_linear|acescg|aces2065)", cs) or cs.startswith("lin"):
-            return "linear"
-        m = re.match(r"^(?:gamma\s*|g)(\d)\.?(\d+)", cs)
-        if m:
-            g = float(f"{m.group(1)}.{m.group(2)}")
-            if gamma_attr and gamma_attr > 0:
-                g = float(gamma_attr)
-            return "linear" if abs(g - 1.0) < 1e-6 else f"gamma{g:g}"
-        if "srgb" in cs:
-            return "srgb"
-    return "linear" if is_float else "srgb"
-
-
-def _decode(values, transfer, icc=None):
-    if transfer == "icc":
-        if icc is None:
-            raise InputError("transfer 'icc' needs the image's ICC profile (ImageInfo.icc)")
-        return icc.to_linear_srgb(values if values.ndim == 3 else values[..., None]).reshape(values.shape)
-    if transfer == "srgb":
-        return srgb_to_linear(values)
-    if transfer.startswith("gamma"):
-        return np.power(np.clip(values, 0, None), np.float32(float(transfer[5:]))).astype(np.float32)
-    return values
-
-
 def read_header(path, max_pixels=None, icc=True):
     """Open ``path``, check it against ``max_pixels``, and return its :class:`ImageInfo` without
     decoding pixels (``linear`` and ``channels`` describe what :func:`read_image` would return)."""
@@ -316,13 +218,14 @@ def read_image(path, linear=True, max_pixels=None, icc=True):
     path : str or os.PathLike
         Any format OpenImageIO reads (PNG, JPEG, TIFF, EXR, HDR, …).
     linear : bool
-        True (default): return linear light (see the module docstring for the rule per format).
+        True (default): return linear light (:func:`~e2e_apps.io.colour.transfer_curve`, or the ICC profile).
         False: return the stored values (integers scaled to ``[0, 1]``), no transfer curve.
     max_pixels : int, optional
         Refuse images with more pixels than this (checked from the header, before decoding).
-        Default :data:`DEFAULT_MAX_PIXELS` (2^28); ``0`` disables the limit.
+        Default :data:`DEFAULT_MAX_PIXELS` (2^28); ``0`` disables this limit. OpenImageIO's own
+        process-wide ``limits:imagesize_MB`` (default: the machine's memory) applies as well.
     icc : bool
-        True (default): honour an embedded ICC profile (see the module docstring); False: ignore it.
+        True (default): honour an embedded non-sRGB ICC profile (:mod:`e2e_apps.io.icc`); False: ignore it.
 
     Returns
     -------
@@ -374,13 +277,17 @@ def _read(path, linear, max_pixels, pixels, icc=True):
     p = _check_input_path(path)
     config = oiio.ImageSpec()
     config.attribute("oiio:UnassociatedAlpha", 1)
-    with _quiet_stderr(), _no_oiio_size_limit(oiio):
+    quiet = _is_png(p)
+    # OpenImageIO's own limits (limits:imagesize_MB, default the machine's memory; limits:resolution)
+    # apply as set by the process: an image over them could not be decoded to float32 here anyway.
+    with _quiet_libpng(quiet):
         inp = oiio.ImageInput.open(p, config)
     if inp is None:
-        msg = _first_line(oiio.geterror())
-        if re.search(r"claims|exceeds|too large|malicious", msg, re.I):
-            dims = _png_dimensions(p)
-            what = f"declares {dims[0]}x{dims[1]} pixels" if dims else "declares an implausibly large image"
+        full = oiio.geterror()
+        msg = _first_line(full)
+        big = re.search(r"(?:claimed to be|appears to be) (\d+)x(\d+)", full)
+        if big or re.search(r"exceed|too large|malicious", msg, re.I):
+            what = f"declares {big[1]}x{big[2]} pixels" if big else "declares an implausibly large image"
             raise ImageError(f"{p}: refused, the header {what} (possible decompression bomb; {msg})")
         if "not the name of an image format" in msg or "not a" in msg.lower() or "format" in msg.lower():
             raise ImageError(f"{p}: not an image file OpenImageIO can read ({msg})")
@@ -404,7 +311,7 @@ def _read(path, linear, max_pixels, pixels, icc=True):
         bits = int(spec.get_int_attribute("oiio:BitsPerSample", 0)) or int(spec.format.size()) * 8
         colorspace = spec.get_string_attribute("oiio:ColorSpace", "")
         is_float = fmt in _FLOAT_FORMATS
-        transfer = _transfer(colorspace, is_float, spec.get_float_attribute("oiio:Gamma", 0.0))
+        transfer = transfer_curve(colorspace, is_float, spec.get_float_attribute("oiio:Gamma", 0.0))
         notes = []
         for key in ("jpeg:ColorSpace", "tiff:ColorSpace", "psd:ColorMode"):
             if spec.get_string_attribute(key, "").upper() == "CMYK" and nch in (3, 4) and "C" not in names:
@@ -450,7 +357,7 @@ def _read(path, linear, max_pixels, pixels, icc=True):
                          file_format=file_format, source_channels=names, notes=tuple(notes), icc=prof)
         if not pixels:
             return None, info
-        with _quiet_stderr():
+        with _quiet_libpng(quiet):
             data = inp.read_image(0, 0, 0, nch, oiio.FLOAT)
         err = inp.geterror() if inp.has_error else ""
         if data is None or err:
@@ -477,7 +384,7 @@ def _read(path, linear, max_pixels, pixels, icc=True):
         colour_data = np.where(alpha[..., None] > 0, colour_data / safe, colour_data)
         notes.append("associated alpha divided out (straight colour returned)")
     if linear:
-        colour_data = _decode(colour_data, transfer, prof)
+        colour_data = to_linear(colour_data, transfer, prof)
     out = colour_data if alpha is None else np.concatenate([colour_data, alpha[..., None]], axis=-1)
     if out.shape[-1] == 1:
         out = out[..., 0]
@@ -528,77 +435,6 @@ def _prepare_array(array, name="array"):
     return a
 
 
-def _save_pillow_png(tmp, img, colorspace, final_path, **options):
-    from PIL import PngImagePlugin
-
-    info = PngImagePlugin.PngInfo()
-    if colorspace and "srgb" in colorspace.lower():
-        info.add(b"sRGB", b"\x00")  # rendering intent: perceptual
-    try:
-        img.save(tmp, format="PNG", pnginfo=info, **options)
-    except (OSError, ValueError) as exc:
-        raise ImageError(f"{final_path}: writing failed ({exc})") from None
-
-
-def _palette_bits(k):
-    return next(b for b in (1, 2, 4, 8) if k <= 1 << b)
-
-
-def _write_png_palette(tmp, indices, colours, alpha, colorspace, final_path):
-    """``indices`` (H, W) ints into ``colours`` (K, 3) uint8; ``alpha`` (K,) uint8 or None."""
-    from PIL import Image
-
-    k = len(colours)
-    img = Image.fromarray(np.ascontiguousarray(indices, dtype=np.uint8), "P")
-    img.putpalette(np.asarray(colours, np.uint8).ravel().tolist(), rawmode="RGB")
-    options = {"bits": _palette_bits(k)}
-    if alpha is not None:
-        options["transparency"] = bytes(np.asarray(alpha, np.uint8).tolist())
-    _save_pillow_png(tmp, img, colorspace, final_path, **options)
-
-
-def _write_png_compact(tmp, pix, colorspace, final_path):
-    """Store uint8 ``pix`` (H, W, C) at the smallest exact bit depth or as an indexed PNG; False
-    when neither applies (more than 256 colours, grey with alpha)."""
-    from PIL import Image
-
-    h, w, c = pix.shape
-    if c == 1:
-        present = np.flatnonzero(np.bincount(pix.ravel(), minlength=256))
-        for b in (1, 2, 4):
-            step = 255 // ((1 << b) - 1)
-            if not (present % step).any():
-                g = pix[..., 0]
-                img = Image.fromarray(g > 127) if b == 1 else Image.fromarray(g, "L")
-                _save_pillow_png(tmp, img, colorspace, final_path, **({} if b == 1 else {"bits": b}))
-                return True
-        return False
-    if c == 2:
-        return False
-    packed = pix[..., 0].astype(np.uint32) << 16 | pix[..., 1].astype(np.uint32) << 8 | pix[..., 2]
-    if c == 4:
-        packed = packed.astype(np.uint64) << 8 | pix[..., 3]
-    values, inverse = np.unique(packed.ravel(), return_inverse=True) if c == 4 else (None, None)
-    if c == 3:
-        counts = np.bincount(packed.ravel(), minlength=1 << 24)
-        values = np.flatnonzero(counts)
-        if len(values) > 256:
-            return False
-        lut = np.zeros(1 << 24, np.uint8)
-        lut[values] = np.arange(len(values))
-        indices = lut[packed]
-        colours = np.stack([(values >> 16) & 255, (values >> 8) & 255, values & 255], axis=1)
-        alpha = None
-    else:
-        if len(values) > 256:
-            return False
-        indices = inverse.reshape(h, w)
-        colours = np.stack([(values >> 24) & 255, (values >> 16) & 255, (values >> 8) & 255], axis=1)
-        alpha = values & 255
-    _write_png_palette(tmp, indices, colours.astype(np.uint8), alpha, colorspace, final_path)
-    return True
-
-
 def _write_file(tmp, fmt_name, ext, a, bits, linear, colorspace, quality, final_path, compact=False):
     """Write array ``a`` (H, W, C float) to ``tmp`` with OpenImageIO (or Pillow, ``compact``)."""
     oiio = _oiio()
@@ -625,7 +461,7 @@ def _write_file(tmp, fmt_name, ext, a, bits, linear, colorspace, quality, final_
         pix, td = a.astype(np.float16), oiio.HALF
     else:
         pix, td = a.astype(np.float32), oiio.FLOAT
-    if compact and fmt_name == "png" and bits == 8 and _write_png_compact(tmp, pix, colorspace, final_path):
+    if compact and fmt_name == "png" and bits == 8 and png.write_compact(tmp, pix, colorspace, final_path):
         return
     spec = oiio.ImageSpec(w, h, c, td)
     spec.channelnames = {1: ("Y",), 2: ("Y", "A"), 3: ("R", "G", "B"), 4: ("R", "G", "B", "A")}[c]
@@ -640,27 +476,17 @@ def _write_file(tmp, fmt_name, ext, a, bits, linear, colorspace, quality, final_
         spec.attribute("compression", "zip")
     elif fmt_name == "tiff":
         spec.attribute("compression", "zip")
-    with _quiet_stderr():
-        out = oiio.ImageOutput.create(fmt_name)
-        if out is None:
-            raise ImageError(f"{final_path}: OpenImageIO cannot write {fmt_name} ({_first_line(oiio.geterror())})")
-        try:
-            ok = out.open(tmp, spec) and out.write_image(np.ascontiguousarray(pix))
-            err = "" if ok else _first_line(out.geterror() or oiio.geterror())
-        finally:
-            out.close()
-            oiio.geterror()
+    out = oiio.ImageOutput.create(fmt_name)
+    if out is None:
+        raise ImageError(f"{final_path}: OpenImageIO cannot write {fmt_name} ({_first_line(oiio.geterror())})")
+    try:
+        ok = out.open(tmp, spec) and out.write_image(np.ascontiguousarray(pix))
+        err = "" if ok else _first_line(out.geterror() or oiio.geterror())
+    finally:
+        out.close()
+        oiio.geterror()
     if not ok:
         raise ImageError(f"{final_path}: writing failed ({err})")
-
-
-def to_linear(values, transfer, icc=None):
-    """Decode stored colour values with a transfer curve named as in :attr:`ImageInfo.transfer`
-    (``"srgb"``, ``"linear"``, ``"gamma<g>"``, or ``"icc"`` with the profile ``icc`` =
-    :attr:`ImageInfo.icc`) to linear light (sRGB primaries)."""
-    if transfer not in ("srgb", "linear", "icc") and not str(transfer).startswith("gamma"):
-        raise InputError(f"transfer must be 'srgb', 'linear', 'icc' or 'gamma<g>', got {transfer!r}")
-    return _decode(np.asarray(values, dtype=np.float32), transfer, icc)
 
 
 class BatchWriter(Batch):
@@ -689,24 +515,10 @@ class BatchWriter(Batch):
         :func:`write_indexed`)."""
         p = os.fspath(path)
         ext = check_output_path(p, protect=protect, overwrite=overwrite, extensions=(".png",))
-        idx, col = _check_indexed(indices, colours)
+        idx, col = png.check_indexed(indices, colours)
         tmp = self.reserve(p, ext, force=overwrite)
-        _write_png_palette(tmp, idx, col, None, colorspace, p)
+        png.write_palette(tmp, idx, col, None, colorspace, p)
         return p
-
-
-def _check_indexed(indices, colours):
-    col = np.asarray(colours)
-    if col.ndim != 2 or col.shape[1] != 3 or not 1 <= len(col) <= 256 or not np.issubdtype(col.dtype, np.integer) \
-            or col.min() < 0 or col.max() > 255:
-        raise InputError(f"colours must be integers 0..255 of shape (K, 3) with K in 1..256, got {col.dtype} "
-                         f"{col.shape}")
-    idx = np.asarray(indices)
-    if idx.ndim != 2 or 0 in idx.shape or not np.issubdtype(idx.dtype, np.integer):
-        raise InputError(f"indices must be a non-empty (H, W) integer array, got {idx.dtype} {idx.shape}")
-    if idx.min() < 0 or idx.max() >= len(col):
-        raise InputError(f"indices must lie in 0..{len(col) - 1} (the palette), got {idx.min()}..{idx.max()}")
-    return idx, col.astype(np.uint8)
 
 
 def write_indexed(path, indices, colours, *, protect=(), overwrite=True, colorspace="sRGB"):
@@ -744,7 +556,7 @@ def write_image(path, array, bits=None, *, linear=False, protect=(), overwrite=T
     quality : int
         JPEG quality 1..100.
     compact : bool
-        8-bit PNG only: store few codes at a low bit depth or as an indexed PNG (module docstring).
+        8-bit PNG only: store few codes at a low bit depth or as an indexed PNG (:mod:`e2e_apps.io.png`).
     """
     if not (isinstance(quality, int) and 1 <= quality <= 100):
         raise InputError(f"quality must be an integer in 1..100, got {quality!r} (e.g. quality=95)")

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from ..io.images import srgb_to_linear
+from ..io.colour import srgb_to_linear
 
 SPRITE_SIZE = 128
 

@@ -74,7 +74,7 @@ def _sprite_entry(buf, doc, sprite, name):
 
     from PIL import Image
 
-    from ..io.images import linear_to_srgb
+    from ..io.colour import linear_to_srgb
 
     rows, cols = sprite.shape[:2]
     rgba = np.concatenate([linear_to_srgb(np.clip(sprite[..., :3], 0, 1)), np.clip(sprite[..., 3:], 0, 1)], -1)

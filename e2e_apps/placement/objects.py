@@ -14,7 +14,8 @@ import numpy as np
 import trimesh
 
 from ..errors import InputError
-from ..io.images import read_image, srgb_to_linear
+from ..io.colour import srgb_to_linear
+from ..io.images import read_image
 from . import assets
 
 MESH_EXTENSIONS = (".obj", ".glb", ".gltf", ".ply", ".stl", ".off")
