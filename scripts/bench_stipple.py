@@ -168,7 +168,8 @@ def lloyd_baselines(jobs, cache, workers):
         path = cache and os.path.join(cache, f"lloyd_{name}_n{n}_it{iterations}_cp{cell_pixels}_seed{seed}.npz")
         if path and os.path.exists(path):
             with np.load(path) as z:
-                out[job] = {"points": z["points"], "seconds": float(z["seconds"]), "cpu_seconds": float(z["cpu_seconds"]),
+                out[job] = {"points": z["points"], "seconds": float(z["seconds"]),
+                            "cpu_seconds": float(z["cpu_seconds"]),
                             "cached": True}
         else:
             todo.append((job, path))
@@ -268,11 +269,13 @@ def plot_gallery(images, points, n, path, panel=256, crop=128, zoom=2):
         cells = [(f"{name} (input)", img, panel, ph)]
         for method, label in (("ours", "ours"), ("lloyd", "Lloyd (Secord)")):
             p = points[name][method]
-            cells.append((f"{label}, n = {n}", render_dots(p, tone_radii(p, tone, tone), img.shape, scale=scale), panel, ph))
+            cells.append((f"{label}, n = {n}", render_dots(p, tone_radii(p, tone, tone), img.shape, scale=scale),
+                          panel, ph))
         for method, label in (("ours", "ours"), ("lloyd", "Lloyd")):
             p = points[name][method]
             r = tone_radii(p, tone, tone)
-            cells.append((f"{label}, edge crop {zoom}x", render_dots(p - [x0, y0], r, (crop, crop), scale=zoom), cw, cw))
+            cells.append((f"{label}, edge crop {zoom}x", render_dots(p - [x0, y0], r, (crop, crop), scale=zoom),
+                          cw, cw))
         left = 0.0
         for col, (label, im, pw, hh) in enumerate(cells):
             ax = fig.add_axes([(left + gap / 2) / width, 1 - (top - h + hh) / height, pw / width, hh / height])
@@ -360,7 +363,8 @@ def main(argv=None):
     images = benchmark_images(names, np.float64)
     gallery_n = min(sizes)
     load = os.getloadavg()
-    print(f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}; OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS')}",
+    print(f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}; "
+          f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS')}",
           flush=True)
 
     jobs = [(name, n, args.lloyd_iterations, seed, args.cell_pixels) for name in names for n in sizes]
@@ -408,12 +412,14 @@ def main(argv=None):
           f"iterations, ~{args.cell_pixels} px per cell; * = held out\n")
     tag = {r["image"]: r["image"] + ("*" if r["held_out"] else "") for r in results}
     table([[tag[r["image"]], str(r["n"]),
-            f"{r['ours']['ssim_half']:.3f} [{r['ours']['spread']['ssim_half'][0]:.3f}, {r['ours']['spread']['ssim_half'][1]:.3f}]",
+            f"{r['ours']['ssim_half']:.3f} [{r['ours']['spread']['ssim_half'][0]:.3f}, "
+            f"{r['ours']['spread']['ssim_half'][1]:.3f}]",
             f"{r['filter']['ssim_half']:.3f}", f"{r['lloyd']['ssim_half']:.3f}", f"{r['white']['ssim_half']:.3f}",
             f"{r['ours']['ssim_half'] - r['lloyd']['ssim_half']:+.3f}"] for r in results],
           ["image", "n", "SSIM h/2 ours", "filter", "Lloyd", "white", "ours - Lloyd"])
     table([[tag[r["image"]], str(r["n"]),
-            f"{r['ours']['ssim_full']:.3f} [{r['ours']['spread']['ssim_full'][0]:.3f}, {r['ours']['spread']['ssim_full'][1]:.3f}]",
+            f"{r['ours']['ssim_full']:.3f} [{r['ours']['spread']['ssim_full'][0]:.3f}, "
+            f"{r['ours']['spread']['ssim_full'][1]:.3f}]",
             f"{r['filter']['ssim_full']:.3f}", f"{r['lloyd']['ssim_full']:.3f}", f"{r['white']['ssim_full']:.3f}",
             f"{r['ours']['ssim_full'] - r['lloyd']['ssim_full']:+.3f}", f"{r['ours']['psnr_full']:.2f}",
             f"{r['lloyd']['psnr_full']:.2f}"] for r in results],
@@ -465,7 +471,8 @@ def main(argv=None):
                              "rho_min": float(np.mean([min_spacing(c) for c in cs]))})
         crops[labels[method]] = shown
     table([[c["method"], c["crop"], str(c["points"]), f"{c['low_frequency_power']:.4f}", f"{c['rho_min']:.3f}"]
-           for c in constant], ["method", "constant-tone crop", "points", "P(f < f0/2) (white = 1)", "rho_min (no wrap)"])
+           for c in constant],
+          ["method", "constant-tone crop", "points", "P(f < f0/2) (white = 1)", "rho_min (no wrap)"])
 
     bars = []
     for r in results:

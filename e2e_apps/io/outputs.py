@@ -194,7 +194,8 @@ class Batch:
                 self.abort()
                 if isinstance(exc, OutputError):
                     raise
-                raise OutputError(f"{final}: cannot move the finished file into place ({exc.strerror or exc})") from None
+                raise OutputError(f"{final}: cannot move the finished file into place "
+                                  f"({exc.strerror or exc})") from None
             done.append((final, force))
         self._pending = []
         return [final for final, _ in done]

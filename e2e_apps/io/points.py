@@ -70,7 +70,8 @@ def read_points(path):
             raise PointsFileError(f"points file {str(path)!r} is not a valid .npy array "
                                   f"({type(exc).__name__}: {exc})") from None
         if not isinstance(arr, np.ndarray) or arr.dtype.kind not in "fiub":
-            raise InputError(f"points file {str(path)!r} must hold a numeric array, got dtype {getattr(arr, 'dtype', '?')}")
+            raise InputError(f"points file {str(path)!r} must hold a numeric array, "
+                             f"got dtype {getattr(arr, 'dtype', '?')}")
         arr = arr.astype(np.float64)
         if arr.ndim == 1:
             arr = arr[:, None]
@@ -92,7 +93,8 @@ def _read_text(path):
     try:
         text = path.read_text(encoding="utf-8")
     except UnicodeDecodeError:
-        raise InputError(f"points file {str(path)!r} is not UTF-8 text; {path.suffix} files hold one point a line") from None
+        raise InputError(f"points file {str(path)!r} is not UTF-8 text; "
+                         f"{path.suffix} files hold one point a line") from None
     except OSError as exc:
         raise PointsFileError(f"points file {str(path)!r} cannot be read ({exc.strerror or exc})") from None
     rows, width, first = [], None, True
