@@ -132,7 +132,8 @@ def main():
     if args.baseline:
         rows["baseline"]["revision"] = args.baseline
     rows["load_after"] = round(os.getloadavg()[0], 2)
-    entry = max((e for e in manifest()["filters"] if e["id"].rsplit(".v", 1)[0] == args.filter or e["id"] == args.filter),
+    entry = max((e for e in manifest()["filters"]
+                 if e["id"].rsplit(".v", 1)[0] == args.filter or e["id"] == args.filter),
                 key=lambda e: int(e["id"].rsplit(".v", 1)[1]), default=None)
     rows["filter"] = entry["id"] if entry else args.filter
     trained = entry
@@ -158,8 +159,8 @@ def main():
             bar = ""
             if key in BARS and name == "ours":
                 t_bar, m_bar = BARS[key]
-                bar = f"<= {t_bar:.0f} s, {m_bar:g} GB: " + ("pass" if c["wall_s"] <= t_bar and c["peak_rss_gb"] <= m_bar
-                                                          else "FAIL")
+                met = c["wall_s"] <= t_bar and c["peak_rss_gb"] <= m_bar
+                bar = f"<= {t_bar:.0f} s, {m_bar:g} GB: " + ("pass" if met else "FAIL")
             print(f"{name:<10}{key:>6}{c['wall_s']:>9.2f}{c['cpu_s']:>8.2f}{c['peak_rss_gb']:>8.2f}"
                   f"{c['init_cpu_s']:>7.2f}{c['local_cpu_s']:>7.2f}{c['stage_cpu_s']:>7.2f}  {bar}")
     if args.baseline:

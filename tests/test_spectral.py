@@ -75,7 +75,8 @@ def test_torch_step_gradient_in_the_step_factor():
     s = torch.tensor(0.5, dtype=torch.float64, requires_grad=True)
     energy(s).backward()
     eps = 1e-5
-    fd = (energy(torch.tensor(0.5 + eps, dtype=torch.float64)) - energy(torch.tensor(0.5 - eps, dtype=torch.float64))) / (2 * eps)
+    fd = (energy(torch.tensor(0.5 + eps, dtype=torch.float64))
+          - energy(torch.tensor(0.5 - eps, dtype=torch.float64))) / (2 * eps)
     assert s.grad < 0 and abs(float(s.grad) - float(fd)) < 1e-4 * abs(float(fd))
 
 
@@ -113,7 +114,8 @@ def test_image_target_is_exact_and_column_major():
 
 
 def rho(p):
-    return 1.0 + 0.6 * np.cos(2 * np.pi * p[:, 0]) * np.sin(2 * np.pi * p[:, 1]) + 0.2 * np.cos(2 * np.pi * (2 * p[:, 0] + p[:, 1]))
+    return (1.0 + 0.6 * np.cos(2 * np.pi * p[:, 0]) * np.sin(2 * np.pi * p[:, 1])
+            + 0.2 * np.cos(2 * np.pi * (2 * p[:, 0] + p[:, 1])))
 
 
 def test_callable_target_matches_the_density():
@@ -181,5 +183,6 @@ def test_bounded_region_clamps_instead_of_wrapping():
     assert y.min() >= 0.0 and y.max() < 1.0 and np.all(np.abs(y - x) < 0.05)  # no jump across the box
     assert sp.mode_energy(y, k) < 1e-5 * sp.mode_energy(x, k)  # measured 1.6e-7 (the column: 50× a step)
     ours = sp.global_step(x, k, periodic=False)
-    theirs = sp.global_step_torch(torch.as_tensor(x[None]), k, torch.tensor(1.0, dtype=torch.float64), periodic=False)[0]
+    theirs = sp.global_step_torch(torch.as_tensor(x[None]), k, torch.tensor(1.0, dtype=torch.float64),
+                                  periodic=False)[0]
     assert np.abs(ours - theirs.numpy()).max() < 1e-12

@@ -73,5 +73,6 @@ def _torch_forward(filt, x, spacing, density, device):
         return torch.as_tensor(values, dtype=t.dtype, device=t.device)[None]
 
     with torch.no_grad():
-        out = module(torch.as_tensor(x[None], dtype=dtype, device=device), spacing=spacing, density=None if density is None else dens)[0]
+        out = module(torch.as_tensor(x[None], dtype=dtype, device=device), spacing=spacing,
+                     density=None if density is None else dens)[0]
     return wrap(out.cpu().double().numpy())

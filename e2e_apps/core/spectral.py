@@ -46,7 +46,8 @@ import torch
 from ..errors import InputError
 from .points import wrap
 
-__all__ = ["low_modes", "default_K", "stage_modes", "descend", "measure", "mode_energy", "mode_target", "global_step", "global_stage",
+__all__ = ["low_modes", "default_K", "stage_modes", "descend", "measure", "mode_energy", "mode_target", "global_step",
+           "global_stage",
            "global_step_torch"]
 
 K_MAX = 7  # highest |k| constrained by default (modes above it barely weigh in smooth integrands)
@@ -69,7 +70,8 @@ def _low_modes(dim, K, axes):
     if K < 1:
         return np.zeros((0, dim), np.int64)
     if (2 * K + 1) ** a > 4_000_000:
-        raise InputError(f"low_modes: K={K} on {a} axes gives too many modes; use a smaller K or fewer axes (e.g. axes=(0, 1))")
+        raise InputError(f"low_modes: K={K} on {a} axes gives too many modes; use a smaller K or fewer axes "
+                         "(e.g. axes=(0, 1))")
     grid = np.indices((2 * K + 1,) * a).reshape(a, -1).T - K  # (G, a)
     r2 = (grid * grid).sum(1)
     nz = grid != 0
@@ -145,7 +147,8 @@ def _mode(pr, pi, idx, q):  # pragma: no cover (compiled)
 @numba.njit(parallel=True, fastmath=True, cache=True)
 def _move_measure(x, idx, kT, K, cr, ci, move, periodic, out, sr, si):  # pragma: no cover (compiled)
     """If ``move``: ``out_j = wrap(x_j + 2 Re Σ_q (cr + i ci)_q conj(e_q(x_j)) k_q)`` over the first
-    ``len(cr)`` modes (not ``periodic``: clamped to ``[0, 1)`` instead), else ``out = x``; then ``(sr + i si)[c, q] = Σ_{j in chunk c} e_q(out_j)`` over
+    ``len(cr)`` modes (not ``periodic``: clamped to ``[0, 1)`` instead), else ``out = x``; then
+    ``(sr + i si)[c, q] = Σ_{j in chunk c} e_q(out_j)`` over
     all modes, ``e_q(x) = exp(-2πi k_q·x)``."""
     n, dim = x.shape
     m, mc = idx.shape[0], cr.shape[0]
