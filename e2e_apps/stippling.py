@@ -1,11 +1,11 @@
-"""Stippling: blue-noise dots that follow an image's tone (or an importance map).
+"""Stippling: blue-noise dots that follow an image's tone (or a density map).
 
 The dots come from :func:`e2e_apps.core.adaptive.adaptive_sample`: stratified points warped
 through the density's inverse CDF, then the ``blue-d2`` filter with a reach that follows the local
 density, with a mirrored margin of ghost points at the image's edges (see that module).
 
 Stipples (:func:`stipple`): the density is the darkness ``1 - L`` of the linear luminance (or a
-separate importance map) raised to ``gamma``. *Tone-matched* dots make each dot's disc cover the
+separate density map) raised to ``gamma``. *Tone-matched* dots make each dot's disc cover the
 darkness of its own share of the image: ``π r_i² = t_i A_i`` with ``A_i = Σρ / (n ρ_i)`` the area
 per dot and ``t_i`` the darkness at the dot. For ``gamma = 1`` (density ∝ darkness) every dot gets
 the same radius ``sqrt(Σt / (π n))``.
@@ -16,6 +16,8 @@ whose width ``σ_j`` is ``REFINE_SIGMA`` local spacings. Starting from the filte
 line the dots up along edges and make flat tones more regular (what Lloyd's centroids do), at a
 fraction of the cost of Lloyd iterations.
 """
+import warnings
+
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -208,8 +210,8 @@ def refine_dots(points, density, steps=REFINE_STEPS, sigma=REFINE_SIGMA, quiet=T
     return p
 
 
-def stipple(image, n=20000, gamma=1.0, seed=0, importance=None, invert=False, dot_size="tone", filter="blue-d2",
-            device="cpu", quiet=True, refine=REFINE_STEPS):
+def stipple(image, n=20000, gamma=1.0, seed=0, density=None, invert=False, dot_size="tone", filter="blue-d2",
+            device="cpu", quiet=True, refine=REFINE_STEPS, importance=None):
     """Stipple an image: ``n`` blue-noise dots whose density follows the image's darkness.
 
     Parameters
@@ -219,16 +221,16 @@ def stipple(image, n=20000, gamma=1.0, seed=0, importance=None, invert=False, do
     n : int
         Number of dots, ``>= 1``.
     gamma : float
-        ``> 0``; the density is ``t^gamma`` for the darkness (or importance) ``t``: above 1 the dots
+        ``> 0``; the density is ``t^gamma`` for the darkness (or density map) ``t``: above 1 the dots
         gather in the dark parts, below 1 they spread into the light parts.
     seed : int
         Same seed, same dots.
-    importance : array ``(H, W)`` or None
-        A separate non-negative importance map for the density (same height and width as the
-        image; the radii still follow the image's tone).
+    density : array ``(H, W)`` or None
+        A separate non-negative density map (same height and width as the image; bright = many
+        dots; the radii still follow the image's tone).
     invert : bool
-        White dots on black: the density and the tone follow brightness instead of darkness. An
-        importance map is used as given (bright = many dots) either way.
+        White dots on black: the density and the tone follow brightness instead of darkness. A
+        density map is used as given (bright = many dots) either way.
     dot_size : "tone" or float
         ``"tone"``: tone-matched radii (see :func:`tone_radii`); a number in ``(0, max(H, W)]``:
         every dot has this diameter in pixels.
@@ -238,13 +240,15 @@ def stipple(image, n=20000, gamma=1.0, seed=0, importance=None, invert=False, do
         Steps of :func:`refine_dots` after the filter (``0``: the filter's dots as they are).
         Each step sharpens edges and evens out flat tones a little more; about 10 steps give
         most of the gain.
+    importance
+        The old name of ``density`` (deprecated; it will be removed in the next release).
 
     Returns
     -------
     points : ndarray float64 ``(m, 2)``, pixel coordinates ``(x, y)`` (x = column, y = row).
     radii : ndarray float64 ``(m,)``, dot radii in pixels, all ``> 0``.
 
-    ``m = n``, except with an importance map and tone-matched dots: a dot that the map puts where
+    ``m = n``, except with a density map and tone-matched dots: a dot that the map puts where
     the image wants no ink (paper white) would have radius 0, and is dropped (a pen plotter would
     still draw it).
 
@@ -270,16 +274,19 @@ def stipple(image, n=20000, gamma=1.0, seed=0, importance=None, invert=False, do
         raise InputError(f"gamma must be a finite number > 0, got {gamma!r} (e.g. gamma=1.0)")
     if not (isinstance(refine, (int, np.integer)) and not isinstance(refine, bool) and 0 <= refine <= 1000):
         raise InputError(f"refine must be a whole number of steps in 0..1000, got {refine!r} (e.g. refine=10)")
-    if importance is None:
+    if importance is not None:
+        warnings.warn("stipple(importance=...) is deprecated; use density=...", DeprecationWarning, stacklevel=2)
+        density = importance if density is None else density
+    if density is None:
         source = tone
     else:
-        source = check_density(importance, "importance")
+        source = check_density(density, "density")
         if source.shape != tone.shape:
-            raise InputError(f"importance map must match the image's height and width {tone.shape}, "
+            raise InputError(f"density map must match the image's height and width {tone.shape}, "
                              f"got {source.shape}")
     if not source.max() > 0:
-        what = "importance map" if importance is not None else "image"
-        hint = "it is zero everywhere" if importance is not None else \
+        what = "density map" if density is not None else "image"
+        hint = "it is zero everywhere" if density is not None else \
             ("it is black everywhere" if invert else "it is white everywhere (try invert=True / --invert)")
         raise InputError(f"nothing to stipple: the {what} gives zero density, {hint}")
     rho = source ** float(gamma)

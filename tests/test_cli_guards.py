@@ -66,10 +66,10 @@ CASES = [
     # e2e-stipple
     ("stipple", "grey.png -n 0"), ("stipple", "grey.png -n 1000000000"), ("stipple", "grey.png --gamma 0"),
     ("stipple", "grey.png --gamma nan"), ("stipple", "grey.png --dot-size 0"), ("stipple", "grey.png --dot-size 1e308"),
-    ("stipple", "grey.png --scale 0 -o new.png"), ("stipple", "grey.png --scale 1e6 -o new.png"),
+    ("stipple", "grey.png --render-scale 0 -o new.png"), ("stipple", "grey.png --render-scale 1e6 -o new.png"),
     ("stipple", "missing.png"), ("stipple", "adir"), ("stipple", "grey.png -o old.svg"),
     ("stipple", "grey.png -o new.gif"),
-    ("stipple", "grey.png --importance small.png"), ("stipple", "grey.png --importance missing.png"),
+    ("stipple", "grey.png --density small.png"), ("stipple", "grey.png --density missing.png"),
     ("stipple", "grey.png --points new.gif"), ("stipple", "grey.png -o grey.png --force"), ("stipple", "bomb.png"),
     ("stipple", "white.png"), ("stipple", "grey.png --filter purple-d9"),
     # e2e-place

@@ -120,9 +120,9 @@ def test_importance_and_invert():
     img = np.full((48, 64), 0.5)
     importance = np.zeros((48, 64))
     importance[:, :16] = 1.0
-    pts, _ = stipple(img, n=200, importance=importance, seed=0)
+    pts, _ = stipple(img, n=200, density=importance, seed=0)
     assert pts[:, 0].max() < 16 + 2
-    pts, _ = stipple(img, n=200, importance=importance, invert=True, seed=0)
+    pts, _ = stipple(img, n=200, density=importance, invert=True, seed=0)
     assert pts[:, 0].max() < 16 + 2  # the map is used as given, also for white dots on black
     half = np.ones((48, 64))
     half[:, 32:] = 0.0  # white left, black right
@@ -192,8 +192,8 @@ def test_refinement_keeps_flat_tones_blue_and_stays_out_of_paper_white():
     (dict(refine=-1), "refine"), (dict(refine=2.5), "refine"), (dict(refine=True), "refine"),
     (dict(n=0), "n must be"), (dict(gamma=-1.0), "gamma"), (dict(gamma=float("nan")), "gamma"),
     (dict(dot_size=-2), "dot_size"), (dict(dot_size="big"), "dot_size"),
-    (dict(importance=np.ones((5, 5))), "importance map must match"),
-    (dict(importance=np.full((16, 16), np.nan)), "NaN"), (dict(importance=-np.ones((16, 16))), "non-negative")])
+    (dict(density=np.ones((5, 5))), "density map must match"),
+    (dict(density=np.full((16, 16), np.nan)), "NaN"), (dict(density=-np.ones((16, 16))), "non-negative")])
 def test_stipple_bad_arguments(kwargs, needle):
     with pytest.raises(InputError, match=needle):
         stipple(np.full((16, 16), 0.5), **{"n": 50, **kwargs})

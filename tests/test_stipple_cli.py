@@ -37,13 +37,13 @@ def test_default_svg_and_determinism(grey, capsys):
 
 
 def test_pdf_png_points_and_preview(grey, tmp_path, capsys):
-    rc, _, _ = run(main, [grey, *N, "-o", tmp_path / "s.pdf", "--points", tmp_path / "p.npy", "--preview", "-q"],
-                   capsys)
+    rc, _, _ = run(main, [grey, *N, "-o", tmp_path / "s.pdf", "--points", tmp_path / "p.npy", "--preview",
+                          tmp_path / "s_preview.png", "-q"], capsys)
     assert rc == 0
     assert (tmp_path / "s.pdf").read_bytes().startswith(b"%PDF") and (tmp_path / "s_preview.png").exists()
     pts = np.load(tmp_path / "p.npy")
     assert pts.shape == (300, 2) and np.all((pts >= 0) & (pts < [64, 48]))
-    rc, _, _ = run(main, [grey, *N, "-o", tmp_path / "s.png", "--scale", "3", "-q"], capsys)
+    rc, _, _ = run(main, [grey, *N, "-o", tmp_path / "s.png", "--render-scale", "3", "-q"], capsys)
     img, info = read_image(tmp_path / "s.png")
     src, _ = read_image(grey)
     assert rc == 0 and img.shape == (144, 192) and info.format == "uint8"
@@ -53,7 +53,7 @@ def test_pdf_png_points_and_preview(grey, tmp_path, capsys):
 def test_tsp_order_is_a_shorter_permutation(grey, tmp_path, capsys):
     assert run(main, [grey, *N, "-o", tmp_path / "a.svg", "--points", tmp_path / "a.npy", "-q"], capsys)[0] == 0
     assert run(main, [grey, *N, "-o", tmp_path / "b.svg", "--points", tmp_path / "b.npy", "--order", "tsp",
-                      "--preview", "-q"], capsys)[0] == 0
+                      "--preview", tmp_path / "b_preview.png", "-q"], capsys)[0] == 0
     a, b = np.load(tmp_path / "a.npy"), np.load(tmp_path / "b.npy")
     assert np.array_equal(np.unique(a, axis=0), np.unique(b, axis=0))
     assert path_length(b) < 0.2 * path_length(a)
@@ -92,7 +92,7 @@ def test_importance_map(grey, tmp_path, capsys):
     imp = np.zeros((48, 64), np.float32)
     imp[:, 40:] = 1.0
     write_image(tmp_path / "imp.png", imp)
-    assert run(main, [grey, *N, "--importance", tmp_path / "imp.png", "-o", tmp_path / "i.svg", "-q"], capsys)[0] == 0
+    assert run(main, [grey, *N, "--density", tmp_path / "imp.png", "-o", tmp_path / "i.svg", "-q"], capsys)[0] == 0
     assert circles(tmp_path / "i.svg")[:, 0].min() > 40 - 2
 
 
@@ -110,8 +110,8 @@ def test_output_equal_to_input_never_destroys_it(grey, tmp_path, capsys, force):
     write_image(tmp_path / "map.png", np.ones((48, 64)))
     inputs = [(grey, sha(grey)), (tmp_path / "map.png", sha(tmp_path / "map.png"))]
     before = listing(tmp_path)
-    for argv in (["-o", grey], ["--importance", tmp_path / "map.png", "-o", tmp_path / "map.png"],
-                 ["--importance", tmp_path / "map.png", "-o", tmp_path / "map.png", "--preview"]):
+    for argv in (["-o", grey], ["--density", tmp_path / "map.png", "-o", tmp_path / "map.png"],
+                 ["--density", tmp_path / "map.png", "-o", tmp_path / "out.svg", "--preview", tmp_path / "map.png"]):
         rc, _, err = run(main, [grey, *N, *argv, *force], capsys)
         assert_clean_failure(rc, err, tmp_path, before, inputs)
         assert "input" in err
@@ -133,7 +133,7 @@ def test_bad_importance_maps(tmp_path, grey, capsys):
     before = listing(tmp_path)
     for path, needle in ((nan, "NaN"), (tmp_path / "small.png", "same size"), (tmp_path / "black.png", "zero"),
                          (tmp_path / "none.png", "no such file")):
-        rc, _, err = run(main, [grey, *N, "--importance", path, "-o", tmp_path / "o.svg"], capsys)
+        rc, _, err = run(main, [grey, *N, "--density", path, "-o", tmp_path / "o.svg"], capsys)
         assert_clean_failure(rc, err, tmp_path, before)
         assert needle in err
 
@@ -151,14 +151,16 @@ def test_pixel_limit(grey, tmp_path, capsys):
     rc, _, err = run(main, [grey, *N, "--max-pixels", 1000], capsys)
     assert_clean_failure(rc, err, tmp_path, before)
     assert "pixel limit" in err
-    rc, _, err = run(main, [grey, *N, "-o", tmp_path / "big.png", "--scale", 100, "--max-pixels", 10**6], capsys)
+    rc, _, err = run(main, [grey, *N, "-o", tmp_path / "big.png", "--render-scale", 100, "--max-pixels", 10**6],
+                     capsys)
     assert_clean_failure(rc, err, tmp_path, before)
-    assert "--scale" in err
+    assert "--render-scale" in err
 
 
 @pytest.mark.parametrize("argv,needle", [
     (["-n", "0"], "-n"), (["-n", "x"], "-n"), (["--gamma", "-1"], "--gamma"), (["--gamma", "0"], "--gamma"),
-    (["--dot-size", "-1"], "--dot-size"), (["--dot-size", "huge"], "--dot-size"), (["--scale", "0"], "--scale"),
+    (["--dot-size", "-1"], "--dot-size"), (["--dot-size", "huge"], "--dot-size"),
+    (["--render-scale", "0"], "--render-scale"),
     (["--seed", "-1"], "--seed"), (["--order", "random"], "--order"), (["-o", "out.gif"], ".gif"),
     (["--points", "p.json"], ".json"), (["--filter", "nope"], "unknown filter"), (["--refine", "-1"], "--refine"),
     (["--refine", "2.5"], "--refine"), (["--refine", "1001"], "--refine")])

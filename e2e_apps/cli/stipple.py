@@ -1,15 +1,17 @@
 """``e2e-stipple``: stipple an image with blue-noise dots whose density follows its tone.
 
-e2e-stipple IN [-o OUT] [-n N] [--gamma G] [--importance MAP] [--invert] [--dot-size tone|D]
-            [--refine STEPS] [--linear/--no-linear] [--points PTS] [--order none|tsp] [--preview] [--scale S]
+e2e-stipple IN [-o OUT] [-n N] [--gamma G] [--density MAP] [--invert] [--dot-size tone|D]
+            [--refine STEPS] [--linear/--no-linear] [--points PTS] [--order none|tsp] [--preview [PNG]]
+            [--render-scale S]
             [--seed S] [--filter F] [--device D] [--max-pixels N] [--force] [-q]
 
 - The output type follows the extension of ``-o`` (default ``IN_stipple.svg`` beside the input):
   ``.svg`` (one ``<circle>`` per dot) and ``.pdf`` are vector graphics with one unit per input
-  pixel; ``.png``, ``.tif``, ``.jpg`` and ``.exr`` are renders of anti-aliased discs, ``--scale``
-  times the input's size.
+  pixel; ``.png``, ``.tif``, ``.jpg`` and ``.exr`` are renders of anti-aliased discs,
+  ``--render-scale`` times the input's size.
 - ``--points PTS`` (``.npy``, ``.txt`` or ``.csv``) also saves the dot centres ``(n, 2)`` in input
-  pixels (x = column, y = row), in pen order. ``--preview`` also writes ``OUT_preview.png``: the
+  pixels (x = column, y = row), in pen order. ``--preview PNG`` also writes a preview there (bare
+  ``--preview``: ``OUT_preview.png``): the
   dots at the input's size, with the pen path in red after ``--order tsp``.
 - ``--refine STEPS`` (default 20): after the filter, gradient steps on the blurred error between
   the dots and the image (:func:`e2e_apps.stippling.refine_dots`); they line dots up along edges
@@ -20,10 +22,10 @@ e2e-stipple IN [-o OUT] [-n N] [--gamma G] [--importance MAP] [--invert] [--dot-
 - Colour (``--linear``, the default): 8/16-bit inputs are decoded from sRGB, EXR is linear; dots
   follow the darkness ``1 - L`` of the linear luminance (alpha = paper). Raster outputs are written
   in sRGB. ``--no-linear`` takes the stored values as linear and writes render values as they are.
-- ``--importance MAP``: the density follows the map's luminance (stored values, bright = many dots)
+- ``--density MAP``: the density follows the map's luminance (stored values, bright = many dots)
   instead of the image's darkness; the dot sizes still follow the image, and dots that land where
   the image is paper white (zero size) are dropped. ``--invert``: white dots on black; the density
-  and dot sizes follow brightness (an importance map is used as given).
+  and dot sizes follow brightness (a density map is used as given).
 - An input is never overwritten; an existing output only with ``--force``. All outputs are
   written to temporary files and renamed into place together, only once everything succeeded.
 """
@@ -40,9 +42,10 @@ from ..io.images import (DEFAULT_MAX_PIXELS, WRITE_FORMATS, BatchWriter, check_o
 from ..io.points import FORMATS as POINT_FORMATS
 from ..io.points import write_points
 from ..io.vector import VECTOR_FORMATS, pdf_bytes, svg_bytes
-from .common import add_common, check_shared, entry, number, parser
+from .common import add_common, check_shared, deprecated, entry, number, parser, pixels
 
 SUFFIX = "_stipple"
+AUTO_PREVIEW = "\0auto"  # a bare --preview (the old flag): OUT_preview.png
 REFINE_STEPS = 20  # the default of e2e_apps.stippling.stipple (not imported here: --help stays light)
 OUTPUTS = VECTOR_FORMATS + tuple(WRITE_FORMATS)
 
@@ -67,10 +70,11 @@ def _build_parser():
                    help=f"output file: {', '.join(OUTPUTS)} (default IN{SUFFIX}.svg beside the input)")
     p.add_argument("--gamma", type=number(float, "a number"), default=1.0,
                    help="density = tone^gamma (> 0; above 1 gathers dots in the dark parts)")
-    p.add_argument("--importance", default=None, metavar="MAP",
-                   help="importance map for the density (bright = many dots), same size as IN")
+    p.add_argument("--density", default=None, metavar="MAP",
+                   help="a density map instead of the image's tone (bright = many dots), same size as IN")
+    deprecated(p, "--importance", "--density")
     p.add_argument("--invert", action="store_true",
-                   help="white dots on black: density and dot size follow brightness (not --importance)")
+                   help="white dots on black: density and dot size follow brightness (not --density)")
     p.add_argument("--dot-size", type=_dot_size, default="tone", metavar="tone|D",
                    help="'tone': tone-matched dot sizes; D: every dot has diameter D input pixels")
     p.add_argument("--refine", type=number(int, "an integer in 0..1000", minimum=0, maximum=1000),
@@ -82,10 +86,12 @@ def _build_parser():
                    help=f"also save the dot centres (n, 2) in pixels: {', '.join(POINT_FORMATS)}")
     p.add_argument("--order", choices=("none", "tsp"), default="none",
                    help="tsp: order the dots along a short pen path (for plotters)")
-    p.add_argument("--preview", action="store_true", help="also write OUT_preview.png (dots, and the pen path)")
-    p.add_argument("--scale", type=number(float, "a number"), default=2.0,
+    p.add_argument("--preview", nargs="?", const=AUTO_PREVIEW, default=None, metavar="PNG",
+                   help="also write a preview there (the dots and the pen path; bare --preview: OUT_preview.png)")
+    p.add_argument("--render-scale", type=number(float, "a number"), default=2.0, metavar="S",
                    help="raster outputs: output pixels per input pixel")
-    p.add_argument("--max-pixels", type=number(int, "an integer"), default=DEFAULT_MAX_PIXELS, metavar="N",
+    deprecated(p, "--scale", "--render-scale", type=number(float, "a number"))
+    p.add_argument("--max-pixels", type=pixels, default=DEFAULT_MAX_PIXELS, metavar="N",
                    help="refuse larger images and renders (decompression-bomb guard); 0 = no limit")
     add_common(p, n=20000, output=False)
     return p
@@ -94,8 +100,8 @@ def _build_parser():
 def _check_args(args):
     if not (np.isfinite(args.gamma) and args.gamma > 0):
         raise InputError(f"--gamma must be a number > 0, got {args.gamma:g} (e.g. --gamma 1.0)")
-    if not (np.isfinite(args.scale) and args.scale > 0):
-        raise InputError(f"--scale must be a number > 0, got {args.scale:g} (e.g. --scale 2)")
+    if not (np.isfinite(args.render_scale) and args.render_scale > 0):
+        raise InputError(f"--render-scale must be a number > 0, got {args.render_scale:g} (e.g. --render-scale 2)")
     check_shared(args)
 
 
@@ -103,14 +109,18 @@ def _plan_outputs(args):
     """Validate every output path before any work; returns (output, points, preview)."""
     src = args.input
     out = args.output or os.path.splitext(src)[0] + SUFFIX + ".svg"
-    protect = [src] + ([args.importance] if args.importance else [])
+    protect = [src] + ([args.density] if args.density else [])
     check_output_path(out, protect=protect, overwrite=args.force, extensions=OUTPUTS)
     planned = [out]
     if args.points is not None:
         check_output_path(args.points, protect=protect, overwrite=args.force, extensions=POINT_FORMATS,
                           flag="--points")
         planned.append(args.points)
-    preview = os.path.splitext(out)[0] + "_preview.png" if args.preview else None
+    preview = args.preview
+    if preview == AUTO_PREVIEW:
+        preview = os.path.splitext(out)[0] + "_preview.png"
+        print(f"e2e-stipple: --preview without a path is deprecated and will need one in the next release; "
+              f"use --preview {preview}", file=sys.stderr)
     if preview is not None:
         check_output_path(preview, protect=protect, overwrite=args.force, flag="--preview")
         planned.append(preview)
@@ -120,14 +130,14 @@ def _plan_outputs(args):
     return out, args.points, preview
 
 
-def _importance(path, shape, max_pixels):
-    """The importance map's luminance (stored values, alpha multiplied in), ``(H, W)``."""
+def _density(path, shape, max_pixels):
+    """The density map's luminance (stored values, alpha multiplied in), ``(H, W)``."""
     from ..stippling import darkness
 
     img, info = read_image(path, linear=False, max_pixels=max_pixels)
     imp = darkness(img, invert=True)
     if imp.shape != shape:
-        raise InputError(f"--importance {path}: the map is {info.width}x{info.height} but the image is "
+        raise InputError(f"--density {path}: the map is {info.width}x{info.height} but the image is "
                          f"{shape[1]}x{shape[0]}; give a map of the same size")
     return imp
 
@@ -161,25 +171,25 @@ def _cli(argv):
         raise InputError(f"{args.input}: is a folder; give one image file")
     out, points_path, preview_path = _plan_outputs(args)
     header = read_header(args.input, max_pixels=args.max_pixels)
-    if args.importance is not None:
-        read_header(args.importance, max_pixels=args.max_pixels)
+    if args.density is not None:
+        read_header(args.density, max_pixels=args.max_pixels)
     ext = os.path.splitext(out)[1].lower()
     if ext not in VECTOR_FORMATS:
-        rh, rw = int(round(header.height * args.scale)), int(round(header.width * args.scale))
+        rh, rw = int(round(header.height * args.render_scale)), int(round(header.width * args.render_scale))
         if min(rh, rw) < 1 or (args.max_pixels and rh * rw > args.max_pixels):
-            raise InputError(f"--scale {args.scale:g}: the render would be {rw}x{rh} pixels; keep it between 1 "
-                             f"pixel and the pixel limit ({args.max_pixels}, --max-pixels)")
+            raise InputError(f"--render-scale {args.render_scale:g}: the render would be {rw}x{rh} pixels; "
+                             f"keep it between 1 pixel and the pixel limit ({args.max_pixels}, --max-pixels)")
 
     from ..core.files import load_filter
     from ..stippling import order_path, path_length, render_dots, stipple
 
     filt = load_filter(args.filter)
-    protect = [args.input] + ([args.importance] if args.importance else [])
+    protect = [args.input] + ([args.density] if args.density else [])
     t0 = time.perf_counter()
     img, info = read_image(args.input, linear=args.linear, max_pixels=args.max_pixels)
     shape = img.shape[:2]
-    importance = None if args.importance is None else _importance(args.importance, shape, args.max_pixels)
-    pts, radii = stipple(img, n=args.n, gamma=args.gamma, seed=args.seed, importance=importance,
+    density = None if args.density is None else _density(args.density, shape, args.max_pixels)
+    pts, radii = stipple(img, n=args.n, gamma=args.gamma, seed=args.seed, density=density,
                          invert=args.invert, dot_size=args.dot_size, filter=filt, device=args.device,
                          quiet=args.quiet, refine=args.refine)
     if args.order == "tsp":
@@ -192,7 +202,7 @@ def _cli(argv):
             with open(bw.reserve(out, force=args.force), "wb") as fh:
                 fh.write(data)
         else:
-            render = render_dots(pts, radii, shape, scale=args.scale, invert=args.invert)
+            render = render_dots(pts, radii, shape, scale=args.render_scale, invert=args.invert)
             if ext == ".exr":
                 bw.add(out, render, "half", linear=True, protect=protect, overwrite=args.force)
             else:
