@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from clitools import bad_image
+from clitools import bad_image, run
 from e2e_apps.cli import analyze, halftone, mask, place, sample, stipple, train
 
 MAINS = {"sample": sample.main, "train": train.main, "analyze": analyze.main, "halftone": halftone.main,
@@ -186,3 +186,90 @@ def test_clis_import_no_heavy_module():
     for m in ("sample", "train", "analyze", "halftone", "stipple", "place"):
         res = subprocess.run([sys.executable, "-c", code.format(m=m)], capture_output=True, text=True, check=True)
         assert res.stdout.strip() == "[]", (m, res.stdout)
+
+
+def _parsers():
+    """``{command: its argparse parser}``, captured as each ``main`` starts parsing."""
+    import argparse
+
+    from e2e_apps.cli import common
+
+    found = {}
+
+    class Captured(Exception):
+        pass
+
+    def capture(self, *args, **kwargs):
+        found[self.prog] = self
+        raise Captured
+
+    original = common.Parser.parse_args
+    common.Parser.parse_args = capture
+    try:
+        for fn in MAINS.values():
+            with pytest.raises(Captured):
+                fn.__wrapped__([])
+    finally:
+        common.Parser.parse_args = original
+    assert all(isinstance(p, argparse.ArgumentParser) for p in found.values())
+    return found
+
+
+def _kind(action):
+    """The table's kind of an argparse action: flag, count, seed, pixels, str, or a description."""
+    import argparse
+
+    from e2e_apps.cli import common
+
+    if isinstance(action, (argparse._StoreTrueAction, argparse.BooleanOptionalAction)):
+        return "flag"
+    for name in ("count", "seed", "pixels"):
+        if action.type is getattr(common, name):
+            return name
+    if action.type is None and action.nargs in (None, "?"):
+        return "str"
+    return f"{getattr(action.type, '__name__', action.type)} x {action.nargs}"
+
+
+def test_every_cli_follows_the_shared_flag_table():
+    """Each flag of the table in cli/common.py has its kind in every command that has it, and a
+    flag used by two commands is in the table (one name, one meaning). Old spellings are hidden
+    and say their new name."""
+    import argparse
+
+    from e2e_apps.cli.common import FLAGS
+
+    users = {}
+    for prog, p in _parsers().items():
+        for action in p._actions:
+            for flag in action.option_strings:
+                if not flag.startswith("--") and flag != "-n":
+                    continue
+                if action.help == argparse.SUPPRESS:  # a deprecated spelling
+                    assert type(action).__name__ == "Warn", (prog, flag)
+                    continue
+                if flag == "--help" or flag.startswith("--no-"):
+                    continue
+                users.setdefault(flag, set()).add(prog)
+                if flag in FLAGS:
+                    assert _kind(action) == FLAGS[flag], (prog, flag, _kind(action))
+    shared = {flag: progs for flag, progs in users.items() if len(progs) > 1}
+    assert set(shared) <= set(FLAGS), {f: sorted(p) for f, p in shared.items() if f not in FLAGS}
+
+
+@pytest.mark.parametrize("name, argv, old, new", [
+    ("place", "--noise white -n 20 --size 0.1 --csv {t}/t.csv", "--size", "--footprint"),
+    ("place", "--noise white -n 20 --mask {t}/white.png --csv {t}/t.csv", "--mask", "--region-mask"),
+    ("halftone", "{t}/white.png --size 16 -o {t}/h.png", "--size", "--mask-size"),
+    ("stipple", "{t}/grey.png -n 50 --importance {t}/white.png -o {t}/s.svg", "--importance", "--density"),
+    ("stipple", "{t}/grey.png -n 50 --scale 1 -o {t}/s.png", "--scale", "--render-scale"),
+    ("stipple", "{t}/grey.png -n 50 -o {t}/s.svg --preview", "--preview", "--preview {t}/s_preview.png"),
+])
+def test_old_flag_spellings_still_work_and_say_the_new_one(tmp_path, capsys, name, argv, old, new):
+    from e2e_apps.io.images import write_image
+
+    write_image(tmp_path / "white.png", np.ones((16, 16), np.float32))
+    write_image(tmp_path / "grey.png", np.full((16, 16), 0.5, np.float32))
+    rc, _, err = run(MAINS[name], argv.format(t=tmp_path).split() + ["-q"], capsys)
+    assert rc == 0, err
+    assert f"{old} " in err and "deprecated" in err and f"use {new.format(t=tmp_path)}" in err
