@@ -2,7 +2,7 @@
 import os
 import stat
 import struct
-import time
+import tracemalloc
 import zlib
 
 import numpy as np
@@ -269,10 +269,12 @@ def test_decompression_bomb_refused_from_header(tmp_path):
     bomb = tmp_path / "bomb.png"
     bomb.write_bytes(png_bytes(200000, 200000))
     assert bomb.stat().st_size < 200
-    t0 = time.perf_counter()
+    tracemalloc.start()
     with pytest.raises(ImageError) as exc:
         read_image(bomb)
-    assert time.perf_counter() - t0 < 1.0
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < 16 << 20  # refused from the header: nothing near 200000² pixels was allocated
     msg = one_line(exc)
     assert "200000x200000" in msg and "bomb" in msg
 
