@@ -147,7 +147,8 @@ def test_grey_alpha_and_16_bit(tmp_path):
 
 
 def test_cmyk_is_converted_to_rgb(tmp_path):
-    pil = pytest.importorskip("PIL.Image")
+    from PIL import Image as pil  # a dependency (ICC profiles, indexed PNG)
+
     rgb = np.zeros((8, 8, 3), np.uint8)
     rgb[:, :4] = (255, 0, 0)
     rgb[:, 4:] = (0, 0, 255)
