@@ -60,8 +60,8 @@ CASES = [
     ("halftone", "grey.png --seed -1 -o new.png"), ("halftone", "grey.png -o new.gif"), ("halftone", "adir -o new.png"),
     ("halftone", "grey.png sub/grey.png -o outdir/"), ("halftone", "grey.png --bogus"),
     # e2e-mask
-    ("mask", "0 -o new.png"), ("mask", "16 -o new.gif"), ("mask", "16 --method pink -o new.png"),
-    ("mask", "16 --method white --sigma 2 -o new.png"), ("mask", "16 -o old.png"), ("mask", "16 --name x -o new.png"),
+    ("mask", "0 -o new.png"), ("mask", "16 -o new.gif"), ("mask", "16 --mask pink -o new.png"),
+    ("mask", "16 --mask white --sigma 2 -o new.png"), ("mask", "16 -o old.png"), ("mask", "16 --name x -o new.png"),
     ("mask", "100000 -o new.npy"), ("mask", "16 -o a.png/new.png"), ("mask", "16 -o adir"),
     # e2e-stipple
     ("stipple", "grey.png -n 0"), ("stipple", "grey.png -n 1000000000"), ("stipple", "grey.png --gamma 0"),
@@ -264,6 +264,7 @@ def test_every_cli_follows_the_shared_flag_table():
     ("stipple", "{t}/grey.png -n 50 --importance {t}/white.png -o {t}/s.svg", "--importance", "--density"),
     ("stipple", "{t}/grey.png -n 50 --scale 1 -o {t}/s.png", "--scale", "--render-scale"),
     ("stipple", "{t}/grey.png -n 50 -o {t}/s.svg --preview", "--preview", "--preview {t}/s_preview.png"),
+    ("mask", "16 --method white -o {t}/m.npy", "--method", "--mask"),
 ])
 def test_old_flag_spellings_still_work_and_say_the_new_one(tmp_path, capsys, name, argv, old, new):
     from e2e_apps.io.images import write_image

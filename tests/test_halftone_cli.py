@@ -221,7 +221,7 @@ def test_process_level_errors_are_one_line(tmp_path, grey):
 @pytest.mark.parametrize("ext", [".png", ".exr", ".npy", ".xml", ".tif"])
 def test_mask_command_formats(tmp_path, capsys, ext):
     dst = tmp_path / f"mask{ext}"
-    rc, out, _ = run(mask_main, [32, 16, "-o", dst, "--method", "void-and-cluster", "--seed", 2], capsys)
+    rc, out, _ = run(mask_main, [32, 16, "-o", dst, "--mask", "void-and-cluster", "--seed", 2], capsys)
     assert rc == 0 and dst.exists() and "32x16" in out
     if ext != ".xml":
         m = masks.load_mask_file(dst)
@@ -233,15 +233,15 @@ def test_mask_command_formats(tmp_path, capsys, ext):
 
 def test_mask_command_methods_and_errors(tmp_path, capsys, monkeypatch):
     for method in ("bayer", "bayer16", "white"):
-        assert run(mask_main, [16, "-o", tmp_path / f"{method}.npy", "--method", method, "-q"], capsys)[0] == 0
+        assert run(mask_main, [16, "-o", tmp_path / f"{method}.npy", "--mask", method, "-q"], capsys)[0] == 0
     assert np.array_equal(np.load(tmp_path / "bayer16.npy"), masks.bayer(16, order=16).astype(np.float32))
     before = listing(tmp_path)
-    for argv, needle in (([16, "-o", tmp_path / "bayer.npy", "--method", "bayer"], "--force"),
+    for argv, needle in (([16, "-o", tmp_path / "bayer.npy", "--mask", "bayer"], "--force"),
                          ([16, "-o", tmp_path / "m.gif"], ".gif"),
-                         ([0, "-o", tmp_path / "m.png", "--method", "white"], "WIDTH"),
-                         ([16, "-o", tmp_path / "m.png", "--method", "pink"], "--method"),
-                         ([16, "-o", tmp_path / "m.png", "--method", "white", "--sigma", 2], "--sigma"),
-                         ([16, "-o", tmp_path / "bayer.npy" / "m.png", "--method", "white"], "is a file")):
+                         ([0, "-o", tmp_path / "m.png", "--mask", "white"], "WIDTH"),
+                         ([16, "-o", tmp_path / "m.png", "--mask", "pink"], "--mask"),
+                         ([16, "-o", tmp_path / "m.png", "--mask", "white", "--sigma", 2], "--sigma"),
+                         ([16, "-o", tmp_path / "bayer.npy" / "m.png", "--mask", "white"], "is a file")):
         rc, _, err = run(mask_main, argv, capsys)
         assert_clean_failure(rc, err, tmp_path, before)
         assert needle in err and err.startswith("e2e-mask:")

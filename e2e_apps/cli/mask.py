@@ -1,6 +1,6 @@
 """``e2e-mask``: write a tileable dither mask.
 
-e2e-mask WIDTH [HEIGHT] -o mask.png|.tif|.exr|.npy|.xml [--method ...] [--seed S] [--sigma S]
+e2e-mask WIDTH [HEIGHT] -o mask.png|.tif|.exr|.npy|.xml [--mask NAME] [--seed S] [--sigma S]
          [--blur gaussian:S|binomial:K|box:K|FILE.npy] [--name NAME] [--force] [-q]
 """
 import os
@@ -8,7 +8,7 @@ import sys
 import time
 
 from ..errors import InputError
-from .common import add_common, check_shared, entry, number, parser
+from .common import add_common, check_shared, deprecated, entry, number, parser
 
 # the names of e2e_apps.halftoning (repeated so that --help loads no numba; a test keeps them equal)
 MASK_NAMES = ("learned", "void-and-cluster", "bayer", "white")
@@ -19,7 +19,7 @@ _int = number(int, "an integer")
 
 
 def map_name(mask_name, shape):
-
+    """The ImageMagick map name of a mask, e.g. ``vac64x64``."""
     short = {"learned": "bn", "void-and-cluster": "vac", "white": "white"}.get(mask_name or "", None)
     if short is None:
         if mask_name and mask_name.lower().startswith("bayer"):
@@ -36,8 +36,9 @@ def _build_mask_parser():
     p.add_argument("height", type=_int, nargs="?", default=None, metavar="HEIGHT",
                    help="mask height (default: WIDTH)")
     p.add_argument("-o", "--output", required=True, help="mask.png|.tif|.exr|.npy|.xml")
-    p.add_argument("--method", default=DEFAULT_MASK, metavar="METHOD",
-                   help=f"{'|'.join(MASK_NAMES)}|bayerN (N a power of two)")
+    p.add_argument("--mask", default=DEFAULT_MASK, metavar="NAME",
+                   help=f"which mask: {'|'.join(MASK_NAMES)}|bayerN (N a power of two)")
+    deprecated(p, "--method", "--mask")
     p.add_argument("--sigma", type=float, default=None, help="void-and-cluster Gaussian std (default 1.5)")
     p.add_argument("--blur", default=None, metavar="SPEC",
                    help="make the void-and-cluster mask matched to this blur (the eye at a viewing distance, "
@@ -56,14 +57,14 @@ def _mask_cli(argv):
     say = (lambda *a: None) if args.quiet else (lambda msg: print(msg, file=sys.stdout))
     hw = parse_size((args.height or args.width, args.width), "WIDTH HEIGHT", "e2e-mask 256 -o mask.png")
     check_shared(args)
-    method = args.method.strip().lower()
+    method = args.mask.strip().lower()
     is_bayer = method.startswith("bayer") and (method == "bayer" or method[5:].isdigit())
     if method not in MASK_NAMES + ("vac",) and not is_bayer:
-        raise InputError(f"--method must be one of {', '.join(MASK_NAMES)} or bayerN, got {args.method!r}")
+        raise InputError(f"--mask must be one of {', '.join(MASK_NAMES)} or bayerN, got {args.mask!r}")
     if args.sigma is not None and method not in ("void-and-cluster", "vac"):
-        raise InputError("--sigma applies to --method void-and-cluster only")
+        raise InputError("--sigma applies to --mask void-and-cluster only")
     if args.blur is not None and method not in ("void-and-cluster", "vac"):
-        raise InputError("--blur applies to --method void-and-cluster only")
+        raise InputError("--blur applies to --mask void-and-cluster only")
     if args.blur is not None and args.sigma is not None:
         raise InputError("give --sigma or --blur, not both (--blur chooses the kernel for that blur)")
     if args.blur is not None:
@@ -84,8 +85,8 @@ def _mask_cli(argv):
         try:
             mask = load_mask(method, size=hw, seed=args.seed)
         except NotImplementedError as exc:
-            raise InputError(f"--method {method}: the learned mask is not available in this build ({exc}); "
-                             f"use --method void-and-cluster") from None
+            raise InputError(f"--mask {method}: the learned mask is not available in this build ({exc}); "
+                             f"use --mask void-and-cluster") from None
     dt = time.perf_counter() - t0
     export_mask(mask, args.output, name=args.name or map_name(method if method != "vac" else "void-and-cluster",
                                                                  hw), overwrite=args.force)

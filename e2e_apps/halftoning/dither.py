@@ -168,9 +168,10 @@ def halftone(image, mask=None, levels=None, linear=True, seed=0, *, size=None, a
     image : ndarray ``(H, W)`` or ``(H, W, C)``
         See the module docstring (C = 1..4; alpha is copied).
     mask : None, str, path or ndarray
-        None: the learned mask. A name (``learned``, ``void-and-cluster``, ``bayer``, ``bayerN``,
-        ``white``), a mask file, or a 2-D array with values in ``[0, 1]`` (ideally exact uniform
-        levels, see :func:`~e2e_apps.halftoning.masks.rank_normalise`), tiled over the image.
+        None: the default mask (void-and-cluster, σ 1.5; shipped sizes load at once). A name
+        (``learned``, ``void-and-cluster``, ``bayer``, ``bayerN``, ``white``), a mask file, or a
+        2-D array with values in ``[0, 1]`` (ideally exact uniform levels, see
+        :func:`~e2e_apps.halftoning.masks.rank_normalise`), tiled over the image.
     levels : int
         Number of output levels K per channel (default 2 = black and white); not with ``palette``.
     linear : bool
