@@ -3,6 +3,7 @@
 
     python scripts/bench_halftone.py                 # everything; writes docs/bench_halftone.json and figures
     python scripts/bench_halftone.py --quick         # 2 seeds, no 1024² learned/V&C photo runs (a smoke test)
+    python scripts/bench_halftone.py --palette ARGS  # the palette benchmark instead: scripts/bench_palette.py ARGS
 
 One run, one machine, every alternative measured beside the others:
 
@@ -101,9 +102,11 @@ def section_default(seeds, quick):
         out["fast_vs_reference"][str(size)] = {k: {q: mean_spread(v) for q, v in d.items()} for k, d in rows.items()}
         out["fast_vs_reference"][str(size)].update(psnr_gap_db=round(gap_p, 4), leakage_gap=round(gap_l, 4))
     print("1. Default mask: compiled V&C vs the numpy reference (sigma 1.5; PSNR: six photos, Gaussian 1.5 blur)")
-    table([(s, f"{d['fast']['psnr']['mean']:.3f}", f"{d['reference']['psnr']['mean']:.3f}", f"{d['psnr_gap_db']:+.3f}",
-            f"{d['fast']['leakage']['mean']:.4f}", f"{d['reference']['leakage']['mean']:.4f}", f"{d['leakage_gap']:+.4f}",
-            mark(abs(d["psnr_gap_db"]) <= BARS["default_psnr_gap_db"] and abs(d["leakage_gap"]) <= BARS["default_leakage_gap"]))
+    table([(s, f"{d['fast']['psnr']['mean']:.3f}", f"{d['reference']['psnr']['mean']:.3f}",
+            f"{d['psnr_gap_db']:+.3f}", f"{d['fast']['leakage']['mean']:.4f}",
+            f"{d['reference']['leakage']['mean']:.4f}", f"{d['leakage_gap']:+.4f}",
+            mark(abs(d["psnr_gap_db"]) <= BARS["default_psnr_gap_db"]
+                 and abs(d["leakage_gap"]) <= BARS["default_leakage_gap"]))
            for s, d in out["fast_vs_reference"].items()],
           ["size", "PSNR fast", "PSNR ref", "gap", "leak fast", "leak ref", "gap", "bar"])
     rows = []
@@ -182,10 +185,12 @@ def section_matched(seeds, size):
             "vac_1.5": {"six": mean_spread([photo_psnr(vac[s][1.5], images, blur) for s in seeds]),
                         "held_out": mean_spread([photo_psnr(vac[s][1.5], held, blur) for s in seeds]),
                         "flat_grey": mean_spread([viewer_psnr(vac[s][1.5], blur) for s in seeds])},
-            "best_single_sigma": {"sigma": best, "six": mean_spread([photo_psnr(vac[s][best], images, blur) for s in seeds]),
+            "best_single_sigma": {"sigma": best,
+                                  "six": mean_spread([photo_psnr(vac[s][best], images, blur) for s in seeds]),
                                   "held_out": mean_spread([photo_psnr(vac[s][best], held, blur) for s in seeds]),
                                   "flat_grey": mean_spread([viewer_psnr(vac[s][best], blur) for s in seeds])},
-            "matched": {"kernel": [i["kernel"] for i in info], "six": mean_spread([photo_psnr(m, images, blur) for m in matched]),
+            "matched": {"kernel": [i["kernel"] for i in info],
+                        "six": mean_spread([photo_psnr(m, images, blur) for m in matched]),
                         "held_out": mean_spread([photo_psnr(m, held, blur) for m in matched]),
                         "flat_grey": mean_spread([viewer_psnr(m, blur) for m in matched]),
                         "seconds": mean_spread(times)},
@@ -193,9 +198,11 @@ def section_matched(seeds, size):
         }
         res["gain_vs_vac_1.5_db"] = round(res["matched"]["six"]["mean"] - res["vac_1.5"]["six"]["mean"], 4)
         res["gain_vs_best_sigma_db"] = round(res["matched"]["six"]["mean"] - res["best_single_sigma"]["six"]["mean"], 4)
-        res["gain_vs_vac_1.5_held_out_db"] = round(res["matched"]["held_out"]["mean"] - res["vac_1.5"]["held_out"]["mean"], 4)
+        res["gain_vs_vac_1.5_held_out_db"] = round(res["matched"]["held_out"]["mean"]
+                                                   - res["vac_1.5"]["held_out"]["mean"], 4)
         out[blur] = res
-    print(f"3. Blur-matched masks at {size}^2: PSNR (dB) under each blur, six photos (held-out photos), mean over seeds")
+    print(f"3. Blur-matched masks at {size}^2: PSNR (dB) under each blur, six photos (held-out photos), "
+          "mean over seeds")
     rows = []
     for blur, r in out.items():
         bar = "-" if blur.startswith("gaussian") else mark(r["gain_vs_vac_1.5_db"] >= BARS["matched_gain_db"]
@@ -231,13 +238,16 @@ def section_learned(seeds, sizes):
                          "flat_grey": mean_spread([viewer_psnr(m) for m in ms]),
                          "leakage": mean_spread([mask_metrics(m)["leakage_mean"] for m in ms])}
         res["gap_db"] = round(res["learned"]["six"]["mean"] - res["void-and-cluster"]["six"]["mean"], 4)
-        res["gap_held_out_db"] = round(res["learned"]["held_out"]["mean"] - res["void-and-cluster"]["held_out"]["mean"], 4)
+        res["gap_held_out_db"] = round(res["learned"]["held_out"]["mean"]
+                                       - res["void-and-cluster"]["held_out"]["mean"], 4)
         res["seeds"] = list(use)
         out[str(size)] = res
     print("4. Learned mask (from randomised Bayer, trained on the closed-form loss) vs V&C: PSNR dB, six photos "
           "(held-out), flat-grey viewer PSNR, mean leakage")
-    table([(size, *(f"{r[k]['six']['mean']:.3f} ({r[k]['held_out']['mean']:.3f}) flat {r[k]['flat_grey']['mean']:.2f} "
-                     f"leak {r[k]['leakage']['mean']:.3f}" for k in ("learned", "void-and-cluster", "randomised-bayer")),
+    table([(size, *(f"{r[k]['six']['mean']:.3f} ({r[k]['held_out']['mean']:.3f}) "
+                     f"flat {r[k]['flat_grey']['mean']:.2f} "
+                     f"leak {r[k]['leakage']['mean']:.3f}"
+                     for k in ("learned", "void-and-cluster", "randomised-bayer")),
             f"{r['gap_db']:+.3f}", mark(r["gap_db"] >= BARS["learned_gap_db"])) for size, r in out.items()],
           ["size", "learned", "V&C", "randomised Bayer", "gap", f"bar >= {BARS['learned_gap_db']}"])
     return out
@@ -264,10 +274,12 @@ def section_speed(quick):
     out["matched_256_wall_s"] = timed(lambda: matched_mask(256, "box:3", seed=0))[0]
     print("5. Speed (wall s, CPU s; this machine's load at the start: "
           f"{os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs)")
-    print(f"   shipped mask load (cold): {loads}  bar <= {BARS['load_s']}: {mark(max(loads.values()) <= BARS['load_s'])}")
-    print(f"   compiled V&C 256^2: {out['vac_256_wall_s']:.3f} s wall, {out['vac_256_cpu_s']:.3f} s CPU; numpy reference "
-          f"{ref[0]:.2f} s wall, {ref[1]:.2f} s CPU: {out['speedup_256_wall']}x wall, {out['speedup_256_cpu']}x CPU "
-          f"(bars: <= {BARS['vac_256_s']} s {mark(out['vac_256_wall_s'] <= BARS['vac_256_s'])}, >= {BARS['speedup_256']}x "
+    print(f"   shipped mask load (cold): {loads}  bar <= {BARS['load_s']}: "
+          f"{mark(max(loads.values()) <= BARS['load_s'])}")
+    print(f"   compiled V&C 256^2: {out['vac_256_wall_s']:.3f} s wall, {out['vac_256_cpu_s']:.3f} s CPU; "
+          f"numpy reference {ref[0]:.2f} s wall, {ref[1]:.2f} s CPU: {out['speedup_256_wall']}x wall, "
+          f"{out['speedup_256_cpu']}x CPU (bars: <= {BARS['vac_256_s']} s "
+          f"{mark(out['vac_256_wall_s'] <= BARS['vac_256_s'])}, >= {BARS['speedup_256']}x "
           f"{mark(out['speedup_256_wall'] >= BARS['speedup_256'])})")
     if "vac_1024_wall_s" in out:
         print(f"   compiled V&C 1024^2: {out['vac_1024_wall_s']:.2f} s wall, {out['vac_1024_cpu_s']:.2f} s CPU "
@@ -299,7 +311,8 @@ def figures(out_dir, size=256):
         ax = axes[row]
         ax[0].imshow(m[:64, :64], cmap="gray", interpolation="nearest", vmin=0, vmax=1)
         ax[0].set_title(f"{name}: 64x64 crop")
-        ax[1].imshow(np.log10(np.fft.fftshift(spec) + 1e-3), cmap="magma", vmin=-2, vmax=1, extent=(-0.5, 0.5, -0.5, 0.5))
+        ax[1].imshow(np.log10(np.fft.fftshift(spec) + 1e-3), cmap="magma", vmin=-2, vmax=1,
+                     extent=(-0.5, 0.5, -0.5, 0.5))
         ax[1].set_title("mean slice spectrum (log10 P)")
         f, p = radial_power(m)
         ax[2].plot(f, p, lw=1)
@@ -330,6 +343,22 @@ def figures(out_dir, size=256):
     return [p1, p2]
 
 
+def palette(args):
+    """Run the palette benchmark, ``scripts/bench_palette.py`` (whose ``main`` reads ``sys.argv``), with ``args``."""
+    here = str(Path(__file__).resolve().parent)
+    if here not in sys.path:
+        sys.path.insert(0, here)
+    import bench_palette
+
+    saved = sys.argv
+    sys.argv = [os.path.join(here, "bench_palette.py"), *args]
+    try:
+        bench_palette.main()
+    finally:
+        sys.argv = saved
+    return 0
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
@@ -337,7 +366,12 @@ def main(argv=None):
     ap.add_argument("--out", default="docs", help="folder for bench_halftone.json")
     ap.add_argument("--figures", default=os.path.join("docs", "halftone"), help="folder for the figures")
     ap.add_argument("--no-plots", action="store_true")
+    ap.add_argument("--palette", nargs=argparse.REMAINDER, metavar="ARG",
+                    help="run the palette benchmark (scripts/bench_palette.py) instead, with the arguments that "
+                    "follow; --palette --help lists them")
     args = ap.parse_args(argv)
+    if args.palette is not None:
+        return palette(args.palette)
     seeds = tuple(args.seeds[:2] if args.quick else args.seeds)
     load = os.getloadavg()[0]
     print(f"bench_halftone: seeds {list(seeds)}, {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "

@@ -110,7 +110,8 @@ def _offset_tables(table, ux, uy):
             ix, iy = base[0] + dx, base[1] + dy
             weight = (frac[0] if dx else 1 - frac[0]) * (frac[1] if dy else 1 - frac[1])
             weight = weight * ((ix >= 0) & (ix < size) & (iy >= 0) & (iy < size)).to(table.dtype)
-            out = out + weight.reshape((-1,) + (1,) * (table.dim() - 2)) * table[ix.clamp(0, size - 1), iy.clamp(0, size - 1)]
+            out = out + (weight.reshape((-1,) + (1,) * (table.dim() - 2))
+                         * table[ix.clamp(0, size - 1), iy.clamp(0, size - 1)])
     return out
 
 
@@ -144,7 +145,8 @@ def _ranked(v, bsz):
     flat = v.detach().reshape(bsz, -1)
     n = flat.shape[1]
     ranks = torch.empty_like(flat)
-    ranks.scatter_(1, torch.argsort(flat, dim=1, stable=True), (torch.arange(n, dtype=v.dtype, device=v.device) + 0.5).expand(bsz, -1) / n)
+    ranks.scatter_(1, torch.argsort(flat, dim=1, stable=True),
+                   (torch.arange(n, dtype=v.dtype, device=v.device) + 0.5).expand(bsz, -1) / n)
     return v + (ranks.reshape(-1) - v).detach()
 
 

@@ -37,8 +37,8 @@ import numpy as np
 from ..errors import ImageError, InputError
 from .vac import void_and_cluster
 
-__all__ = ["rank_normalise", "bayer_matrix", "bayer", "white_noise", "void_and_cluster", "shipped_mask", "SHIPPED_SIZES",
-           "load_mask_file", "load_mask", "mask_names", "parse_size", "DEFAULT_MASK_SIZE"]
+__all__ = ["rank_normalise", "bayer_matrix", "bayer", "white_noise", "void_and_cluster", "shipped_mask",
+           "SHIPPED_SIZES", "load_mask_file", "load_mask", "mask_names", "parse_size", "DEFAULT_MASK_SIZE"]
 
 DEFAULT_MASK_SIZE = 128  #: tile size used when none is given: 16384 levels, repeats every 128 px
 _MAX_SIDE = 1 << 14
