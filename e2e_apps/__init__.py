@@ -33,6 +33,7 @@ def __getattr__(name):
         raise AttributeError(f"module 'e2e_apps' has no attribute {name!r}")
     if name in ("train", "parse"):
         importlib.import_module(".tasks", __name__)  # registers the envmap and font task families
+        importlib.import_module(".halftoning.gridded", __name__)  # registers threshold()'s slice losses
     value = getattr(importlib.import_module(_LAZY[name], __name__), name)
     globals()[name] = value
     return value

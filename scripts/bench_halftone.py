@@ -344,18 +344,13 @@ def figures(out_dir, size=256):
 
 
 def palette(args):
-    """Run the palette benchmark, ``scripts/bench_palette.py`` (whose ``main`` reads ``sys.argv``), with ``args``."""
+    """Run the palette benchmark, ``scripts/bench_palette.py``, with its arguments ``args``."""
     here = str(Path(__file__).resolve().parent)
     if here not in sys.path:
         sys.path.insert(0, here)
     import bench_palette
 
-    saved = sys.argv
-    sys.argv = [os.path.join(here, "bench_palette.py"), *args]
-    try:
-        bench_palette.main()
-    finally:
-        sys.argv = saved
+    bench_palette.main(list(args))
     return 0
 
 

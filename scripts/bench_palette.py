@@ -273,7 +273,7 @@ def report(res, seeds, repeat):
     return bars
 
 
-def main():
+def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seeds", type=int, default=3, help="mask seeds for ordered dithering")
     ap.add_argument("--speed-size", type=int, default=4096)
@@ -282,7 +282,7 @@ def main():
     ap.add_argument("--only", default=",".join(PARTS), help=f"parts to run, of {','.join(PARTS)} "
                     "(the JSON is written only when all run)")
     ap.add_argument("--out", default=str(ROOT / "docs" / "palette"))
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     parts = [p.strip() for p in args.only.split(",") if p.strip()]
     if any(p not in PARTS for p in parts):
         ap.error(f"--only: choose from {', '.join(PARTS)}")

@@ -1,6 +1,7 @@
 """Generate the small bundled inputs in ``assets/`` (nothing is downloaded).
 
 - ``assets/astronaut.png``: scikit-image's ``astronaut`` (NASA, public domain), grey, 512².
+- ``assets/astronaut_colour.png``: the same photograph in colour, 256² (for palettes).
 - ``assets/ramp.png``: a 16-bit horizontal tone ramp (black → white, linear in stored value).
 - ``assets/envmaps/sky-{0..3}.exr``: procedural equirectangular skies, 256×128 half float
   (:func:`e2e_apps.tasks.envmap.procedural_sky`), the training maps of ``task-envmap-d2``.
@@ -13,7 +14,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from skimage import color, data
+from skimage import color, data, transform
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -27,6 +28,8 @@ def main():
     assets = ROOT / "assets"
     assets.mkdir(exist_ok=True)
     write_image(assets / "astronaut.png", color.rgb2gray(data.astronaut()).astype(np.float32), bits=8)
+    small = transform.resize(data.astronaut(), (256, 256), anti_aliasing=True).astype(np.float32)
+    write_image(assets / "astronaut_colour.png", small, bits=8)
     ramp = np.tile(np.linspace(0.0, 1.0, 1024, dtype=np.float32), (128, 1))
     write_image(assets / "ramp.png", ramp, bits=16)
     write_procedural_maps(assets / "envmaps", seeds=(0, 1, 2, 3), width=256)

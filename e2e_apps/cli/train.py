@@ -75,6 +75,7 @@ def main(argv):
         check_output(side, protect=protect, force=True, flag=flag)
 
     from .. import tasks  # noqa: F401  (registers the envmap and font task families)
+    from ..halftoning import gridded  # noqa: F401  (registers threshold()'s slice losses)
     from ..core.files import load_filter, save_filter
     from ..core.train import evaluate, train
 

@@ -61,6 +61,7 @@ LOSS_KEYWORDS = {
 MAX_LENGTH = 2000  # characters of a program
 MAX_DEPTH = 100  # nesting the parser is sure to handle
 TASK_FAMILIES = {}  # kind -> factory(arg) -> family with .loss(x, seed, integrands); see register_task
+SLICE_LOSS_FUNCTIONS = {}  # the dither mask's slice losses behind threshold(); see register_slice_losses
 OPERATORS = ("proj", "prog", "grid", "radial", "threshold")
 SLICE_LOSSES = ("bn", "spectrum", "discrepancy")  # the losses defined on threshold slices
 KNOWN = sorted(set(LOSS_KEYWORDS) | set(OPERATORS) | {"s"})
@@ -104,6 +105,12 @@ def register_task(kind, factory):
     """Let ``task(s, family="KIND:ARG")`` use the family ``factory(ARG)``: an object with
     ``loss(x (B, N, D), seed, integrands) -> scalar tensor`` (e.g. :mod:`e2e_apps.tasks`)."""
     TASK_FAMILIES[kind] = factory
+
+
+def register_slice_losses(**functions):
+    """Give ``threshold()`` its slice losses: ``slice_levels``, ``threshold_loss``, ``lowpass_loss``
+    and ``quantile_levels`` (:mod:`e2e_apps.halftoning.gridded` registers them on import)."""
+    SLICE_LOSS_FUNCTIONS.update(functions)
 
 
 def task_family(spec):
@@ -331,14 +338,16 @@ class Program:
                 if w < 1 or n % w or (n > 1 and abs(float(xs[-1] - xs[0]) * w - (1 if w > 1 else 0)) > 1e-6):
                     raise ProgramError(f"program {self.text!r}: threshold() needs the pixel grid in raster order "
                                        f"(e2e_apps.core.grid.grid_points)")
-                from ..halftoning import gridded  # the slice losses are the dither mask's
-
+                f = SLICE_LOSS_FUNCTIONS
+                if not f:
+                    raise ProgramError(f"program {self.text!r}: threshold() needs the dither mask's slice losses; "
+                                       f"import e2e_apps.halftoning first")
                 values = p[..., free[0]].reshape(p.shape[0], n // w, w)
-                levels = gridded.slice_levels(32, rng, extremes)
+                levels = f["slice_levels"](32, rng, extremes)
                 if sigmas is None:
-                    out.append(gridded.threshold_loss(values, levels, 8.0 / n, target=target))
+                    out.append(f["threshold_loss"](values, levels, 8.0 / n, target=target))
                 else:
-                    out.append(gridded.lowpass_loss(values, gridded.quantile_levels(values, levels), 8.0 / n, sigmas))
+                    out.append(f["lowpass_loss"](values, f["quantile_levels"](values, levels), 8.0 / n, sigmas))
             return torch.stack(out).mean()
         return loss
 

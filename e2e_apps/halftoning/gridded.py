@@ -18,6 +18,7 @@ import math
 import numpy as np
 import torch
 
+from ..core.program import register_slice_losses
 from ..errors import InputError
 from .masks import rank_levels
 
@@ -279,3 +280,7 @@ def threshold_loss(values, levels, tau, **kw):
     image's values, so every slice has dot fraction ``t`` whatever the value histogram (as in the
     rank-normalised mask); ``τ`` stays in value units (the softness of a slice)."""
     return leakage_loss(values, quantile_levels(values, levels), tau, **kw)
+
+
+register_slice_losses(slice_levels=slice_levels, threshold_loss=threshold_loss, lowpass_loss=lowpass_loss,
+                      quantile_levels=quantile_levels)

@@ -116,11 +116,25 @@ def _node(x3, g, p, fr):
         fr[c] = u - k
 
 
+@numba.njit(cache=True, inline="always")
+def _coords(img, y, x, decode, A, a0, d, x3, z):
+    """Pixel ``(y, x)`` (sRGB codes in ``[0, 1]``) decoded to linear light ``x3`` through the table
+    ``decode``, and its coordinates ``z = A x3 - a0`` in the palette's hull frame."""
+    nt = decode.shape[0] - 1
+    for c in range(3):
+        u = img[y, x, c] * nt
+        k = int(u)
+        if k >= nt:
+            k = nt - 1
+        x3[c] = decode[k] + (u - k) * (decode[k + 1] - decode[k])
+    for i in range(d):
+        z[i] = A[i, 0] * x3[0] + A[i, 1] * x3[1] + A[i, 2] * x3[2] - a0[i]
+
+
 @numba.njit(cache=True)
 def _dither(img, decode, mask, A, a0, proj, start, d, origin, inv, neighbours, simplices, index, out):
     h, w = img.shape[0], img.shape[1]
     mh, mw = mask.shape
-    nt = decode.shape[0] - 1
     g = proj.shape[0] - 1
     for y in range(h):
         my = y % mh
@@ -131,14 +145,7 @@ def _dither(img, decode, mask, A, a0, proj, start, d, origin, inv, neighbours, s
         p = np.empty(3, np.int64)
         fr = np.empty(3)
         for x in range(w):
-            for c in range(3):
-                u = img[y, x, c] * nt
-                k = int(u)
-                if k >= nt:
-                    k = nt - 1
-                x3[c] = decode[k] + (u - k) * (decode[k + 1] - decode[k])
-            for i in range(d):
-                z[i] = A[i, 0] * x3[0] + A[i, 1] * x3[1] + A[i, 2] * x3[2] - a0[i]
+            _coords(img, y, x, decode, A, a0, d, x3, z)
             _node(x3, g, p, fr)
             s0 = start[p[0] + (fr[0] > 0.5), p[1] + (fr[1] > 0.5), p[2] + (fr[2] > 0.5)]
             s, mn = _walk(z, s0, d, origin, inv, neighbours, lam)
@@ -178,7 +185,6 @@ def _project(img, decode, A, a0, back, proj, start, interior, d, origin, inv, ne
     """Each pixel (decoded to linear light) moved to its nearest point of the palette's hull, in
     linear light: ``out = back[:, :d] @ z + back[:, 3]`` with ``z`` the pixel's hull coordinates."""
     h, w = img.shape[0], img.shape[1]
-    nt = decode.shape[0] - 1
     g = proj.shape[0] - 1
     for y in range(h):
         x3 = np.empty(3)
@@ -187,14 +193,7 @@ def _project(img, decode, A, a0, back, proj, start, interior, d, origin, inv, ne
         p = np.empty(3, np.int64)
         fr = np.empty(3)
         for x in range(w):
-            for c in range(3):
-                u = img[y, x, c] * nt
-                k = int(u)
-                if k >= nt:
-                    k = nt - 1
-                x3[c] = decode[k] + (u - k) * (decode[k + 1] - decode[k])
-            for i in range(d):
-                z[i] = A[i, 0] * x3[0] + A[i, 1] * x3[1] + A[i, 2] * x3[2] - a0[i]
+            _coords(img, y, x, decode, A, a0, d, x3, z)
             _node(x3, g, p, fr)
             if interior[p[0], p[1], p[2]]:  # a table cell inside the hull: nothing to move
                 for c in range(3):
