@@ -40,7 +40,8 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 from e2e_apps.halftoning import floyd_steinberg, halftone, load_mask  # noqa: E402
-from e2e_apps.halftoning.masks import bayer, rank_normalise, shipped_mask, white_noise  # noqa: E402
+from e2e_apps.halftoning.levels import rank_normalise  # noqa: E402
+from e2e_apps.halftoning.masks import bayer, shipped_mask, white_noise  # noqa: E402
 from e2e_apps.halftoning.metrics import (LEVELS, benchmark_images, blurred_psnr, blurred_psnr_ssim,  # noqa: E402
                                          mask_metrics, radial_power, seam_ratio, slice_periodogram)
 from e2e_apps.halftoning.vac import void_and_cluster, void_and_cluster_numpy  # noqa: E402

@@ -10,7 +10,7 @@ from e2e_apps.errors import ImageError, InputError, OutputError
 from e2e_apps.halftoning import (bayer, bayer_matrix, dither_mask, export_mask, floyd_steinberg, halftone,
                                imagemagick_thresholds, load_mask, load_mask_file, rank_normalise, void_and_cluster,
                                white_noise)
-from e2e_apps.halftoning import learned, masks
+from e2e_apps.halftoning import learned, levels, masks
 from e2e_apps.halftoning.dither import channel_offsets
 from e2e_apps.halftoning.metrics import blurred_psnr_ssim, mask_metrics, ramp_drift, slice_periodogram
 from e2e_apps.io.colour import srgb_to_linear
@@ -69,7 +69,7 @@ def test_white_noise_is_a_seeded_permutation():
 @pytest.mark.parametrize("size", [1, 2, (3, 5), 7, (16, 8)])
 def test_void_and_cluster_small_and_rectangular(size):
     m = void_and_cluster(size, seed=0)
-    assert m.shape == masks.parse_size(size) and is_permutation(m)
+    assert m.shape == levels.parse_size(size) and is_permutation(m)
 
 
 def test_void_and_cluster_is_a_deterministic_permutation(vac32):

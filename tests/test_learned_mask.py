@@ -11,7 +11,7 @@ from e2e_apps.halftoning import gridded
 from e2e_apps.core.filter import Filter
 from e2e_apps.core.program import parse
 from e2e_apps.errors import InputError
-from e2e_apps.halftoning.masks import rank_normalise
+from e2e_apps.halftoning.levels import rank_normalise
 from e2e_apps.halftoning.metrics import mask_metrics, slice_periodogram
 
 

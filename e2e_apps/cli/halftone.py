@@ -222,7 +222,7 @@ def _halftone_cli(argv):
     args.levels = 2 if args.levels is None else args.levels
     if args.levels < 2 or args.levels > 65536:
         raise InputError(f"--levels must be in 2..65536, got {args.levels} (e.g. --levels 2)")
-    from ..halftoning.masks import parse_size
+    from ..halftoning.levels import parse_size
     from ..io.images import check_output_path, read_header
 
     if args.mask_size is not None:

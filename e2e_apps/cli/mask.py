@@ -51,7 +51,8 @@ def _build_mask_parser():
 def _mask_cli(argv):
     args = _build_mask_parser().parse_args(argv)
     from ..halftoning.export import export_mask
-    from ..halftoning.masks import load_mask, parse_size
+    from ..halftoning.levels import parse_size
+    from ..halftoning.masks import load_mask
     from ..io.images import check_output_path
 
     say = (lambda *a: None) if args.quiet else (lambda msg: print(msg, file=sys.stdout))

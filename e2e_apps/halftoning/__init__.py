@@ -13,8 +13,9 @@
 from .dither import error_diffusion, floyd_steinberg, halftone, palette_indices
 from .export import export_mask, imagemagick_thresholds
 from .palettes import load_palette, palette_names
+from .levels import rank_normalise
 from .masks import (DEFAULT_MASK, DEFAULT_MASK_SIZE, bayer, bayer_matrix, load_mask, load_mask_file, mask_names,
-                    rank_normalise, void_and_cluster, white_noise)
+                    void_and_cluster, white_noise)
 
 __all__ = ["halftone", "floyd_steinberg", "error_diffusion", "palette_indices", "load_palette", "palette_names",
            "dither_mask", "load_mask", "load_mask_file", "mask_names",

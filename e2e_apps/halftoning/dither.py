@@ -36,7 +36,8 @@ import numpy as np
 
 from ..errors import InputError
 from ..io.colour import linear_to_srgb, srgb_to_linear
-from .masks import DEFAULT_MASK, check_mask, load_mask
+from .levels import check_mask
+from .masks import DEFAULT_MASK, load_mask
 
 __all__ = ["halftone", "error_diffusion", "floyd_steinberg", "palette_indices", "channel_offsets", "tile_mask"]
 
@@ -171,7 +172,7 @@ def halftone(image, mask=None, levels=None, linear=True, seed=0, *, size=None, a
         None: the default mask (void-and-cluster, σ 1.5; shipped sizes load at once). A name
         (``learned``, ``void-and-cluster``, ``bayer``, ``bayerN``, ``white``), a mask file, or a
         2-D array with values in ``[0, 1]`` (ideally exact uniform levels, see
-        :func:`~e2e_apps.halftoning.masks.rank_normalise`), tiled over the image.
+        :func:`~e2e_apps.halftoning.levels.rank_normalise`), tiled over the image.
     levels : int
         Number of output levels K per channel (default 2 = black and white); not with ``palette``.
     linear : bool

@@ -29,7 +29,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..io.images import BatchWriter, check_output_path
-from .masks import check_mask
+from .levels import check_mask
 
 __all__ = ["export_mask", "imagemagick_thresholds", "EXPORT_EXTENSIONS"]
 

@@ -20,7 +20,7 @@ import torch
 
 from ..core.program import register_slice_losses
 from ..errors import InputError
-from .masks import rank_levels
+from .levels import rank_levels
 
 __all__ = ["slab_bands", "band_index", "band_of", "randomised_bayer", "rank_levels", "radial_index", "slice_spectra",
            "slice_levels", "leakage_loss", "lowpass_loss", "quantile_levels", "threshold_loss"]

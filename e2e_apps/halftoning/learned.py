@@ -58,7 +58,7 @@ def make_learned(filt, shape, seed):
 def learned_mask(shape, seed=0):
     """The learned dither mask of ``shape`` ``(H, W)`` (or an int) for ``seed``: float64, exact
     uniform levels ``(rank + 1/2)/(H W)``, tileable, deterministic per seed."""
-    from .masks import _check_seed, parse_size
+    from .levels import _check_seed, parse_size
 
     hw = parse_size(tuple(shape) if not isinstance(shape, (int, np.integer)) else shape, name="shape")
     return make_learned(shipped_filter(), hw, _check_seed(seed))

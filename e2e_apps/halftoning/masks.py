@@ -31,113 +31,16 @@ import json
 import os
 from pathlib import Path
 
-import numba
 import numpy as np
 
 from ..errors import ImageError, InputError
+from .levels import _check_seed, parse_size, rank_normalise
 from .vac import void_and_cluster
 
-__all__ = ["rank_normalise", "bayer_matrix", "bayer", "white_noise", "void_and_cluster", "shipped_mask",
-           "SHIPPED_SIZES", "load_mask_file", "load_mask", "mask_names", "parse_size", "DEFAULT_MASK_SIZE"]
+__all__ = ["bayer_matrix", "bayer", "white_noise", "void_and_cluster", "shipped_mask", "SHIPPED_SIZES",
+           "load_mask_file", "load_mask", "mask_names", "DEFAULT_MASK_SIZE"]
 
 DEFAULT_MASK_SIZE = 128  #: tile size used when none is given: 16384 levels, repeats every 128 px
-_MAX_SIDE = 1 << 14
-
-
-# --------------------------------------------------------------------------------------------
-# validation helpers
-# --------------------------------------------------------------------------------------------
-def parse_size(size, name="size", example="size=128 or size=(64, 128)"):
-    """``int`` or ``(H, W)`` -> ``(H, W)`` of positive ints (raises InputError otherwise)."""
-    if isinstance(size, (int, np.integer)) and not isinstance(size, bool):
-        hw = (int(size), int(size))
-    elif isinstance(size, (tuple, list)) and len(size) == 2 and all(
-            isinstance(s, (int, np.integer)) and not isinstance(s, bool) for s in size):
-        hw = (int(size[0]), int(size[1]))
-    else:
-        raise InputError(f"{name} must be an int or (H, W), got {size!r} (e.g. {example})")
-    if min(hw) < 1 or max(hw) > _MAX_SIDE:
-        raise InputError(f"{name} must be between 1 and {_MAX_SIDE} pixels per side, got {size!r} (e.g. {example})")
-    return hw
-
-
-def _check_seed(seed):
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise InputError(f"seed must be an integer >= 0, got {seed!r} (e.g. seed=0)")
-    return int(seed)
-
-
-def check_mask(m):
-    """A mask array as float64, or InputError unless it is non-empty, 2-D, numeric, finite, in [0, 1]."""
-    if m.ndim != 2 or m.size == 0 or not np.issubdtype(m.dtype, np.number):
-        raise InputError(f"mask must be a non-empty 2-D numeric array, got shape {m.shape} dtype {m.dtype}")
-    m = m.astype(np.float64)
-    if not np.isfinite(m).all() or m.min() < 0 or m.max() > 1:
-        raise InputError("mask values must be finite and in [0, 1]; use rank_normalise(mask)")
-    return m
-
-
-@numba.njit(cache=True)
-def _bucket_order(flat, most=64):  # pragma: no cover (compiled)
-    """Stable sorting permutation of finite values: a counting sort into ``N`` equal buckets over
-    ``[min, max]``, then an insertion sort within each (linear time for the nearly uniform values
-    of a mask). Returns an empty array when a bucket holds more than ``most`` values (skewed
-    input: sort it another way)."""
-    n = flat.size
-    lo, hi = flat.min(), flat.max()
-    scale = n / (hi - lo) if hi > lo else 0.0
-    key = np.empty(n, np.int64)
-    ends = np.zeros(n + 1, np.int64)
-    for i in range(n):
-        key[i] = min(int((flat[i] - lo) * scale), n - 1)
-        ends[key[i] + 1] += 1
-    for k in range(n):
-        if ends[k + 1] > most:
-            return np.empty(0, np.int64)
-        ends[k + 1] += ends[k]
-    order = np.empty(n, np.int64)
-    for i in range(n):  # raster order within a bucket
-        order[ends[key[i]]] = i
-        ends[key[i]] += 1
-    start = 0
-    for k in range(n):  # ends[k] is now the end of bucket k
-        for a in range(start + 1, ends[k]):
-            x = order[a]
-            b = a - 1
-            while b >= start and flat[order[b]] > flat[x]:
-                order[b + 1] = order[b]
-                b -= 1
-            order[b + 1] = x
-        start = ends[k]
-    return order
-
-
-def rank_levels(values):
-    """Exact uniform levels ``(rank + 1/2)/N`` of a finite array (ties in raster order)."""
-    flat = np.ascontiguousarray(np.asarray(values).ravel())
-    order = _bucket_order(flat) if flat.size > 1 else np.zeros(flat.size, np.int64)
-    if order.size != flat.size:
-        order = np.argsort(flat, kind="stable")
-    ranks = np.empty(flat.size, np.int64)
-    ranks[order] = np.arange(flat.size)
-    return ((ranks + 0.5) / flat.size).reshape(np.shape(values))
-
-
-def rank_normalise(values):
-    """Replace values by exact uniform levels ``(rank + 0.5) / N`` (ties broken in raster order).
-
-    The result has the input's shape, dtype float64, every level exactly once, and keeps the order
-    of the input (a stable argsort), so thresholding at any ``t`` selects ``round(t N)`` pixels.
-
-    >>> rank_normalise(np.array([[0.3, 0.1], [0.9, 0.2]])).tolist()
-    [[0.625, 0.125], [0.875, 0.375]]
-    """
-    v = np.asarray(values)
-    if v.size == 0:
-        raise InputError(f"values must not be empty, got shape {v.shape}")
-    if not np.issubdtype(v.dtype, np.number) or not np.isfinite(v).all():
-        raise InputError("values must be finite numbers (no NaN/Inf)")
-    return rank_levels(v if v.dtype in (np.float32, np.float64) else v.astype(np.float64))
 
 
 # --------------------------------------------------------------------------------------------

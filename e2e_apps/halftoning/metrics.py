@@ -30,7 +30,7 @@ against those of the blurred ramp).
 import numpy as np
 
 from ..errors import InputError
-from .masks import rank_normalise
+from .levels import rank_normalise
 
 __all__ = ["LEVELS", "slice_periodogram", "mask_metrics", "blurred_psnr_ssim", "blurred_psnr", "seam_ratio",
            "ramp_drift", "radial_power", "benchmark_images"]

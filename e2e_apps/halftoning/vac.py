@@ -270,7 +270,7 @@ def _rank_phase(pattern, select, largest, h, w, oy, ox, wt, ranks, first, step, 
 
 
 def _check(size, seed, sigma, initial_density):
-    from .masks import _check_seed, parse_size
+    from .levels import _check_seed, parse_size
 
     hw = parse_size(size)
     seed = _check_seed(seed)

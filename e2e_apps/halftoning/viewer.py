@@ -205,7 +205,7 @@ def matched_mask(size, blur, seed=0, sigmas=MATCH_SIGMAS, sweeps=8, return_info=
 
     Returns float64 ``(H, W)`` exact uniform levels (with ``return_info``: also a dict of the
     candidates' probe PSNRs (dB), the choice and the viewer's error before and after the swaps)."""
-    from .masks import _check_seed, parse_size
+    from .levels import _check_seed, parse_size
 
     hw = parse_size(size)
     seed = _check_seed(seed)

@@ -32,7 +32,7 @@ import torch
 from ..core.program import concentric_disk
 from ..errors import ImageError, InputError, check_count
 from ..io.images import read_image, write_image
-from . import Integrands, TaskFamily, bilinear, pad_image
+from .base import Integrands, TaskFamily, bilinear, pad_image
 
 __all__ = ["EnvmapFamily", "envmap_luminance", "read_envmap", "hemisphere_directions", "equirect_coords",
            "procedural_sky", "write_procedural_maps", "LUMINANCE", "FIREFLY_PERCENTILE"]

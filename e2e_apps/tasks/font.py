@@ -23,7 +23,7 @@ import numpy as np
 import torch
 
 from ..errors import InputError, check_count
-from . import Integrands, TaskFamily, bilinear, pad_image
+from .base import Integrands, TaskFamily, bilinear, pad_image
 
 __all__ = ["GlyphFamily", "find_font", "glyph_raster", "BUNDLED_FONTS", "DEFAULT_FONT", "TRAIN_CHARS",
            "HELD_OUT_CHARS"]
