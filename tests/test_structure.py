@@ -1,0 +1,63 @@
+"""The import graph of the package: no circles, and imports run down the floors only (the CLIs
+above the applications, the applications above analysis, core and io; no application imports
+another)."""
+import ast
+from pathlib import Path
+
+PACKAGE = Path(__file__).resolve().parents[1] / "e2e_apps"
+APPLICATIONS = {"halftoning", "stippling", "placement", "tasks"}
+FLOORS = {"cli": 3, "top": 3, **{a: 2 for a in APPLICATIONS}, "analysis": 1.5, "core": 1, "io": 0, "errors": -1}
+
+
+def modules():
+    out = {}
+    for f in PACKAGE.rglob("*.py"):
+        name = ".".join(("e2e_apps",) + f.relative_to(PACKAGE).with_suffix("").parts)
+        out[name.removesuffix(".__init__")] = f
+    return out
+
+
+def import_graph():
+    """``{module: set of e2e_apps modules it imports}`` (function-level imports included)."""
+    mods, edges = modules(), {}
+    for m, f in mods.items():
+        here = m.split(".") if f.name == "__init__.py" else m.split(".")[:-1]
+        out = set()
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                base = here[:len(here) - node.level + 1] if node.level else []
+                target = ".".join(base + ([node.module] if node.module else []))
+                subs = {f"{target}.{a.name}" for a in node.names} & set(mods)
+                out |= subs | ({target} if len(subs) < len(node.names) and target in mods else set())
+            elif isinstance(node, ast.Import):
+                out |= {a.name for a in node.names} & set(mods)
+        edges[m] = out - {m}
+    return edges
+
+
+def floor(module):
+    parts = module.split(".")
+    return "top" if len(parts) == 1 else parts[1]
+
+
+def test_no_import_circles():
+    edges, state = import_graph(), {}
+
+    def visit(m, path):
+        state[m] = "open"
+        for n in sorted(edges[m]):
+            assert state.get(n) != "open", " -> ".join(path + [n])
+            if n not in state:
+                visit(n, path + [n])
+        state[m] = "done"
+
+    for m in sorted(edges):
+        if m not in state:
+            visit(m, [m])
+
+
+def test_imports_run_down_the_floors():
+    bad = [(m, n) for m, outs in import_graph().items() for n in outs
+           if floor(m) != floor(n) and (FLOORS[floor(n)] >= FLOORS[floor(m)])
+           and not (floor(m) == "top")]
+    assert not bad, bad
