@@ -151,13 +151,14 @@ def test_projection_moves_only_the_chosen_axes():
         assert sp.mode_energy(z, k) < 1e-9 * sp.mode_energy(x, k)  # measured 1e-17
 
 
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="NUMBA_NUM_THREADS=1: only one thread to compare")
 def test_deterministic_whatever_the_threads():
     x = initial_points(5000, 2, "jitter", seed=7)
     threads = numba.get_num_threads()
     try:
         numba.set_num_threads(1)
         a = sp.global_stage(x)
-        numba.set_num_threads(max(2, threads))
+        numba.set_num_threads(max(2, min(threads, numba.config.NUMBA_NUM_THREADS)))
         b = sp.global_stage(x)
     finally:
         numba.set_num_threads(threads)
