@@ -271,6 +271,11 @@ def cell(v):
     return "—" if v is None else str(v).replace("|", "\\|")
 
 
+def count_of(steps):
+    """A step count for the tables: ``?`` when not recorded (0 is a count: nothing trained)."""
+    return "?" if steps is None else steps
+
+
 def filters_markdown(entries, sheets, errors):
     lines = ["# Shipped filters", "",
              "Written by `python scripts/gallery.py --out docs` from `filters/manifest.json`; rerun it after "
@@ -282,7 +287,7 @@ def filters_markdown(entries, sheets, errors):
         programs, seconds, steps, _ = parse_training(e)
         sheet = f"[sheet](gallery/{e['id']}.png)" if e["id"] in sheets else "—"
         lines.append(f"| `{base_id(e['id'])}` | {e.get('dim', '?')} | " + "<br>".join(f"`{cell(p)}`" for p in programs)
-                     + f" | {cell(e.get('target'))} | {duration(seconds)}, {steps or '?'} steps | {sheet} |")
+                     + f" | {cell(e.get('target'))} | {duration(seconds)}, {count_of(steps)} steps | {sheet} |")
     for e in entries:
         programs, seconds, steps, script = parse_training(e)
         dims = e.get("dimensions", {})
@@ -301,7 +306,7 @@ def filters_markdown(entries, sheets, errors):
                   f"reach {cell(sorted(set(e['reach'])) if isinstance(e.get('reach'), list) else e.get('reach'))} "
                   "mean spacings, "
                   f"initialisation `{e.get('init', '?')}`",
-                  f"- **training**: N = {cell(e.get('N_train'))}, {steps or '?'} steps, {duration(seconds)}"
+                  f"- **training**: N = {cell(e.get('N_train'))}, {count_of(steps)} steps, {duration(seconds)}"
                   + (f" on {e['training'].get('machine') or e['training'].get('device')}"
                      if e.get("training", {}).get("machine") else "")
                   + (f", `python {script}`" if script else ""),
