@@ -25,7 +25,7 @@ One run, one machine, every alternative measured beside the others:
 5. **Speed**: a shipped mask's load, the compiled V&C at 256² and 1024² (wall and CPU seconds), the
    numpy reference at 256² (ratio), a matched 256² mask.
 
-Bars are those of the masks issue; each prints ``ok`` or ``FAIL`` with the numbers.
+Each bar (see docs/benchmarks.md) prints ``ok`` or ``FAIL`` with the numbers.
 """
 import argparse
 import json

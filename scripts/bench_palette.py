@@ -9,7 +9,7 @@ blurred image (:func:`e2e_apps.halftoning.colour.blurred_ciede2000`) for ``pico8
 and ``bw``, comparing blue-noise ordered dithering (the default mask, seeds 0..S-1), nearest-colour
 mapping (OKLab) and Floyd–Steinberg (serpentine, the same palette). Images: scikit-image's six
 benchmark photos in colour (camera, moon and brick are grey) and two held out, rocket and
-immunohistochemistry, that were not used to choose any setting. Bars (issue 18): ordered ≤ 0.8×
+immunohistochemistry, that were not used to choose any setting. Bars: ordered ≤ 0.8×
 nearest and ≤ 1.3× Floyd–Steinberg, on both sets.
 
 Banding: a colour ramp (grey, saturated hues, pastels, dark hues) dithered by each method; the
@@ -19,7 +19,7 @@ tone step the input does not have (nearest-colour mapping shows what banding sco
 Speed: a 4096² RGB image to the 16-colour ``pico8``: ordered and every error-diffusion kernel (all
 single-threaded), after a warm-up that compiles; bars ≤ 2 s and ≤ 4 s.
 
-Compact output (issue 16, item 7): PNG bytes of the 2-level grey halftones of the six photos and
+Compact output: PNG bytes of the 2-level grey halftones of the six photos and
 of the ``pico8`` results, compact (1-bit / indexed) against 8-bit grey / 24-bit RGB.
 
 Writes ``OUT/bench_palette.json``, ``OUT/ramp.png`` and ``OUT/palettes.png`` (the README figure:

@@ -5,7 +5,7 @@
    each (default 10), for every colour whose filter is shipped. Columns: ``P(≤6)`` = mean radial
    power over f = 1..6; ``P(≤.5√N)`` = mean over f ≤ 0.5 √N (and its maximum); ``peak`` = the
    largest P over 0.45-0.75 √N and where it is (in units of √N); ``P(.75√N)`` = mean over f within
-   ±2 of 0.75 √N. Bars (the issue's): pink P(≤6) ≥ 2.5 and P(.75√N) within 1 ± 0.25 ("about 1");
+   ±2 of 0.75 √N. Bars: pink P(≤6) ≥ 2.5 and P(.75√N) within 1 ± 0.25 ("about 1");
    green peak ≥ 2.5 at 0.45-0.75 √N; blue P(≤.5√N) ≤ 0.1 (mean).
 2. **Borders.** In the bounded (non-periodic) rectangle 2 × 1 (and 6 × 1 for blue, where the tile
    repeats), N = 4096, ``R`` seeds: the density

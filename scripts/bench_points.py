@@ -1,7 +1,7 @@
 #!/usr/bin/env python
 """Quality benchmark for point patterns: learned filters side by side with the standard samplers.
 
-Issues 2 ("Quality bar for blue-d2") and "Core v2". On the unit torus, all measured in the same
+The blue-noise quality bars of `blue-d2` (v1 and v2). On the unit torus, all measured in the same
 run with :mod:`e2e_apps.analysis`, on held-out seeds (training drew its sets from the seed lists
 ``(0, step)`` and ``(2, step)``; here realisation ``i`` uses the integer seed ``--seed + i``,
 default 1000, and a second, disjoint held-out set ``--seed2 + i``, default 5000, is reported
@@ -72,7 +72,7 @@ from e2e_apps.core.points import initial_points  # noqa: E402
 from e2e_apps.errors import E2EError  # noqa: E402
 
 L1_FMAX = 63
-BARS = {  # N = 1024 (issue 2, tightened by "Core v2"): key -> (comparison, bar, goal)
+BARS = {  # N = 1024 (core v2): key -> (comparison, bar, goal)
     "L1": ("<=", 3.0, None),
     "P1": ("<=", 0.3, 0.02),
     "P2": ("<=", 0.3, 0.02),
@@ -287,7 +287,7 @@ def main_table(args, labels, sets_of, target, tdir, checks, log):
 
     cols = [(lab, s, results[lab] if s == seed else second[lab]) for lab in labels
             for s in ([seed] + ([args.seed2] if args.seed2 >= 0 else []))]
-    print(f"\nbars at N = {n} (issues 2 and Core v2), {R} sets; columns: filter @ first seed")
+    print(f"\nbars at N = {n}, {R} sets; columns: filter @ first seed")
     print(f"{'key':<14} {'bar':>9}  " + "  ".join(f"{f'{lab} @{s}':>23}" for lab, s, _ in cols))
     for key, (op, bar, goal) in BARS.items():
         if key == "anisotropy_db":

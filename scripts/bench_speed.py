@@ -14,7 +14,7 @@
 
 Every case runs on one thread (``OMP_NUM_THREADS=1``, numba and torch set to 1); the compiled
 kernels are loaded by a warm-up call first (numba caches them on disk; a fresh baseline tree
-compiles once, outside the timings). Bars (issue 15): 10^6 points in <= 6 s with peak RSS <= 1.5 GB,
+compiles once, outside the timings). Bars: 10^6 points in <= 6 s with peak RSS <= 1.5 GB,
 10^7 in <= 90 s and <= 12 GB, 10^5 >= 60x faster than PoissonDisk. Run it on a quiet machine:
 
     python scripts/bench_speed.py [--filter blue-d2] [--no-10m] [--baseline 41a3719] [--json docs/bench_speed.json]

@@ -38,7 +38,7 @@ interior of each half is analysed: the mean periodogram power below half the pri
 ``--lloyd-cache DIR`` keeps Lloyd's point sets and times in DIR and reuses them (rows so marked;
 their times are not from this run and do not enter the speed bar).
 
-Prints the tables and the bars of the stippling issue, and writes ``OUT/bench_stipple.json``,
+Prints the tables and the bars (docs/benchmarks.md), and writes ``OUT/bench_stipple.json``,
 ``OUT/stipple_gallery.png`` (input, ours, Lloyd, and zoomed crops at the strongest edges) and
 ``OUT/stipple_spectrum.png``.
 """

@@ -140,8 +140,8 @@ def anisotropy_db(points, fmax=None, band=(0.5, 2.0)):
     fmax : int, optional
         Highest shell; default ``2 N^(1/D)``.
     band : (float, float)
-        Shells averaged into ``mean_db``, in units of ``N^(1/D)`` (default 0.5–2, the issue's
-        "0.5–2 sqrt(N)" in 2D).
+        Shells averaged into ``mean_db``, in units of ``N^(1/D)`` (default 0.5–2, that is
+        0.5–2 sqrt(N) in 2D).
 
     Returns
     -------
