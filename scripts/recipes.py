@@ -241,6 +241,12 @@ def run(name, recipe, device="cpu", dry_run=False):
         from bench_task import ship_task_filter
 
         return ship_task_filter(name, recipe, stages_of(recipe)[0], device, dry_run)
+    if recipe["kind"] == "mask":
+        import mask_training
+
+        argv = [str(a) for key, value in recipe["config"].items()
+                for a in [f"--{key}", *(value if isinstance(value, list) else [value])]]
+        return mask_training.main(argv + (["--no-manifest", "--out", str(ROOT / "runs")] if dry_run else []))
     filter_id, version = recipe["id"].rsplit(".v", 1)
     stages = stages_of(recipe)
     filt, reports = train_stages(filter_id, stages, device, version=int(version))

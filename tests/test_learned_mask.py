@@ -274,10 +274,10 @@ def shipped():
         return None
 
 
-needs_filter = pytest.mark.skipif(shipped() is None, reason="bluemask-d3 is not shipped (run scripts/train_mask.py)")
+def test_the_learned_mask_filter_ships():
+    assert shipped() is not None  # filters/bluemask-d3.v7.npz (python scripts/train.py bluemask-d3)
 
 
-@needs_filter
 @pytest.mark.parametrize("shape", [(64, 64), (40, 72), (5, 3)])
 def test_learned_mask_ranks_are_a_permutation(shape):
     from e2e_apps.halftoning.learned import learned_mask
@@ -287,7 +287,6 @@ def test_learned_mask_ranks_are_a_permutation(shape):
     assert np.allclose(np.sort(m.ravel()), (np.arange(m.size) + 0.5) / m.size, rtol=0, atol=1e-12)  # exact levels
 
 
-@needs_filter
 def test_learned_mask_is_deterministic_per_seed():
     from e2e_apps.halftoning.learned import learned_mask
 
@@ -295,7 +294,6 @@ def test_learned_mask_is_deterministic_per_seed():
     assert np.array_equal(a, b) and not np.array_equal(a, c)
 
 
-@needs_filter
 def test_learned_filter_settings_live_in_its_file():
     from e2e_apps.halftoning.learned import mask_settings
 
@@ -304,7 +302,6 @@ def test_learned_filter_settings_live_in_its_file():
     assert shipped().settings["start"] == "randomised-bayer"
 
 
-@needs_filter
 def test_learned_filter_wraps_around_the_torus():
     """Tileable: shifting the input toroidally shifts the output the same way (no seam anywhere),
     so the mask's last column continues into its first."""
@@ -319,7 +316,6 @@ def test_learned_filter_wraps_around_the_torus():
     assert np.abs(shifted - np.roll(out, (17, -11), (0, 1))).max() < 1e-6
 
 
-@needs_filter
 def test_learned_mask_beats_its_start_on_held_out_seeds():
     """The filter lowers the closed-form viewer's error of its randomised Bayer start (flat-grey
     PSNR of the Gaussian-1.5-blurred halftones) by at least 1 dB on seeds it never saw, and keeps

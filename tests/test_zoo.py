@@ -212,19 +212,22 @@ def _recipes():
     return mod
 
 
-def test_every_point_filter_names_a_recipe_that_reproduces_its_record():
-    """Each shipped point filter's manifest entry names its recipe in scripts/recipes.toml, and the
-    recipe holds exactly the training options the entry records (stage by stage), or the global
-    stage and start filter it records."""
+def test_every_filter_names_a_recipe_that_reproduces_its_record():
+    """Each shipped filter's manifest entry names its recipe in scripts/recipes.toml, and the
+    recipe holds exactly the training options the entry records (stage by stage), the global
+    stage and start filter it records, or the mask trainer's configuration."""
     recipes_py = _recipes()
     recipes = recipes_py.load_recipes()
-    entries = [e for e in manifest()["filters"] if not e["id"].startswith("bluemask")]
-    assert entries
+    entries = manifest()["filters"]
+    assert len(entries) >= 18
     for e in entries:
         training = e["training"]
         assert training["script"] == "scripts/train.py", e["id"]
         recipe = recipes[training["recipe"]]
         assert recipe["id"] == e["id"] and recipe["shipped"]
+        if recipe["kind"] == "mask":
+            assert {key: training[key] for key in recipe["config"]} == recipe["config"], e["id"]
+            continue
         if recipe["kind"] == "stage":
             assert training["weights_from"] == recipe["start"]
             assert training["stage"] == dict(recipe["stage"], global_at=load_filter(recipe["start"]).iterations

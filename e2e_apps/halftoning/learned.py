@@ -2,7 +2,7 @@
 viewer's error in closed form.
 
 A mask is a gridded 3-D pattern — pixel centres fixed, one free value per pixel. The shipped filter
-``bluemask-d3`` (the newest version; trained by ``scripts/train_mask.py`` on the closed-form loss
+``bluemask-d3`` (the newest version; trained by ``python scripts/train.py bluemask-d3`` on the closed-form loss
 of :mod:`e2e_apps.halftoning.viewer`, no void-and-cluster anywhere) makes a mask of any ``(H, W)``:
 
 1. the start: a randomised Bayer array for ``seed`` (:func:`e2e_apps.halftoning.gridded.randomised_bayer`);
@@ -31,7 +31,7 @@ def shipped_filter():
 
         if not any(i.rsplit(".v", 1)[0] == FILTER_ID for i in known_filters()):
             raise NotImplementedError(f"learned mask: the filter {FILTER_ID!r} is not shipped in this build "
-                                      f"(run scripts/train_mask.py)")
+                                      f"(run python scripts/train.py bluemask-d3)")
         _SHIPPED["filter"] = load_filter(FILTER_ID)
     return _SHIPPED["filter"]
 

@@ -1,8 +1,9 @@
 #!/usr/bin/env python
-"""Train the learned dither mask filter ``bluemask-d3`` on the viewer's error in closed form.
+"""Training of the learned dither mask filter ``bluemask-d3`` on the viewer's error in closed form:
+the ``mask`` kind of ``scripts/recipes.toml``.
 
-    python scripts/train_mask.py                      # train, evaluate, write filters/bluemask-d3.v7.npz
-    python scripts/train_mask.py --steps 20 --out build/mask_try --no-manifest   # a quick try
+    python scripts/train.py bluemask-d3               # the recipe: train, evaluate, write filters/bluemask-d3.v7.npz
+    python scripts/mask_training.py --steps 20 --out build/mask_try --no-manifest   # a quick try
 
 The mask is a gridded 3-D pattern (pixel centres fixed, one value per pixel). The filter is the
 core's gridded stencil (:func:`e2e_apps.core.grid.filter_grid`, a ``Filter(3, fixed=(0, 1),
@@ -187,12 +188,12 @@ def main(argv=None):
     print(f"wrote {path} (sha256 {digest[:12]})")
     if not args.no_manifest:
         entry = {"id": FILTER_ID, "file": path.name, "sha256": sha256(path), **filt.config(),
-                 "program": f"viewer's error in closed form (scripts/train_mask.py: C - 1/2 sum A|r_i - r_j|, "
+                 "program": f"viewer's error in closed form (scripts/mask_training.py: C - 1/2 sum A|r_i - r_j|, "
                             f"A = g*g, g = {cfg.blur}) on grid(s, xy), re-ranked",
                  "target_provenance": "analytic (the blur's autocorrelation); no external data",
                  "licence": "same as the package", "N_train": cfg.tile * cfg.tile,
                  "dimensions": {"free": [2], "fixed": [0, 1]}, "settings_in_file": cfg.settings(),
-                 "training": {**asdict(cfg), **report, "script": "scripts/train_mask.py"},
+                 "training": {**asdict(cfg), **report, "script": "scripts/train.py", "recipe": FILTER_ID},
                  "evaluation": ev, "package_version": __version__}
         write_manifest(entry)
         print("updated filters/manifest.json")
