@@ -178,10 +178,8 @@ def device(name):
 
 
 def check_shared(args):
-    """Validate the shared flags present on ``args`` that argparse cannot: ``--device``,
-    ``--max-pixels`` (>= 0) and ``-n`` against ``--max-points`` and this machine's memory."""
-    if getattr(args, "max_pixels", 0) < 0:
-        raise InputError(f"--max-pixels must be >= 0 (0 = no limit), got {args.max_pixels}")
+    """Validate the shared flags present on ``args`` that argparse cannot: ``--device``, and ``-n``
+    against ``--max-points`` and this machine's memory."""
     if hasattr(args, "device"):
         device(args.device)
     if hasattr(args, "max_points"):

@@ -297,13 +297,12 @@ def _mixer(pal, linear):
 
     key = (pal.colours.tobytes(), bool(linear))
     if key not in _MIXERS:
-        uniq, first = np.unique(pal.colours, axis=0, return_index=True)
-        order = np.argsort(first)
-        rgb = uniq[order].astype(np.float64) / 255
+        first = np.unique(pal.first_index())  # each distinct colour once, at its first index
+        rgb = pal.colours[first].astype(np.float64) / 255
         lin = srgb_to_linear(rgb) if linear else rgb
         if len(_MIXERS) > 16:
             _MIXERS.clear()
-        _MIXERS[key] = (Mixer(lin, first[order]), lin, first[order])
+        _MIXERS[key] = (Mixer(lin, first), lin, first)
     return _MIXERS[key]
 
 
