@@ -56,6 +56,8 @@ import sys
 from pathlib import Path
 
 import numpy as np
+
+import docpages  # scripts/docpages.py: rewrites the docs tables from this benchmark's JSON
 from tqdm import tqdm
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -383,6 +385,7 @@ def run(argv):
                          "core_v2_bar": {"sigma": BAR_SIGMA, "fourier_kmax": BAR_K, "integrands": args.bar_integrands,
                                          "rows": bar_rows, "checks": bar_checks}},
                         out / "bench_integration.json")
+    docpages.after_benchmark(out / "bench_integration.json")
     print(f"\nwrote {out / 'integration.png'} and {out / 'bench_integration.json'}", file=sys.stderr)
 
 

@@ -59,6 +59,8 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+
+import docpages  # scripts/docpages.py: rewrites the docs tables from this benchmark's JSON
 from scipy.stats import qmc
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -553,6 +555,7 @@ def main(argv=None):
                     "numpy": np.__version__, "package": getattr(e2e_apps, "__version__", "?")},
     }
     analysis.write_json(data, json_path)
+    docpages.after_benchmark(json_path)
     plot(spectra, pcfs, target, args.n, png_path, labels, lowf, args.seed)
     print(f"\nwrote {json_path} and {png_path} ({data['seconds_total']:.0f} s)")
     return 0

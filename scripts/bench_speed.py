@@ -30,6 +30,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+import docpages  # scripts/docpages.py: rewrites the docs tables from this benchmark's JSON
 from scipy.stats import qmc
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -171,6 +173,7 @@ def main():
     print(f"training {t['trained_as']}: {(t['seconds'] or float('nan')) / 60:.1f} min ({t['steps']} steps)")
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     Path(args.json).write_text(json.dumps(rows, indent=2) + "\n")
+    docpages.after_benchmark(args.json)
 
 
 if __name__ == "__main__":

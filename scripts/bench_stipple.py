@@ -51,6 +51,8 @@ import time
 
 import numpy as np
 
+import docpages  # scripts/docpages.py: rewrites the docs tables from this benchmark's JSON
+
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 from e2e_apps import analysis  # noqa: E402
@@ -513,6 +515,7 @@ def main(argv=None):
                    "cell_pixels": args.cell_pixels, "held_out": held, "cli_help": cli_help, "results": results,
                    "large": big, "constant_tone": constant, "bars": {text: ok for text, ok in bars}}, fh, indent=2)
     print(f"\nwrote {gallery_path}, {spectrum_path}, {os.path.join(args.out, 'bench_stipple.json')}")
+    docpages.after_benchmark(os.path.join(args.out, "bench_stipple.json"))
 
 
 if __name__ == "__main__":

@@ -39,6 +39,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+import docpages  # scripts/docpages.py: rewrites the docs tables from this benchmark's JSON
 import torch
 from tqdm.auto import tqdm
 
@@ -210,6 +212,7 @@ def main(argv=None):
             "package_version": e2e_apps.__version__}
     text = json.dumps({**meta, "results": results}, indent=2) + "\n"
     atomic_write(out / "bench_task.json", lambda tmp: Path(tmp).write_text(text))
+    docpages.after_benchmark(out / "bench_task.json")
     plot(results, out / "bench_task.png")
     print(f"\nwrote {out / 'bench_task.json'} and {out / 'bench_task.png'}")
     return results

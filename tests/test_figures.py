@@ -156,10 +156,14 @@ def test_bad_widths():
 # ----------------------------------------------------------------------------- scripts (pure parts)
 
 def _script(name):
+    """A script of `scripts/` as a module; its sibling imports (e.g. `docpages`) resolve as when it runs."""
     import importlib.util
+    import sys
     from pathlib import Path
 
     path = Path(__file__).resolve().parents[1] / "scripts" / f"{name}.py"
+    if str(path.parent) not in sys.path:
+        sys.path.append(str(path.parent))
     spec = importlib.util.spec_from_file_location(f"script_{name}", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)

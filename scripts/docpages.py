@@ -1,0 +1,249 @@
+"""Write the measured tables of `docs/*.md` from the JSON files the benchmarks write.
+
+A page marks each table it takes from a benchmark::
+
+    <!-- generated: speed (scripts/docpages.py, from bench_speed.json) -->
+    ...
+    <!-- end generated -->
+
+Each benchmark calls `refresh()` after writing its JSON into `docs/`, so its page follows its numbers;
+`python scripts/docpages.py` rewrites every block from the JSON that is there, and `--check` exits 1
+naming each block that differs from its JSON (the test suite runs it, so no page drifts from its data).
+Prose around a block says what the numbers mean; it does not repeat them.
+
+    python scripts/docpages.py [--check] [--docs docs]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from pathlib import Path
+
+DOCS = Path(__file__).resolve().parents[1] / "docs"
+BLOCK = re.compile(r"(<!-- generated: (?P<name>[\w-]+) \(scripts/docpages\.py, from (?P<src>[\w./-]+)\) -->\n)"
+                   r"(?P<body>.*?)(<!-- end generated -->)", re.S)
+RENDERERS = {}
+
+
+def renders(name):
+    """Register `fn(data: dict) -> markdown` as the renderer of block `name`."""
+    def register(fn):
+        RENDERERS[name] = fn
+        return fn
+    return register
+
+
+def g(x, digits=2):
+    """A number in `digits` significant figures, e.g. 7.3e-10, 0.0024, 5.73, 236."""
+    if x is None:
+        return "—"
+    if x != 0 and (abs(x) < 1e-3 or abs(x) >= 1e5):
+        return f"{x:.{max(digits - 1, 0)}e}".replace("e-0", "e-").replace("e+0", "e")
+    return f"{x:.{digits}g}" if abs(x) < 10 ** digits else f"{x:.0f}"
+
+
+def table(header, rows):
+    """A markdown table: `header` a list of column names, `rows` lists of cells (str)."""
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    return "\n".join(lines + ["| " + " | ".join(map(str, r)) + " |" for r in rows]) + "\n"
+
+
+def superscript(n):
+    """10**k as '10⁵' for exact powers of ten, else the number."""
+    k = len(str(n)) - 1
+    return "10" + str(k).translate(str.maketrans("0123456789", "⁰¹²³⁴⁵⁶⁷⁸⁹")) if n == 10 ** k else f"{n:,}"
+
+
+@renders("points")
+def _points(d):
+    m, ours, old = d["methods"], d["labels"][0], d["labels"][1]
+    held = d["second_seed_set"][ours]
+    lines = [f"N = {d['n']}, {d['realisations']} realisations, seeds {d['seed']}+ and, held out, {d['seed2']}+. "
+             f"L1 to the `{d['target']}` target over f = 1..{d['l1_fmax']}: `{ours}` {m[ours]['L1']:.2f} "
+             f"(held out {held['L1']:.2f}), BNOT's own sets {m['bnot']['L1']:.2f}, white noise {m['white']['L1']:.1f}. "
+             f"ρ_min {m[ours]['rho_min']:.3f} ({held['rho_min']:.3f}), ρ_avg {m[ours]['rho_avg']:.3f} "
+             f"({held['rho_avg']:.3f}), anisotropy {m[ours]['anisotropy_db']:.2f} dB.", "",
+             "Mean power over 1.5 < |f| < 6.5 (white noise = 1), mean over sets [min, max]:", ""]
+    rows = []
+    at, held_at = f" @{d['seed']}", f" @{d['seed2']}"
+    for row in d["low_frequencies"]:
+        def cell(key):
+            r = row["methods"].get(key)
+            return f"{g(r['mean'])} [{g(r['min'])}, {g(r['max'])}]" if r else "—"
+        rows.append([row["n"], row["realisations"], cell(ours + at), cell(ours + held_at), cell(old + at),
+                     cell("jitter" + at), cell("bnot")])
+    lines.append(table(["N", "sets", f"`{ours}`", "held out", f"`{old}`", "jittered", "BNOT"], rows).rstrip())
+    big = d["scaling"]
+    top = max(r["n"] for r in big)
+    rho = {r["filter"]: r for r in big if r["n"] == top}
+    lines += ["", f"ρ_min at N = {top}: " + ", ".join(f"`{f}` {r['rho_min']:.3f} (held out {r['rho_min_seed2']:.3f})"
+                                                    for f, r in rho.items()) + ".", "",
+              "Projective filters: the mean power over f ≤ 0.5√N of each 2D projection, worst projection "
+              "(held out in brackets):", ""]
+    prow = []
+    at, held_at = f" @{d['seed']}", f" @{d['seed2']}"
+    for p in d["projective"]:
+        lf = p["projection_low_frequency_power"]
+        new, v1 = p["ids"]
+        below = sum(a < b for a, b in zip(lf[new + at], lf["sobol" + at]))
+        prow.append([f"`{p['filter']}`", f"{max(lf[new + at]):.3f} ({max(lf[new + held_at]):.3f})",
+                     f"{max(lf[v1 + at]):.3f}", f"{max(lf['sobol' + at]):.3f}", f"{below}/{len(p['axes'])}"])
+    lines.append(table(["filter", "v2", "v1", "Owen-Sobol", "v2's projections below Sobol's"],
+                       prow).rstrip())
+    return "\n".join(lines) + "\n"
+
+
+@renders("integration")
+def _integration(d):
+    bar = d["core_v2_bar"]
+    ratio = {}  # (N, column) -> MSE ratio, from the benchmark's own checks
+    for c in bar["checks"]:
+        n, rest = c["bar"].split(" ", 1)
+        ratio[int(n[2:]), rest.split(" <=")[0]] = c["value"]
+    columns = list(dict.fromkeys(col for _, col in ratio))
+    rows = [[r["n"]] + [g(ratio.get((r["n"], col))) for col in columns] for r in bar["rows"]]
+    return (f"MSE over {bar['integrands']} periodic Gaussians of width {bar['sigma']} (random shifts), "
+            f"{bar['rows'][0]['realisations']} sets per N; ratios of MSEs (bar ≤ 0.2 against jittered, "
+            f"goal ≤ 0.05; ≤ 30 against BNOT, goal ≤ 3):\n\n"
+            + table(["N"] + [c.replace(" MSE / jitter", " ÷ jittered").replace(" MSE / bnot", " ÷ BNOT")
+                             .replace(f" @{d['seed2']}", " (held out)").replace(f" @{d['seed']}", "")
+                             for c in columns], rows))
+
+
+@renders("speed")
+def _speed(d):
+    def row(tree, key, r):
+        return [tree, superscript(r["n"]), *(g(r[k], 3) for k in ("wall_s", "cpu_s", "peak_rss_gb", "init_cpu_s",
+                                                                  "local_cpu_s", "stage_cpu_s"))]
+    rows = [row("now", k, r) for k, r in d["ours"].items()]
+    base = d.get("baseline") or {}
+    rows += [row(f"before ({base['revision']})", k, r) for k, r in base.items() if isinstance(r, dict)]
+    p = d["poisson_disk"]
+    return (f"One run, one thread, load {d['load_before']} → {d['load_after']} on {d['cpu_count']} CPUs, "
+            f"`{d['filter']}`; phases in CPU seconds:\n\n"
+            + table(["tree", "N", "wall s", "CPU s", "peak RSS GB", "init", "local", "stage"], rows)
+            + f"\nAt {p['n']:,} points `e2e_apps.sample` takes {p['ours_s']:.2f} s against "
+              f"`scipy.stats.qmc.PoissonDisk.fill_space`'s {p['poisson_disk_s']:.1f} s: {p['speedup']:.0f}×.\n")
+
+
+@renders("stipple")
+def _stipple(d):
+    rows = []
+    for r in d["results"]:
+        o, f, lloyd = r["ours"], r["filter"], r["lloyd"]
+        lo, hi = o["spread"]["ssim_half"]
+        rows.append([f"{r['image']}{'*' if r['held_out'] else ''}, {r['n'] // 1000}k",
+                     f"{o['ssim_half']:.3f} [{lo:.3f}, {hi:.3f}]", f"{f['ssim_half']:.3f}", f"{lloyd['ssim_half']:.3f}",
+                     f"{o['ssim_full']:.3f}", f"{f['ssim_full']:.3f}", f"{lloyd['ssim_full']:.3f}",
+                     f"{r['seconds']['cli']:.1f} s", f"{r['seconds']['lloyd']:.0f} s" + "†" * r["lloyd_cached"]])
+    big = d["large"]
+    return (table(["image, dots", "SSIM h/2: ours [seeds min, max]", "filter only", "Lloyd", "SSIM h: ours",
+                   "filter only", "Lloyd", "`e2e-stipple` (start-up included)", "Lloyd"], rows)
+            + f"\n† Lloyd's points from an earlier run of the same code (cached), so its time is that run's. "
+              f"Load {d['load_average_at_start'][0]:.1f} at the start on {d['machine'].split(', ')[-1]}, "
+              f"{d['threads']} thread(s). {big['n']:,} dots on a {big['size']}² image: {big['seconds']:.1f} s wall, "
+              f"{big['cpu_seconds']:.1f} s CPU. `e2e-stipple --help`: {min(d['cli_help']):.2f} s.\n")
+
+
+@renders("stipple-summary")
+def _stipple_summary(d):
+    res = d["results"]
+    five = [r for r in res if r["n"] == min(x["n"] for x in res)]
+    fresh = [r for r in five if not r["lloyd_cached"]]
+
+    def lead(key):
+        gains = [r["ours"][key] - r["lloyd"][key] for r in res]
+        return f"{min(gains):+.3f} to {max(gains):+.3f}"
+
+    def split(key):
+        return ", ".join(f"{r['image']} " + " / ".join(f"{r[m][key]:.3f}" for m in ("ours", "filter", "lloyd"))
+                         for r in five)
+    tone = {(t["method"], t["crop"]): t["low_frequency_power"] for t in d["constant_tone"]}
+    crops = list(dict.fromkeys(c for _, c in tone))
+
+    def tones(method):
+        return " and ".join(f"{tone[method, c]:.4f} ({c.split(' ')[0]})" for c in crops)
+    behind = all(r["filter"]["ssim_half"] < r["lloyd"]["ssim_half"] for r in res)
+    cli = [r["seconds"]["cli"] for r in five]
+    lloyd = [r["seconds"]["lloyd"] for r in fresh]
+    cpu = [r["cpu_seconds"]["lloyd"] / r["cpu_seconds"]["cli"] for r in fresh]
+    k = f"{five[0]['n'] // 1000}k"
+    return "\n".join([
+        f"- Ours − Lloyd, SSIM below the dot spacing (h/2): {lead('ssim_half')}; at the spacing (h): "
+        f"{lead('ssim_full')}. The filter alone is "
+        + ("behind Lloyd below the spacing on every image." if behind else "not behind Lloyd on every image."),
+        f"- SSIM at h/2 split by pixels, {k} dots (ours / filter only / Lloyd). Edges, where the tone changes by "
+        f"more than 0.1 per spacing: {split('ssim_half_edges')}. Flat parts, less than 0.02 per spacing: "
+        f"{split('ssim_half_flat')}.",
+        f"- Constant tone ({', '.join(crops)}), mean power below half the principal frequency (white noise = 1): "
+        f"ours {tones('ours')}, the filter alone {tones('filter')}, Lloyd {tones('lloyd')}.",
+        f"- Speed at {k} dots: the CLI, start-up included, {min(cli):.1f}–{max(cli):.1f} s wall against Lloyd's "
+        f"{min(lloyd):.0f}–{max(lloyd):.0f} s in the same run; in CPU seconds Lloyd takes "
+        f"{min(cpu):.0f}–{max(cpu):.0f}× as long.",
+    ]) + "\n"
+
+
+@renders("task")
+def _task(d):
+    rows = []
+    for family, r in d["results"].items():
+        ref = r["rows"]["sobol"]["rmse"]
+        trained = [k for k in r["rows"] if k.startswith("task-")][0]
+        rows.append([f"{family}, N = {r['n']}", *(f"{r['rows'][k]['rmse'] / ref:.3g}" for k in ("jittered", "blue-d2")),
+                     f"{r['rows'][trained]['rmse'] / ref:.3g} (`{trained}`)"])
+    return "Held-out RMSE as a ratio to Owen-scrambled Sobol's:\n\n" + table(
+        ["family", "jittered", "`blue-d2`", "task-trained"], rows)
+
+
+def render(text, docs):
+    """`text` with every generated block rewritten; returns (new text, names of blocks that changed)."""
+    changed = []
+
+    def fill(m):
+        src = docs / m["src"]
+        if not src.exists():
+            return m[0]
+        body = RENDERERS[m["name"]](json.loads(src.read_text()))
+        if body != m["body"]:
+            changed.append(m["name"])
+        return m[1] + body + m[5]
+    return BLOCK.sub(fill, text), changed
+
+
+def refresh(docs=DOCS, check=False):
+    """Rewrite (or, with `check`, only compare) every generated block of `docs/*.md`; returns the stale ones."""
+    docs = Path(docs)
+    stale = []
+    for page in sorted(docs.glob("*.md")):
+        text = page.read_text()
+        new, changed = render(text, docs)
+        stale += [f"{page.name}: {name}" for name in changed]
+        if changed and not check:
+            tmp = page.with_suffix(".md.tmp")
+            tmp.write_text(new)
+            tmp.replace(page)
+    return stale
+
+
+def after_benchmark(json_path):
+    """Called by a benchmark once it has written `json_path`: refresh the pages if that is in `docs/`."""
+    if Path(json_path).resolve().parent == DOCS:
+        for name in refresh():
+            print(f"docs: rewrote {name}", file=sys.stderr)
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--check", action="store_true", help="only report blocks that differ from their JSON")
+    p.add_argument("--docs", default=str(DOCS))
+    args = p.parse_args()
+    stale = refresh(args.docs, check=args.check)
+    for s in stale:
+        print(("stale: " if args.check else "rewrote: ") + s)
+    sys.exit(1 if stale and args.check else 0)
+
+
+if __name__ == "__main__":
+    main()

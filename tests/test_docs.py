@@ -1,0 +1,52 @@
+"""The measured tables of docs/*.md are the benchmarks' JSON, rendered by scripts/docpages.py."""
+import importlib.util
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = ROOT / "docs"
+
+
+@pytest.fixture(scope="module")
+def docpages():
+    spec = importlib.util.spec_from_file_location("docpages", ROOT / "scripts" / "docpages.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _blocks(docpages):
+    return [(page.name, m) for page in sorted(DOCS.glob("*.md")) for m in docpages.BLOCK.finditer(page.read_text())]
+
+
+def test_every_block_has_its_json_and_a_renderer(docpages):
+    blocks = _blocks(docpages)
+    assert {m["name"] for _, m in blocks} >= {"points", "integration", "speed", "stipple", "task"}
+    for page, m in blocks:
+        assert (DOCS / m["src"]).exists(), f"{page}: {m['name']} reads a missing {m['src']}"
+        assert m["name"] in docpages.RENDERERS, f"{page}: no renderer for {m['name']}"
+
+
+def test_docs_pages_match_their_json(docpages):
+    stale = docpages.refresh(DOCS, check=True)
+    assert not stale, f"pages differ from their JSON, run python scripts/docpages.py: {stale}"
+
+
+def test_a_new_measurement_rewrites_its_table(docpages, tmp_path):
+    """Change a number in a copy of the speed JSON: its block follows, the prose around it does not change."""
+    for name in ("benchmarks.md", "bench_speed.json"):
+        shutil.copy(DOCS / name, tmp_path / name)
+    data = json.loads((tmp_path / "bench_speed.json").read_text())
+    data["ours"]["1e6"]["wall_s"] = 4.321
+    (tmp_path / "bench_speed.json").write_text(json.dumps(data))
+    before = (tmp_path / "benchmarks.md").read_text()
+    assert docpages.refresh(tmp_path, check=True) == ["benchmarks.md: speed"]
+    assert (tmp_path / "benchmarks.md").read_text() == before  # --check writes nothing
+    assert docpages.refresh(tmp_path) == ["benchmarks.md: speed"]
+    after = (tmp_path / "benchmarks.md").read_text()
+    assert "| now | 10⁶ | 4.32 |" in after and "| now | 10⁶ | 5.73 |" not in after
+    head = before.split("<!-- generated: speed")[0]
+    assert after.startswith(head) and docpages.refresh(tmp_path, check=True) == []
