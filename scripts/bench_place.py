@@ -21,7 +21,7 @@
 
 Writes ``<out>/bench_place.json`` and ``<out>/bench_place.png`` (the radial spectra).
 
-    python scripts/bench_place.py                 # about a minute on one core
+    python scripts/bench_place.py                 # about a minute on one core; writes into docs/
     python scripts/bench_place.py --realisations 4 --out out/
 """
 import argparse
@@ -29,13 +29,17 @@ import json
 import math
 import platform
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 from scipy.stats import qmc
 
+import docpages  # scripts/docpages.py: rewrites the docs tables from this benchmark's JSON
+
 ROOT = Path(__file__).resolve().parents[1]
+DOCS = ROOT / "docs"
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
@@ -191,7 +195,7 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=3, help="speed runs (best is reported)")
     ap.add_argument("--speed-noise", default="pink", help="noise of the speed run (falls back to blue)")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--out", default="out", help="folder for bench_place.json / .png and the speed outputs")
+    ap.add_argument("--out", default=str(DOCS), help="folder for bench_place.json and bench_place.png")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -216,7 +220,8 @@ def main(argv=None):
         print(f"{r['method']:14s} {r['ratio']:7.3f} {r['stderr']:7.3f}  {'PASS' if r['passed'] else 'FAIL'}")
 
     noise = args.speed_noise if args.speed_noise in colours else "blue"
-    t = speed(noise, args.repeat, args.seed, out)
+    with tempfile.TemporaryDirectory() as scratch:  # the speed run's GLB, CSV and preview
+        t = speed(noise, args.repeat, args.seed, Path(scratch))
     print(f"\nSpeed, {N_SPEED} instances ({noise} noise, 3 types), best of {args.repeat}, seconds")
     print(f"{'points':>7s} {'GLB':>6s} {'CSV':>6s} {'preview':>8s} {'total':>6s} | {'GLB gpu':>7s} "
           f"{'trimesh GLB':>11s} {'ratio':>6s}")
@@ -231,6 +236,7 @@ def main(argv=None):
     text = json.dumps(result, indent=2) + "\n"
     atomic_write(out / "bench_place.json", lambda tmp: Path(tmp).write_text(text))
     print(f"\nwrote {out / 'bench_place.json'}, {out / 'bench_place.png'}")
+    docpages.after_benchmark(out / "bench_place.json")
 
 
 if __name__ == "__main__":

@@ -23,7 +23,7 @@ All methods are measured in the same run at N = 1024 on held-out seeds (10000 + 
 Filters that are not shipped yet are reported as MISSING. Writes ``--out``/bench_zoo.json and
 bench_zoo.png (colour spectra against their targets).
 
-    python scripts/bench_zoo.py [--out out/] [--only colours,pcf,projective,progressive]
+    python scripts/bench_zoo.py [--out docs/] [--only colours,pcf,projective,progressive]
 """
 import argparse
 import math
@@ -34,6 +34,8 @@ from pathlib import Path
 
 import numpy as np
 from scipy.stats import qmc
+
+import docpages  # scripts/docpages.py: rewrites the docs tables from this benchmark's JSON
 
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
@@ -277,7 +279,7 @@ def save_plot(plot, path):
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--out", default=str(ROOT / "out"), help="folder for bench_zoo.json and bench_zoo.png")
+    p.add_argument("--out", default=str(ROOT / "docs"), help="folder for bench_zoo.json and bench_zoo.png")
     p.add_argument("--only", default="colours,pcf,projective,progressive", help="comma-separated sections")
     args = p.parse_args(argv)
     if not (losses.targets_dir() / "spectra").is_dir():
@@ -297,6 +299,7 @@ def main(argv=None):
         bench_progressive(results)
     out = Path(args.out)
     analysis.write_json(results, out / "bench_zoo.json")
+    docpages.after_benchmark(out / "bench_zoo.json")
     save_plot(plot, out / "bench_zoo.png")
     print(f"\nwrote {out / 'bench_zoo.json'} and {out / 'bench_zoo.png'} ({time.perf_counter() - t0:.0f} s)")
 

@@ -197,6 +197,147 @@ def _task(d):
         ["family", "jittered", "`blue-d2`", "task-trained"], rows)
 
 
+@renders("zoo")
+def _zoo(d):
+    rows = [[f"`{fid}`", f"`{c['target']}`", f"`{c['init']}`", f"{c['ratio']:.3f}", "pass" if c["pass"] else "FAIL"]
+            for fid, c in d["colours"].items()]
+    out = [f"N = {d['n']}, held-out seeds {d['seed']}+. Colours: L1 of the radial mean to the target over f = 1..47, "
+           "as a ratio to white noise's (bar ≤ 0.25):", "",
+           table(["id", "target", "init", "L1 ÷ white", "bar"], rows).rstrip()]
+    if "pcf" in d:
+        e = d["pcf"]["errors"]
+        out += ["", "PCF, RMS error to the BNOT sets' PCF over r < 2.5 spacings (bar ≤ 1/3 of dart throwing's): "
+                + ", ".join(f"{k} {v:.3f}" for k, v in sorted(e.items(), key=lambda kv: kv[1])) + "."]
+    if d.get("projective"):
+        prow = []
+        for fid, r in d["projective"].items():
+            lp = r["projection_low_power"]
+            prow.append([f"`{fid}`", *(f"{max(lp[k]):.3f}" for k in (fid, "Sobol", "Halton", "LHS")),
+                         f"{r['rho_min'][fid]:.3f} ({r['rho_min']['Sobol']:.3f})",
+                         "pass" if all(v for k, v in r.items() if k.startswith("pass")) else "FAIL"])
+        out += ["", "Projective filters: low power of the worst 2D projection (bar ≤ 0.5 and below Latin hypercube's "
+                "and Halton's on every projection) and full-dimensional ρ_min (Sobol's in brackets):", "",
+                table(["id", "worst projection", "Sobol", "Halton", "Latin hypercube", "ρ_min", "bars"], prow).rstrip()]
+    if "progressive" in d:
+        lp = d["progressive"]["low_power"]
+        out += ["", "Progressive prefixes N/4, N/2, N, low power (bar ≤ 0.3 each): "
+                + "; ".join(f"{k} " + " / ".join(f"{v:.3f}" for v in vals) for k, vals in lp.items()) + "."]
+    return "\n".join(out) + "\n"
+
+
+@renders("place")
+def _place(d):
+    rows = [[r["colour"], g(r["p_low6"], 3), f"{r['p_half']:.3f}", f"{r['peak']:.2f} at {r['peak_at']:.2f}",
+             f"{r['p_tail']:.2f}", r["bar"] if r["pass"] is None else f"{r['bar']}: {'pass' if r['pass'] else 'FAIL'}"]
+            for r in d["spectra"]]
+    brows = [[r["method"].replace(" 6 x 1", ""), " × ".join(f"{x:g}" for x in r["region"]),
+              f"{r['ratio']:.3f} ± {r['stderr']:.3f}"] for r in d["borders"]]
+    t = d["speed"]
+    return ("Spectra of `place(1024, colour, periodic=True)`, " + f"{d['realisations']} realisations: P(≤6) is the "
+            "mean radial power over f = 1..6, P(≤.5√N) over f ≤ 0.5 √N, the peak is the largest P over 0.45–0.75 √N "
+            "(at f / √N), P(.75√N) the mean within ±2 of 0.75 √N.\n\n"
+            + table(["noise", "P(≤6)", "P(≤.5√N)", "peak", "P(.75√N)", "bar"], rows)
+            + "\nDensity of the 5 % border strip over the interior's, N = 4096 "
+              "(bar: within 10 % of 1; ± one standard error):\n\n"
+            + table(["method", "rectangle", "border ÷ interior"], brows)
+            + f"\n10 000 instances ({t['noise']} noise, three types), best of the runs: points {t['points']:.2f} s, "
+              f"GLB {t['glb']:.2f} s (trimesh's scene export of the same: {t['trimesh_glb']:.2f} s), CSV "
+              f"{t['csv']:.2f} s, 1024-pixel preview {t['preview']:.2f} s; end to end {t['total']:.2f} s "
+              "(bars: GLB < 1 s, end to end ≤ 5 s).\n")
+
+
+def spread(r, digits=3):
+    """'mean [min, max]' of a {mean, min, max} record."""
+    return f"{r['mean']:.{digits}f} [{r['min']:.{digits}f}, {r['max']:.{digits}f}]"
+
+
+@renders("mask-default")
+def _mask_default(d):
+    bars = d["bars"]
+    rows = []
+    for size, r in d["default_mask"]["fast_vs_reference"].items():
+        rows.append([f"{size}²", spread(r["fast"]["psnr"]), spread(r["reference"]["psnr"]), f"{r['psnr_gap_db']:+.3f}",
+                     f"{r['fast']['leakage']['mean']:.4f}", f"{r['reference']['leakage']['mean']:.4f}",
+                     f"{r['leakage_gap']:+.4f}"])
+    return (f"Seeds {', '.join(map(str, d['seeds']))}; bars: PSNR within {bars['default_psnr_gap_db']} dB, leakage "
+            f"within {bars['default_leakage_gap']}.\n\n"
+            + table(["size", "PSNR compiled", "PSNR reference", "gap", "leakage compiled", "leakage reference", "gap"],
+                    rows))
+
+
+@renders("mask-bars")
+def _mask_bars(d):
+    b = d["bars"]
+    keys = ("leakage_mean", "peak", "anisotropy_rel")
+    rows = [[f"{size}²", *(f"{r[k]['mean']:.4g} ({r[k]['max']:.4g})" for k in keys),
+             "exact" if r["exact_uniform"] else "NOT exact", f"{r['seam_ratio']['mean']:.3f}"]
+            for size, r in d["default_mask"]["mask_bars"].items()]
+    return table(["size", f"leakage (≤ {b['leakage_mean']})", f"peak (≤ {b['peak']:g})",
+                  f"anisotropy / white (≤ {b['anisotropy_rel']})", "levels", "seam ratio"], rows)
+
+
+@renders("mask-photos")
+def _mask_photos(d):
+    rows = []
+    for name, r in d["photos_256"].items():
+        rows.append([name, spread(r["six"]), spread(r["held_out"]) if "held_out" in r else "—",
+                     f"{r['ssim_six']['mean']:.3f}"])
+    return table(["mask", "PSNR six", "PSNR held-out", "SSIM six"], rows)
+
+
+@renders("mask-matched")
+def _mask_matched(d):
+    rows = []
+    for blur, r in d["matched_256"].items():
+        vac, best, m = r["vac_1.5"], r["best_single_sigma"], r["matched"]
+        gain = {k: m[k]["mean"] - vac[k]["mean"] for k in ("six", "held_out")}
+        kernels = ", ".join(dict.fromkeys("`A = g ⋆ g`" if k == "autocorrelation" else k for k in m["kernel"]))
+        rows.append([blur, f"{vac['six']['mean']:.3f} ({vac['held_out']['mean']:.3f})",
+                     f"σ {best['sigma']:g}: {best['six']['mean']:.3f} ({best['held_out']['mean']:.3f})",
+                     f"{m['six']['mean']:.3f} ({m['held_out']['mean']:.3f})",
+                     f"{gain['six']:+.3f} ({gain['held_out']:+.3f})",
+                     f"{m['six']['mean'] - best['six']['mean']:+.3f}", kernels, f"{m['seconds']['max']:.1f} s"])
+    return table(["blur", "V&C σ 1.5", "best single σ", "matched", "gain vs σ 1.5", "vs best σ", "kernel chosen",
+                  "time (worst seed)"], rows)
+
+
+@renders("mask-speed")
+def _mask_speed(d):
+    s, b = d["speed"], d["bars"]
+
+    def ok(value, bar, at_least=False):
+        return "met" if (value >= bar if at_least else value <= bar) else "not met"
+    loads = s["shipped_load_s"]
+    rows = [["shipped mask load, cold (" + "…".join(f"{k}²" for k in (min(loads, key=int), max(loads, key=int))) + ")",
+             f"{1000 * min(loads.values()):.0f}–{1000 * max(loads.values()):.0f} ms",
+             f"≤ {1000 * b['load_s']:.0f} ms: {ok(max(loads.values()), b['load_s'])}"],
+            ["compiled V&C 256²", f"{s['vac_256_wall_s']:.3f} s wall, {s['vac_256_cpu_s']:.3f} s CPU",
+             f"≤ {b['vac_256_s']} s: {ok(s['vac_256_cpu_s'], b['vac_256_s'])}"],
+            ["numpy reference V&C 256²", f"{s['numpy_256_wall_s']:.2f} s wall, {s['numpy_256_cpu_s']:.2f} s CPU", ""],
+            ["speed-up at 256²", f"{s['speedup_256_wall']:.1f}× wall, {s['speedup_256_cpu']:.1f}× CPU",
+             f"≥ {b['speedup_256']:.0f}×: {ok(s['speedup_256_cpu'], b['speedup_256'], at_least=True)}"],
+            ["compiled V&C 1024²", f"{s['vac_1024_wall_s']:.2f} s wall, {s['vac_1024_cpu_s']:.2f} s CPU",
+             f"≤ {b['vac_1024_s']:.0f} s: {ok(s['vac_1024_cpu_s'], b['vac_1024_s'])}"],
+            ["matched mask 256² (box:3)", f"{s['matched_256_wall_s']:.1f} s wall",
+             f"≤ {b['matched_256_s']:.0f} s: {ok(s['matched_256_wall_s'], b['matched_256_s'])}"]]
+    return (f"Load {d['load_at_start']:.1f} at the start on {d['machine']['cpus']} CPUs; the bars are judged on CPU "
+            "seconds, which a shared machine inflates least.\n\n" + table(["", "time", "bar"], rows))
+
+
+@renders("mask-learned")
+def _mask_learned(d):
+    rows = []
+    for size, r in d["learned"].items():
+        for name in ("learned", "void-and-cluster", "randomised-bayer"):
+            m = r[name]
+            rows.append([f"{size}²", name, spread(m["six"]), spread(m["held_out"]), f"{m['flat_grey']['mean']:.2f}",
+                         f"{m['leakage']['mean']:.4f}"])
+    gaps = "; ".join(f"{size}²: {r['gap_db']:+.2f} dB ({r['gap_held_out_db']:+.2f} held out)"
+                     for size, r in d["learned"].items())
+    return (table(["size", "mask", "PSNR six", "PSNR held-out", "PSNR flat greys", "leakage"], rows)
+            + f"\nLearned − V&C: {gaps} (bar ≥ {d['bars']['learned_gap_db']} dB).\n")
+
+
 def render(text, docs):
     """`text` with every generated block rewritten; returns (new text, names of blocks that changed)."""
     changed = []
