@@ -5,13 +5,15 @@ For ``e2e-halftone``, ``e2e-stipple`` and ``e2e-train`` it sends SIGINT or SIGKI
 moments (during start-up imports, mid-work, near the end) and records the exit code, the lines on
 stderr, whether a traceback appeared, the state of the output (absent, or complete and readable,
 never partial), the temporary files left behind, and whether the next run cleans them. Then two
-writers race for one output, without and with ``--force``.
+writers race for one output, without and with ``--force``. Last, where this machine lets it mount
+a small tmpfs (root on Linux), every CLI writes into a full disk, in each output format.
 
     python scripts/fault_drill.py [--json out/fault_drill.json]
 
 A row passes when: SIGINT exits 130 with one line and no traceback; the output is absent or
 complete; after SIGKILL the next run leaves no temporary file; of two racing writers without
-``--force`` exactly one wins and the other exits 2; the input is byte-identical throughout.
+``--force`` exactly one wins and the other exits 2; the input is byte-identical throughout; on a
+full disk each command exits 2 with one line and no traceback and leaves no file.
 """
 import argparse
 import hashlib
@@ -135,6 +137,36 @@ def race(work, env):
     return rows
 
 
+def full_disk(work, env):
+    """Every CLI writing into a full 256 kB tmpfs; None where mounting is not allowed."""
+    disk = work / "full"
+    disk.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=256k", "tmpfs", str(disk)], capture_output=True).returncode:
+        return None
+    py, img = [sys.executable, "-m"], str(work / "big.png")
+    cases = {"halftone .png": ["e2e_apps.cli.halftone", img, "--levels", "4"],
+             "halftone .tif": ["e2e_apps.cli.halftone", img], "halftone .exr": ["e2e_apps.cli.halftone", img],
+             "halftone --palette": ["e2e_apps.cli.halftone", img, "--palette", "pico8"],
+             "mask .png": ["e2e_apps.cli.mask", "512"], "mask .npy": ["e2e_apps.cli.mask", "512"],
+             "sample .npy": ["e2e_apps.cli.sample", "-n", "100000"],
+             "stipple .svg": ["e2e_apps.cli.stipple", img, "-n", "20000"],
+             "place .glb": ["e2e_apps.cli.place", "-n", "5000"]}
+    rows = []
+    try:
+        (disk / "filler").write_bytes(b"\0" * (240 << 10))
+        for case, argv in cases.items():
+            ext = case.split()[-1] if case.split()[-1].startswith(".") else ".png"
+            r = subprocess.run(py + argv + ["-o", str(disk / f"out{ext}")], env=env, capture_output=True, text=True)
+            lines = r.stderr.strip().splitlines()
+            left = sorted(q.name for q in disk.iterdir() if q.name != "filler")
+            rows.append(dict(case=case, rc=r.returncode, stderr_lines=len(lines), traceback="Traceback" in r.stderr,
+                             left=left, message=lines[-1] if lines else "",
+                             ok=r.returncode == 2 and len(lines) == 1 and "Traceback" not in r.stderr and not left))
+    finally:
+        subprocess.run(["umount", str(disk)], capture_output=True)
+    return rows
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--json", default=str(ROOT / "out" / "fault_drill.json"))
@@ -144,7 +176,7 @@ def main():
     try:
         img, _ = read_image(ROOT / "assets" / "astronaut.png")
         write_image(work / "big.png", np.kron(img, np.ones((4, 4), np.float32)), bits=8, linear=True)  # 2048²
-        rows, races = drill(work, env), race(work, env)
+        rows, races, disk = drill(work, env), race(work, env), full_disk(work, env)
     finally:
         shutil.rmtree(work, ignore_errors=True)
     head = (f"{'command':<9} {'signal':<8} {'at':<26} {'rc':>4} {'err':>4} {'tb':>3} {'output':<7} {'tmp':>4} "
@@ -159,9 +191,15 @@ def main():
         print(f"{r['case']:<38} exit codes {r['exit_codes']}  output {r['output']}  one run's file "
               f"{'yes' if r['file_is_one_run'] else 'NO'}  temporaries {r['temporaries']}  "
               f"{'ok' if r['ok'] else 'FAIL'}")
+    print()
+    if disk is None:
+        print("full disk: skipped (mounting a tmpfs needs root on Linux)")
+    for r in disk or []:
+        print(f"full disk, {r['case']:<20} rc {r['rc']}  lines {r['stderr_lines']}  files left {len(r['left'])}  "
+              f"{'ok' if r['ok'] else 'FAIL'}  {r['message']}")
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.json).write_text(json.dumps({"interrupts": rows, "races": races}, indent=2) + "\n")
-    sys.exit(0 if all(r["ok"] for r in rows + races) else 1)
+    Path(args.json).write_text(json.dumps({"interrupts": rows, "races": races, "full_disk": disk}, indent=2) + "\n")
+    sys.exit(0 if all(r["ok"] for r in rows + races + (disk or [])) else 1)
 
 
 if __name__ == "__main__":

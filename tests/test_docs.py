@@ -24,7 +24,8 @@ def _blocks(docpages):
 
 def test_every_block_has_its_json_and_a_renderer(docpages):
     blocks = _blocks(docpages)
-    assert {m["name"] for _, m in blocks} >= {"points", "integration", "speed", "stipple", "stipple-summary", "task", "zoo", "place"}
+    expected = {"points", "integration", "speed", "stipple", "stipple-summary", "task", "zoo", "place"}
+    assert {m["name"] for _, m in blocks} >= expected
     for page, m in blocks:
         assert (DOCS / m["src"]).exists(), f"{page}: {m['name']} reads a missing {m['src']}"
         assert m["name"] in docpages.RENDERERS, f"{page}: no renderer for {m['name']}"

@@ -389,6 +389,32 @@ def test_failed_write_leaves_nothing_behind(tmp_path, monkeypatch):
     assert [p.name for p in tmp_path.iterdir()] == ["out.png"]
 
 
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full (Linux)")
+@pytest.mark.parametrize("fmt, ext, bits", [("png", ".png", 8), ("png", ".png", 16), ("openexr", ".exr", "half")])
+def test_a_full_disk_is_an_error_not_a_truncated_file(fmt, ext, bits):
+    """OpenImageIO reports short writes only through geterror() after close; they must fail the write
+    (naming the user's path), so that a truncated file is never published."""
+    a = np.random.default_rng(0).random((256, 256, 3))
+    with pytest.raises(ImageError) as exc:
+        images._write_file("/dev/full", fmt, ext, a, bits, False, None, 95, "out" + ext)
+    assert one_line(exc).startswith("out" + ext + ": writing failed") and "/dev/full" not in one_line(exc)
+
+
+def test_no_space_left_is_one_line_from_a_cli(capsys):
+    import errno
+
+    from e2e_apps.cli.common import entry
+
+    @entry
+    def main(argv):
+        raise OSError(errno.ENOSPC, "No space left on device")
+    with pytest.raises(SystemExit) as stop:
+        main([])
+    assert stop.value.code == 2
+    assert capsys.readouterr().err.strip().endswith("No space left on device while writing the output; "
+                                                     "nothing was written")
+
+
 def test_batch_writer_is_all_or_nothing(tmp_path):
     with pytest.raises(RuntimeError):
         with BatchWriter() as bw:

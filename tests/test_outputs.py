@@ -1,5 +1,6 @@
 """The output rule (e2e_apps.io.outputs) and the runs that rely on it: exclusive publishing, stale
 temporary files, folders made and removed, training's checkpoint and log, Ctrl-C."""
+import errno
 import json
 import os
 
@@ -145,3 +146,15 @@ def test_outputs_module_is_light():
     res = subprocess.run([sys.executable, "-c", "import sys, e2e_apps.io.outputs; print('numpy' in sys.modules)"],
                          capture_output=True, text=True, check=True)
     assert res.stdout.strip() == "False"
+
+
+@pytest.mark.parametrize("error", [OSError(errno.ENOSPC, "No space left on device"),
+                                   OSError("200000 requested and 2032 written")])  # numpy's short write
+def test_a_full_disk_inside_a_batch_names_the_output_and_leaves_nothing(tmp_path, error):
+    target = tmp_path / "new" / "out.npy"
+    with pytest.raises(OutputError) as exc:
+        with Batch() as batch:
+            open(batch.reserve(target), "wb").write(b"partial")
+            raise error
+    assert str(exc.value).startswith(f"{target}: writing failed, the disk is full")
+    assert list(tmp_path.iterdir()) == []  # no temporary file, and the folder it made is gone

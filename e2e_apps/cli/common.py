@@ -37,6 +37,7 @@ Every command imports its heavy modules (torch, numba, OpenImageIO, matplotlib, 
 its ``main``, so ``--help`` is fast and Ctrl-C during start-up prints one line.
 """
 import argparse
+import errno
 import functools
 import os
 import signal
@@ -144,7 +145,10 @@ def entry(fn):
             signal.signal(signal.SIGINT, signal.default_int_handler)  # start-up is over (see e2e_apps.cli)
         argv = sys.argv[1:] if argv is None else list(argv)
         debug = "--traceback" in argv or os.environ.get("E2E_TRACEBACK") == "1"
-        prog = "e2e-" + getattr(fn, "__module__", "e2e").rsplit(".", 1)[-1]
+        module = getattr(fn, "__module__", "e2e")
+        if module == "__main__":  # python -m e2e_apps.cli.NAME
+            module = getattr(sys.modules["__main__"].__spec__, "name", "e2e")
+        prog = "e2e-" + module.rsplit(".", 1)[-1]
         try:
             fn(argv)
         except (E2EError, OSError, MemoryError) as exc:
@@ -152,6 +156,8 @@ def entry(fn):
                 raise
             if isinstance(exc, MemoryError):
                 exc = "out of memory; lower the size of the job (-n, --max-points, image size)"
+            elif isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT) and not exc.filename:
+                exc = f"{exc.strerror} while writing the output; nothing was written"
             print(f"{prog}: error: {exc}", file=sys.stderr)
             raise SystemExit(2) from None
         except KeyboardInterrupt:

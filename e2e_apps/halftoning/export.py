@@ -21,6 +21,7 @@ folders in ``MAGICK_CONFIGURE_PATH``::
 
 (``-ordered-dither NAME,K`` gives K levels; ImageMagick dithers the stored, gamma-encoded values.)
 """
+import contextlib
 import os
 import re
 from xml.sax.saxutils import escape, quoteattr
@@ -89,9 +90,7 @@ def export_mask(mask, path, *, name=None, description=None, protect=(), overwrit
     ext = os.path.splitext(p)[1].lower()
     if ext not in EXPORT_EXTENSIONS:
         raise InputError(f"{p}: mask files can be {', '.join(EXPORT_EXTENSIONS)}, got {ext or 'no extension'!r}")
-    own = batch is None
-    bw = BatchWriter() if own else batch
-    try:
+    with BatchWriter() if batch is None else contextlib.nullcontext(batch) as bw:  # a joined batch publishes
         if ext in (".png", ".tif", ".tiff"):
             bw.add(p, m, 16, protect=protect, overwrite=overwrite)
         elif ext == ".exr":
@@ -106,11 +105,5 @@ def export_mask(mask, path, *, name=None, description=None, protect=(), overwrit
                 text = imagemagick_thresholds(m, name or f"bn{m.shape[1]}x{m.shape[0]}", description)
                 with open(tmp, "w", encoding="utf-8") as fh:
                     fh.write(text)
-    except BaseException:
-        if own:
-            bw.abort()
-        raise
-    if own:
-        bw.commit()
     return p
 

@@ -483,10 +483,15 @@ def _write_file(tmp, fmt_name, ext, a, bits, linear, colorspace, quality, final_
         ok = out.open(tmp, spec) and out.write_image(np.ascontiguousarray(pix))
         err = "" if ok else _first_line(out.geterror() or oiio.geterror())
     finally:
-        out.close()
+        closed = out.close()
+        # OpenImageIO's file proxy reports short writes (a full disk) only here, as "Write error at
+        # position ..., could only write ..."; other late messages (TIFF's Exif directory) are benign.
+        late = out.geterror()
         oiio.geterror()
+    if ok and ("Write error" in late or not closed):
+        raise ImageError(f"{final_path}: writing failed ({_first_line(late, 'close failed')}; is the disk full?)")
     if not ok:
-        raise ImageError(f"{final_path}: writing failed ({err})")
+        raise ImageError(f"{final_path}: writing failed ({err.replace(os.fspath(tmp), os.fspath(final_path))})")
 
 
 class BatchWriter(Batch):

@@ -217,9 +217,18 @@ class Batch:
     def __exit__(self, exc_type, exc, tb):
         if exc_type is None:
             self.commit()
-        else:
-            self.abort()
+            return False
+        names = ", ".join(final for _, final, _ in self._pending)
+        self.abort()
+        if names and isinstance(exc, OSError) and not isinstance(exc, OutputError) and _disk_full(exc):
+            raise OutputError(f"{names}: writing failed, the disk is full ({exc.strerror or exc}); "
+                              "nothing was written") from None
         return False
+
+
+def _disk_full(exc):
+    """Whether ``exc`` is a full disk or quota: ENOSPC/EDQUOT, or numpy's errno-less short write."""
+    return exc.errno in (errno.ENOSPC, errno.EDQUOT) or (exc.errno is None and "requested and" in str(exc))
 
 
 def atomic_write(path, write, force=True):
