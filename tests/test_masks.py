@@ -15,7 +15,7 @@ from e2e_apps.halftoning.export import export_mask
 from e2e_apps.halftoning.masks import SHIPPED_SIZES, shipped_mask, white_noise
 from e2e_apps.halftoning.metrics import mask_metrics
 from e2e_apps.halftoning.vac import gaussian_kernel, torus_window, void_and_cluster, void_and_cluster_numpy
-from e2e_apps.halftoning.viewer import (_pair_sum, matched_mask, refine_swaps, swap_delta, viewer_error,
+from e2e_apps.halftoning.viewer import (_pair_sum, matched_mask, refine_swaps, score_peak, swap_delta, viewer_error,
                                         viewer_error_brute, viewer_psnr, viewer_window)
 
 
@@ -75,6 +75,67 @@ def test_fast_void_and_cluster_follows_the_numpy_reference(shape):
     assert np.mean(ref == fast) > 0.95
     assert abs(mask_metrics(ref)["leakage_mean"] - mask_metrics(fast)["leakage_mean"]) < 0.01
     assert abs(viewer_psnr(ref) - viewer_psnr(fast)) < 0.05
+
+
+def _vac_full_argmax(shape, seed, kernel):
+    """The compiled V&C's phases with a full argmax per step (ties to the lower 8×8 tile, then the
+    lower pixel) and the same energy arithmetic: what its lazy max structure must reproduce."""
+    from e2e_apps.halftoning import vac
+
+    h, w = shape
+    n = h * w
+    oy, ox, wt = torus_window(kernel, shape)
+    tile = (np.arange(n) // w >> 3) * ((w + 7) >> 3) + (np.arange(n) % w >> 3)
+    win = [((q // w + oy) % h) * w + (q % w + ox) % w for q in range(n)]
+
+    def top(key):
+        c = np.flatnonzero(key == key.max())
+        return int(c[np.lexsort((c, tile[c]))[0]])
+
+    rng = np.random.default_rng(seed)
+    ones = max(1, min(n // 2, int(round(0.1 * n))))
+    proto = np.zeros(n, dtype=bool)
+    proto[rng.choice(n, size=ones, replace=False)] = True
+    e = vac._energy_of(proto, h, w, oy, ox, wt)
+    k0, k1 = np.where(proto, e, -np.inf), np.where(proto, -np.inf, -e)
+    for _ in range(10 * n):
+        moved = []
+        for ka, kb in ((k0, k1), (k1, k0)):
+            p = top(ka)
+            ka[win[p]] -= wt
+            kb[win[p]] += wt
+            kb[p], ka[p] = -ka[p], -np.inf
+            moved.append(p)
+        if moved[0] == moved[1]:
+            break
+    proto = k0 > -np.inf
+    ranks = np.full(n, n)
+    e = vac._energy_of(proto, h, w, oy, ox, wt)
+    half = max(n // 2, ones)
+    zeros = None
+    for key, rs in ((np.where(proto, e, -np.inf), range(ones - 1, -1, -1)),
+                    (np.where(proto, -np.inf, -e), range(ones, half)), (None, range(half, n))):
+        if key is None:
+            zeros = ranks >= half
+            key = np.where(zeros, vac._energy_of(zeros, h, w, oy, ox, wt), -np.inf)
+        for r in rs:
+            c = top(key)
+            ranks[c] = r
+            key[win[c]] -= wt
+            key[c] = -np.inf
+    return ((ranks + 0.5) / n).reshape(shape)
+
+
+@pytest.mark.parametrize("shape, kernel, seed", [((16, 16), "g0.7", 3), ((16, 16), "box", 4), ((24, 10), "box", 5),
+                                                 ((13, 21), "g1.5", 1), ((9, 40), "g2.5", 0)])
+def test_fast_void_and_cluster_equals_a_full_argmax(shape, kernel, seed):
+    """The lazy tile maxima and tree take exactly the decisions of a full argmax, ties included (a
+    sigma of 0.7 and the box autocorrelation tie a lot; these cases catch a wrong tie or a missed
+    rise); the kernel wraps where the torus is small."""
+    from e2e_apps.halftoning.viewer import autocorrelation
+
+    k = autocorrelation(parse_blur("box:3")) if kernel == "box" else gaussian_kernel(float(kernel[1:]))
+    assert np.array_equal(void_and_cluster(shape, seed=seed, kernel=k), _vac_full_argmax(shape, seed, k))
 
 
 @pytest.mark.parametrize("size", [1, (1, 5), (2, 2), (7, 3), 16, (20, 44)])
@@ -141,6 +202,16 @@ def test_blur_file(tmp_path):
     np.save(p, np.array([[0, 1, 0], [1, 4, 1], [0, 1, 0]], float))
     assert parse_blur(str(p)).sum() == pytest.approx(1.0)
     assert viewer_error(void_and_cluster(16), str(p)) > 0
+
+
+def test_score_peak():
+    """The peak of a parabola through the scores near the best, clipped to them; the best itself
+    where the neighbours are too few or not concave."""
+    quad = {s: -(s - 1.21) ** 2 for s in (0.75, 1.0, 1.15, 1.2, 1.25, 1.3, 1.5)}
+    assert score_peak(quad) == 1.21
+    assert score_peak({1.0: 0.0, 1.1: 1.0, 2.0: 0.5}) == 1.1  # one point within 0.25 px
+    assert score_peak({1.0: 0.0, 1.1: 1.0, 1.2: 2.0}) == 1.2  # rising: clipped to the last point
+    assert score_peak({1.0: 1.0, 1.1: 0.0, 1.2: 1.0}) == 1.0  # convex: the best
 
 
 def test_matched_mask_is_no_worse_than_void_and_cluster_at_1_5():

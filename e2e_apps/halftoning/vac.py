@@ -5,8 +5,10 @@ filtered with a toroidal kernel (a Gaussian of std ``sigma`` truncated to a disc
 2-D kernel, e.g. one derived from a blur, :mod:`e2e_apps.halftoning.viewer`), kept up to date by
 adding or removing the kernel's window around the pixel that changes. The tightest cluster (the
 largest energy among candidates) is found with a two-level max structure: the maximum of every 8×8
-tile of pixels and a tournament tree over the tiles, so a step costs O(window + log N) instead of a
-full argmax, and a mask of N pixels O(N·window).
+tile of pixels and a tournament tree over the tiles. It is lazy: a key that falls only marks its
+tile for a re-scan if it was the tile's maximum, and a marked tile is re-scanned when it reaches the
+top of the tree. A step costs O(window + log N) instead of a full argmax (about two 64-pixel tile
+scans per rank), and a mask of N pixels O(N·window).
 
 :func:`void_and_cluster_numpy` is the implementation the package had before (a full argmax per
 rank, O(N²)); it stays as the reference the tests and ``scripts/bench_halftone.py`` compare with.
@@ -26,7 +28,7 @@ from ..errors import InputError
 __all__ = ["void_and_cluster", "void_and_cluster_numpy", "gaussian_kernel", "torus_window"]
 
 _SHIFT = 3
-_TILE = 1 << _SHIFT  # side of the tiles of the max structure
+_TILE = 1 << _SHIFT  # side of the tiles of the max structure (their order breaks ties: keep it)
 _NEG = -np.inf
 
 
@@ -67,206 +69,200 @@ def torus_window(kernel, shape, rel=0.0):
 
 
 # ----------------------------------------------------------------------------- the max structure
-# For S searches at once (the initial pattern searches the largest energy among ones and the
-# smallest among zeros): cand (S, N) marks the candidates of search s, whose key is sgn[s]·energy
-# (+1: largest energy, -1: smallest); tmax / targ (S, T): the largest key of every 8×8 tile and its
-# pixel; tree (S, 2P): a tournament tree of tile ids over P >= T leaves (-1 padding); stamp (S, T)
-# and dirty (S, K): scratch for the tiles an update touches.
+# A search over flat keys ``key`` (N,) (``±energy``; ``-inf``: not a candidate) keeps, for every
+# tile of 8×8 pixels, ``tmax`` (T,): an upper bound of its largest key, exact where ``dirty`` is 0,
+# with ``targ``: its first pixel in scan order; and ``tree`` (2P,): a tournament tree of tile ids
+# over P >= T leaves (-1 padding), ties to the lower tile. A key that falls only marks its tile
+# dirty if it is the tile's maximum, and a dirty tile is re-maxed when it reaches the top (lazy);
+# a key that rises updates its tile at once. So the top is the pixel a full argmax with these ties
+# would give, at the cost of about two 64-pixel scans per step.
 
 @numba.njit(cache=True, inline="always")
-def _retile(s, t, h, w, ntx, energy, cand, sgn, tmax, targ):  # pragma: no cover (compiled)
+def _retile(t, h, w, ntx, key, tmax, targ, dirty):  # pragma: no cover (compiled)
     ty, tx = t // ntx, t % ntx
     best, arg = _NEG, -1
-    g = sgn[s]
+    x0, x1 = tx << _SHIFT, min(w, (tx + 1) << _SHIFT)
     for y in range(ty << _SHIFT, min(h, (ty + 1) << _SHIFT)):
-        for x in range(tx << _SHIFT, min(w, (tx + 1) << _SHIFT)):
-            q = y * w + x
-            if cand[s, q]:
-                v = g * energy[q]
-                if v > best:
-                    best, arg = v, q
-    tmax[s, t] = best
-    targ[s, t] = arg
+        for q in range(y * w + x0, y * w + x1):
+            if key[q] > best:
+                best, arg = key[q], q
+    tmax[t] = best
+    targ[t] = arg
+    dirty[t] = 0
 
 
 @numba.njit(cache=True, inline="always")
-def _fix(s, t, tmax, tree):  # pragma: no cover (compiled)
-    i = (tree.shape[1] // 2 + t) // 2
+def _fix(t, tmax, tree):  # pragma: no cover (compiled)
+    """Replay tile ``t``'s matches up the tree, stopping where the winner stays another tile."""
+    i = (tree.size // 2 + t) // 2
     while i >= 1:
-        a, b = tree[s, 2 * i], tree[s, 2 * i + 1]
-        tree[s, i] = a if b < 0 or (a >= 0 and tmax[s, a] >= tmax[s, b]) else b
+        a, b = tree[2 * i], tree[2 * i + 1]
+        c = a if b < 0 or (a >= 0 and tmax[a] >= tmax[b]) else b
+        if tree[i] == c and c != t:
+            break
+        tree[i] = c
         i //= 2
 
 
 @numba.njit(cache=True)
-def _search(cand, sgn, energy, h, w, scratch):  # pragma: no cover (compiled)
-    """The max structures of the searches ``cand`` / ``sgn`` over ``energy``."""
-    rows = cand.shape[0]
+def _search(key, h, w):  # pragma: no cover (compiled)
+    """The max structure ``(ntx, tmax, targ, dirty, tree)`` of the keys ``key`` (N,)."""
     ntx = (w + _TILE - 1) >> _SHIFT
     nt = ((h + _TILE - 1) >> _SHIFT) * ntx
     leaves = 1
     while leaves < nt:
         leaves *= 2
-    tmax = np.full((rows, nt), _NEG)
-    targ = np.full((rows, nt), -1, np.int64)
-    tree = np.full((rows, 2 * leaves), -1, np.int64)
-    for s in range(rows):
-        for t in range(nt):
-            _retile(s, t, h, w, ntx, energy, cand, sgn, tmax, targ)
-            tree[s, leaves + t] = t
-        for i in range(leaves - 1, 0, -1):
-            a, b = tree[s, 2 * i], tree[s, 2 * i + 1]
-            tree[s, i] = a if b < 0 or (a >= 0 and tmax[s, a] >= tmax[s, b]) else b
-    return ntx, tmax, targ, tree, np.full((rows, nt), -1, np.int64), np.empty((rows, scratch), np.int64)
+    tmax = np.full(nt, _NEG)
+    targ = np.full(nt, -1, np.int64)
+    dirty = np.zeros(nt, np.uint8)
+    tree = np.full(2 * leaves, -1, np.int64)
+    for t in range(nt):
+        _retile(t, h, w, ntx, key, tmax, targ, dirty)
+        tree[leaves + t] = t
+    for i in range(leaves - 1, 0, -1):
+        a, b = tree[2 * i], tree[2 * i + 1]
+        tree[i] = a if b < 0 or (a >= 0 and tmax[a] >= tmax[b]) else b
+    return ntx, tmax, targ, dirty, tree
 
 
 @numba.njit(cache=True, inline="always")
-def _toggle(s, q, on, h, w, ntx, energy, cand, sgn, tmax, targ, tree):  # pragma: no cover (compiled)
-    """Make pixel ``q`` a candidate of search ``s`` (``on``) or not."""
-    cand[s, q] = on
-    t = ((q // w) >> _SHIFT) * ntx + ((q % w) >> _SHIFT)
-    _retile(s, t, h, w, ntx, energy, cand, sgn, tmax, targ)
-    _fix(s, t, tmax, tree)
+def _top(h, w, ntx, key, tmax, targ, dirty, tree):  # pragma: no cover (compiled)
+    """The tile of the largest key: re-max dirty tiles at the top until the top is exact."""
+    t = tree[1]
+    while dirty[t]:
+        _retile(t, h, w, ntx, key, tmax, targ, dirty)
+        _fix(t, tmax, tree)
+        t = tree[1]
+    return t
+
+
+@numba.njit(cache=True)
+def _rise(q, t, u, tmax, targ, dirty, tree):  # pragma: no cover (compiled)
+    """Pixel ``q`` of tile ``t`` has the risen key ``u >= tmax[t]``: it becomes the tile's maximum
+    unless the tile is dirty and ``u`` only ties its bound, or a pixel before it ties."""
+    if u > tmax[t] or (not dirty[t] and q <= targ[t]):
+        tmax[t] = u
+        targ[t] = q
+        dirty[t] = 0
+        _fix(t, tmax, tree)
 
 
 @numba.njit(cache=True, inline="always")
-def _add_window(p, sign, falling, count, h, w, oy, ox, wt, energy, ntx, cand, sgn, tmax, targ, tree, stamp,
-                dirty):  # pragma: no cover (compiled)
-    """``energy += sign·kernel`` around pixel ``p``, then re-max the tiles whose maximum may have
-    changed and fix their tree paths. ``falling``: every search's keys can only fall, so only a tile
-    whose maximum pixel is in the window can change (a pixel just dropped from the candidates is
-    still its tile's ``targ``, so its tile is re-maxed here). ``count``: a fresh stamp per call."""
+def _pixel(p, k, y, x, inner, h, w, oy, ox, fo):  # pragma: no cover (compiled)
+    """The flat pixel at window offset ``k`` of pixel ``p = (y, x)``, wrapped on the torus."""
+    if inner:
+        return p + fo[k]
+    yy = y + oy[k]
+    xx = x + ox[k]
+    yy = yy + h if yy < 0 else (yy - h if yy >= h else yy)
+    xx = xx + w if xx < 0 else (xx - w if xx >= w else xx)
+    return yy * w + xx
+
+
+@numba.njit(cache=True)
+def _energy_of(pattern, h, w, oy, ox, wt):  # pragma: no cover (compiled)
+    """The toroidal energy ``(N,)`` of the flat binary ``pattern`` for the window ``oy, ox, wt``."""
+    e = np.zeros(h * w)
+    fo = oy * w + ox
+    ry, rx = np.abs(oy).max(), np.abs(ox).max()
+    for p in range(h * w):
+        if pattern[p]:
+            y, x = p // w, p % w
+            inner = ry <= y < h - ry and rx <= x < w - rx
+            for k in range(oy.size):
+                e[_pixel(p, k, y, x, inner, h, w, oy, ox, fo)] += wt[k]
+    return e
+
+
+@numba.njit(cache=True, inline="always")
+def _move(p, h, w, ntx, oy, ox, wt, ka, ta, ga, da, ra, kb, tb, gb, db, rb):  # pragma: no cover (compiled)
+    """Pixel ``p``, the top of search ``a`` (keys ``ka``, tiles ``ta, ga, da``, tree ``ra``),
+    joins search ``b``: around it ``a``'s keys fall by the kernel and ``b``'s rise (the two keys of
+    a pixel are ``±energy``)."""
     y, x = p // w, p % w
-    rows = cand.shape[0]
-    nd = np.zeros(2, np.int64)
     for k in range(oy.size):
         yy = y + oy[k]
         xx = x + ox[k]
         yy = yy + h if yy < 0 else (yy - h if yy >= h else yy)
         xx = xx + w if xx < 0 else (xx - w if xx >= w else xx)
         q = yy * w + xx
-        energy[q] += sign * wt[k]
         t = (yy >> _SHIFT) * ntx + (xx >> _SHIFT)
-        for s in range(rows):
-            if (targ[s, t] == q if falling else cand[s, q]) and stamp[s, t] != count:
-                stamp[s, t] = count
-                dirty[s, nd[s]] = t
-                nd[s] += 1
-    for s in range(rows):
-        for i in range(nd[s]):
-            _retile(s, dirty[s, i], h, w, ntx, energy, cand, sgn, tmax, targ)
-            _fix(s, dirty[s, i], tmax, tree)
-
-
-@numba.njit(cache=True, inline="always")
-def _remax(t, h, w, ntx, energy, cand, sgn, tmax, targ, tree, isarg):  # pragma: no cover (compiled)
-    """Re-max tile ``t`` of the single search of a rank phase, keeping ``isarg`` (pixel is its tile's
-    maximum) up to date, and fix its tree path."""
-    old = targ[0, t]
-    _retile(0, t, h, w, ntx, energy, cand, sgn, tmax, targ)
-    if old >= 0:
-        isarg[old] = 0
-    if targ[0, t] >= 0:
-        isarg[targ[0, t]] = 1
-    _fix(0, t, tmax, tree)
-
-
-@numba.njit(cache=True, inline="always")
-def _falling_window(p, sign, h, w, oy, ox, fo, wt, ry, rx, energy, ntx, cand, sgn, tmax, targ, tree, isarg,
-                    dirty):  # pragma: no cover (compiled)
-    """:func:`_add_window` for the single, falling search of a rank phase: a pixel away from the
-    torus edge takes flat offsets ``fo`` (no wrapping), and only pixels flagged in ``isarg`` (their
-    tile's maximum) mark their tile for re-maxing."""
-    y, x = p // w, p % w
-    nd = 0
-    inner = ry <= y < h - ry and rx <= x < w - rx
-    for k in range(oy.size):
-        if inner:
-            q = p + fo[k]
-        else:
-            yy = y + oy[k]
-            xx = x + ox[k]
-            yy = yy + h if yy < 0 else (yy - h if yy >= h else yy)
-            xx = xx + w if xx < 0 else (xx - w if xx >= w else xx)
-            q = yy * w + xx
-        energy[q] += sign * wt[k]
-        if isarg[q]:
-            t = ((q // w) >> _SHIFT) * ntx + ((q % w) >> _SHIFT)
-            seen = False
-            for i in range(nd):
-                seen = seen or dirty[i] == t
-            if not seen:
-                dirty[nd] = t
-                nd += 1
-    for i in range(nd):
-        _remax(dirty[i], h, w, ntx, energy, cand, sgn, tmax, targ, tree, isarg)
-
-
-@numba.njit(cache=True)
-def _energy_of(pattern, h, w, oy, ox, wt):  # pragma: no cover (compiled)
-    e = np.zeros(h * w)
-    for p in range(h * w):
-        if pattern[p]:
-            y, x = p // w, p % w
-            for k in range(oy.size):
-                yy = (y + oy[k]) % h
-                xx = (x + ox[k]) % w
-                e[yy * w + xx] += wt[k]
-    return e
+        ka[q] -= wt[k]
+        kb[q] += wt[k]
+        if ka[q] > _NEG:  # a candidate of a (p included)
+            if ga[t] == q:
+                da[t] = 1
+        elif kb[q] >= tb[t] and kb[q] > _NEG:
+            _rise(q, t, kb[q], tb, gb, db, rb)
+    kb[p] = -ka[p]  # the new energy of p, with its sign for b
+    ka[p] = _NEG
+    t = (y >> _SHIFT) * ntx + (x >> _SHIFT)
+    if kb[p] >= tb[t]:
+        _rise(p, t, kb[p], tb, gb, db, rb)
 
 
 @numba.njit(cache=True)
 def _initial(proto, h, w, oy, ox, wt):  # pragma: no cover (compiled)
-    """Move the tightest cluster to the largest void until the move would put it back."""
+    """Move the tightest cluster (largest energy among ones) to the largest void (smallest energy
+    among zeros) until the move would put it back; ``proto`` (N,) bool, updated and returned."""
     n = h * w
     energy = _energy_of(proto, h, w, oy, ox, wt)
-    cand = np.empty((2, n), np.uint8)
-    for q in range(n):
-        cand[0, q] = proto[q]
-        cand[1, q] = not proto[q]
-    sgn = np.array([1.0, -1.0])
-    ntx, tmax, targ, tree, stamp, dirty = _search(cand, sgn, energy, h, w, oy.size)
-    count = 0
+    k0 = np.where(proto, energy, _NEG)  # clusters: +energy of the ones
+    k1 = np.where(proto, _NEG, -energy)  # voids: -energy of the zeros
+    ntx, t0, g0, d0, r0 = _search(k0, h, w)
+    _, t1, g1, d1, r1 = _search(k1, h, w)
     for _ in range(10 * n):
-        c = targ[0, tree[0, 1]]
-        _toggle(0, c, 0, h, w, ntx, energy, cand, sgn, tmax, targ, tree)
-        count += 1
-        _add_window(c, -1.0, False, count, h, w, oy, ox, wt, energy, ntx, cand, sgn, tmax, targ, tree, stamp, dirty)
-        _toggle(1, c, 1, h, w, ntx, energy, cand, sgn, tmax, targ, tree)
-        v = targ[1, tree[1, 1]]
-        _toggle(1, v, 0, h, w, ntx, energy, cand, sgn, tmax, targ, tree)
-        count += 1
-        _add_window(v, 1.0, False, count, h, w, oy, ox, wt, energy, ntx, cand, sgn, tmax, targ, tree, stamp, dirty)
-        _toggle(0, v, 1, h, w, ntx, energy, cand, sgn, tmax, targ, tree)
+        c = g0[_top(h, w, ntx, k0, t0, g0, d0, r0)]
+        _move(c, h, w, ntx, oy, ox, wt, k0, t0, g0, d0, r0, k1, t1, g1, d1, r1)
+        v = g1[_top(h, w, ntx, k1, t1, g1, d1, r1)]
+        _move(v, h, w, ntx, oy, ox, wt, k1, t1, g1, d1, r1, k0, t0, g0, d0, r0)
         if v == c:
             break
     for q in range(n):
-        proto[q] = cand[0, q] == 1
+        proto[q] = k0[q] > _NEG
     return proto
 
 
 @numba.njit(cache=True)
-def _rank_phase(pattern, select, largest, h, w, oy, ox, wt, ranks, first, step, count):  # pragma: no cover
-    """Rank ``count`` pixels: starting from the energy of ``pattern``, repeatedly take the candidate
-    (``select``) of largest (``largest``) or smallest energy, give it rank ``first + i·step`` and
-    take its kernel out of the energy (largest: a cluster leaves) or put it in (smallest: a void fills);
-    either way the candidates' keys only fall."""
-    energy = _energy_of(pattern, h, w, oy, ox, wt)
-    cand = select.astype(np.uint8).reshape(1, -1)
-    sgn = np.array([1.0 if largest else -1.0])
-    ntx, tmax, targ, tree, stamp, dirty = _search(cand, sgn, energy, h, w, oy.size)
-    isarg = np.zeros(h * w, np.uint8)
-    for t in range(tmax.shape[1]):
-        if targ[0, t] >= 0:
-            isarg[targ[0, t]] = 1
+def _rank_phase(key, h, w, oy, ox, wt, ranks, first, step, count):  # pragma: no cover (compiled)
+    """Rank ``count`` pixels by falling keys ``key`` (N,) (``±energy``, ``-inf`` for pixels that are
+    not candidates; updated in place): repeatedly take the largest, give it rank ``first + i·step``,
+    make it ``-inf`` and lower the keys of its window by the kernel (a cluster leaves or a void
+    fills). ``isarg[q]``: 1 + the tile whose ``targ`` pixel ``q`` is, else 0."""
+    ntx, tmax, targ, dirty, tree = _search(key, h, w)
+    isarg = np.zeros(h * w, np.int32)
+    for t in range(tmax.size):
+        if targ[t] >= 0:
+            isarg[targ[t]] = t + 1
     fo = oy * w + ox
     ry, rx = np.abs(oy).max(), np.abs(ox).max()
     for i in range(count):
-        c = targ[0, tree[0, 1]]
+        t = tree[1]
+        while dirty[t]:
+            isarg[targ[t]] = 0
+            _retile(t, h, w, ntx, key, tmax, targ, dirty)
+            if targ[t] >= 0:
+                isarg[targ[t]] = t + 1
+            _fix(t, tmax, tree)
+            t = tree[1]
+        c = targ[t]
         ranks[c] = first + i * step
-        cand[0, c] = 0  # c is its tile's maximum and in its own window: the tile is re-maxed there
-        _falling_window(c, -sgn[0], h, w, oy, ox, fo, wt, ry, rx, energy, ntx, cand, sgn, tmax, targ, tree, isarg,
-                        dirty[0])
+        key[c] = _NEG
+        dirty[t] = 1
+        y, x = c // w, c % w
+        if ry <= y < h - ry and rx <= x < w - rx:
+            for k in range(oy.size):
+                q = c + fo[k]
+                key[q] -= wt[k]
+                if isarg[q]:
+                    dirty[isarg[q] - 1] = 1
+        else:
+            for k in range(oy.size):
+                q = _pixel(c, k, y, x, False, h, w, oy, ox, fo)
+                key[q] -= wt[k]
+                if isarg[q]:
+                    dirty[isarg[q] - 1] = 1
+
 
 
 def _check(size, seed, sigma, initial_density):
@@ -306,8 +302,8 @@ def void_and_cluster(size, seed=0, sigma=1.5, initial_density=0.1, kernel=None):
     4. *Phase 3*: the tightest clusters of the zeros (now the minority), on the energy of the zero
        pattern, get the next ranks until all are ranked.
 
-    Returns float64 ``(H, W)``: ``(rank + 1/2)/N``. Cost O(N·window): 256² in about 0.05 s, 1024² in
-    about 1 s on one core at sigma 1.5."""
+    Returns float64 ``(H, W)``: ``(rank + 1/2)/N``. Cost O(N·window): at sigma 1.5 on one core,
+    256² in about 0.05 s, 1024² in about 3 s. Deterministic per seed."""
     (h, w), seed = _check(size, seed, sigma, initial_density)
     n = h * w
     if n == 1:
@@ -323,11 +319,12 @@ def void_and_cluster(size, seed=0, sigma=1.5, initial_density=0.1, kernel=None):
     proto[rng.choice(n, size=ones, replace=False)] = True
     proto = _initial(proto, h, w, oy, ox, wt)
     ranks = np.full(n, n, np.int64)
-    _rank_phase(proto, proto, True, h, w, oy, ox, wt, ranks, ones - 1, -1, ones)
+    energy = _energy_of(proto, h, w, oy, ox, wt)
+    _rank_phase(np.where(proto, energy, _NEG), h, w, oy, ox, wt, ranks, ones - 1, -1, ones)
     half = max(n // 2, ones)
-    _rank_phase(proto, ~proto, False, h, w, oy, ox, wt, ranks, ones, 1, half - ones)
+    _rank_phase(np.where(proto, _NEG, -energy), h, w, oy, ox, wt, ranks, ones, 1, half - ones)
     zeros = ranks >= half  # the pixels not ranked yet: the zeros of the half-full pattern
-    _rank_phase(zeros, zeros, True, h, w, oy, ox, wt, ranks, half, 1, n - half)
+    _rank_phase(np.where(zeros, _energy_of(zeros, h, w, oy, ox, wt), _NEG), h, w, oy, ox, wt, ranks, half, 1, n - half)
     return ((ranks + 0.5) / n).reshape(h, w)
 
 

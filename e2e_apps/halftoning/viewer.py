@@ -18,10 +18,13 @@ an O(support) sum (:func:`swap_delta`), and it scores any mask for any blur with
 :func:`matched_mask` picks, among void-and-cluster masks with Gaussian energy kernels of
 ``sigma`` in a grid and one with the energy kernel ``A`` itself, the one whose halftone of a
 synthetic smooth field (seeded white noise low-passed by a Gaussian of 6 px, :func:`probe_field`)
-is closest to the field under the blur, on probe masks of at most 128² over two seeds; flat greys
+is closest to the field under the blur, on probe masks of at most 128² over four seeds; flat greys
 alone prefer a slightly wider kernel than images with gradients do (σ 1.75 against 1.5 under a
-Gaussian blur of 1.5: +0.17 dB on flat greys, −0.10 dB on photos). It makes the chosen mask at
-the requested size and improves it by greedy swaps on ``E`` (:func:`refine_swaps`).
+Gaussian blur of 1.5: +0.17 dB on flat greys, −0.10 dB on photos). The probe scores of
+neighbouring sigmas differ by less than their seed noise near the best, so the sigma is the peak
+of a parabola fitted to the scores within ±0.25 px of the best (:func:`score_peak`), not the best
+score itself. It makes the chosen mask at the requested size and improves it by greedy swaps on
+``E`` (:func:`refine_swaps`).
 """
 import numba
 import numpy as np
@@ -31,9 +34,10 @@ from .blur import parse_blur
 from .vac import gaussian_kernel, torus_window, void_and_cluster
 
 __all__ = ["autocorrelation", "viewer_window", "viewer_error", "viewer_error_brute", "viewer_psnr", "swap_delta",
-           "refine_swaps", "probe_field", "probe_psnr", "matched_mask", "MATCH_SIGMAS"]
+           "refine_swaps", "probe_field", "probe_psnr", "score_peak", "matched_mask", "MATCH_SIGMAS", "PROBE_SEEDS"]
 
 MATCH_SIGMAS = tuple(round(0.5 + 0.25 * k, 2) for k in range(11))  #: matched_mask's coarse sigma grid, 0.5..3.0 px
+PROBE_SEEDS = (0, 1, 2, 3)  #: the seeds of matched_mask's probe masks
 
 
 def autocorrelation(kernel):
@@ -196,12 +200,28 @@ def probe_psnr(mask, blur, field=None):
     return float(10 * np.log10(1.0 / mse))
 
 
+def score_peak(scores, span=0.25):
+    """The sigma (px) at the peak of the least-squares parabola through the ``{sigma: score}`` points
+    within ``span`` px of the best one, clipped to those points and rounded to 0.01 px; the best
+    sigma itself where fewer than 3 points are that close or the parabola is not concave."""
+    best = max(scores, key=scores.get)
+    pts = sorted(s for s in scores if abs(s - best) <= span + 1e-9)
+    if len(pts) < 3:
+        return float(best)
+    x = np.array(pts, dtype=np.float64) - best
+    c2, c1, _ = np.polyfit(x, [scores[s] for s in pts], 2)
+    if not c2 < 0:
+        return float(best)
+    return round(float(np.clip(best - c1 / (2 * c2), pts[0], pts[-1])), 2)
+
+
 def matched_mask(size, blur, seed=0, sigmas=MATCH_SIGMAS, sweeps=8, return_info=False):
     """A dither mask matched to ``blur`` (spec or kernel, :func:`.blur.parse_blur`): the
-    void-and-cluster energy kernel of best :func:`probe_psnr` (module docstring) among Gaussians of
-    ``sigmas`` px (the best refined by ±0.1, then ±0.05 px) and ``A = g ⋆ g``, chosen on probe masks of at most
-    128² (seeds 0 and 1), made at
-    ``size`` for ``seed`` and refined by ``sweeps`` greedy swap sweeps. Deterministic per seed.
+    void-and-cluster energy kernel of best :func:`probe_psnr` (module docstring) among ``A = g ⋆ g``
+    and Gaussians of ``sigmas`` px (the best refined by ±0.1, then ±0.05 px; the sigma used is
+    :func:`score_peak` of the Gaussians' scores), chosen on probe masks of at most 128² (seeds
+    :data:`PROBE_SEEDS`), made at ``size`` for ``seed`` and refined by ``sweeps`` greedy swap sweeps.
+    Deterministic per seed.
 
     Returns float64 ``(H, W)`` exact uniform levels (with ``return_info``: also a dict of the
     candidates' probe PSNRs (dB), the choice and the viewer's error before and after the swaps)."""
@@ -213,22 +233,26 @@ def matched_mask(size, blur, seed=0, sigmas=MATCH_SIGMAS, sweeps=8, return_info=
     a_kernel = autocorrelation(g)
     probe = _probe_shape(hw)
     field = probe_field()
-    kernels, scores = {}, {}
+    scores, gauss = {}, {}
 
-    def score(name, k):  # higher is better
-        kernels[name] = k
-        scores[name] = float(np.mean([probe_psnr(void_and_cluster(probe, seed=s, kernel=k), g, field) for s in (0, 1)]))
+    def score(k):  # higher is better
+        return float(np.mean([probe_psnr(void_and_cluster(probe, seed=s, kernel=k), g, field) for s in PROBE_SEEDS]))
 
-    score("autocorrelation", a_kernel / a_kernel.max())
+    scores["autocorrelation"] = score(a_kernel / a_kernel.max())
     for s in sigmas:
-        score(f"gaussian:{s:g}", gaussian_kernel(s))
+        gauss[float(s)] = score(gaussian_kernel(s))
     for step in (0.1, 0.05):  # refine the best sigma: +-0.1 px, then +-0.05 px
-        centre = float(max((n for n in scores if n.startswith("gaussian:")), key=scores.get)[9:])
+        centre = max(gauss, key=gauss.get)
         for s in (round(centre - step, 2), round(centre + step, 2)):
-            if s >= 0.3 and f"gaussian:{s:g}" not in scores:
-                score(f"gaussian:{s:g}", gaussian_kernel(s))
-    best = max(scores, key=scores.get)
-    m = void_and_cluster(hw, seed=seed, kernel=kernels[best])
+            if s >= 0.3 and s not in gauss:
+                gauss[s] = score(gaussian_kernel(s))
+    scores.update({f"gaussian:{s:g}": v for s, v in gauss.items()})
+    if scores["autocorrelation"] > max(gauss.values()):
+        best, kernel = "autocorrelation", a_kernel / a_kernel.max()
+    else:
+        sigma = score_peak(gauss)
+        best, kernel = f"gaussian:{sigma:g}", gaussian_kernel(sigma)
+    m = void_and_cluster(hw, seed=seed, kernel=kernel)
     before = viewer_error(m, g)
     if sweeps:
         m, kept = refine_swaps(m, g, sweeps=sweeps, seed=seed)
