@@ -37,6 +37,8 @@ from pathlib import Path
 
 import numpy as np
 
+import docpages  # scripts/docpages.py: rewrites the docs tables from this benchmark's JSON
+
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 from e2e_apps.halftoning import floyd_steinberg, halftone, load_mask  # noqa: E402
@@ -68,6 +70,12 @@ def mean_spread(values):
     return {"mean": round(float(v.mean()), 4), "min": round(float(v.min()), 4), "max": round(float(v.max()), 4)}
 
 
+def paired_se(a, b):
+    """Standard error (same units) of the mean of the per-seed differences a − b."""
+    d = np.asarray(a, float) - np.asarray(b, float)
+    return float(d.std(ddof=1) / np.sqrt(d.size)) if d.size > 1 else float("nan")
+
+
 def photo_psnr(mask, images, blur="gaussian:1.5"):
     """Mean PSNR (dB) over ``images`` of the ``blur``-blurred halftones (``linear=False``)."""
     return float(np.mean([blurred_psnr(halftone(img, mask=mask, linear=False), img, blur) for img in images.values()]))
@@ -87,13 +95,14 @@ def table(rows, headers):
     print()
 
 
-def section_default(seeds, quick):
-    """Fast V&C against the numpy reference, and the mask bars at 64², 256², 1024²."""
+def section_default(seeds, quick, gap_seeds):
+    """Fast V&C against the numpy reference (over ``gap_seeds[size]`` seeds: a gap of 0.02 dB needs
+    more than three), and the mask bars at 64², 256², 1024² over ``seeds``."""
     out = {"fast_vs_reference": {}, "mask_bars": {}}
     images = benchmark_images(IMAGES)
     for size in (64, 256):
         rows = {"fast": {"psnr": [], "leakage": []}, "reference": {"psnr": [], "leakage": []}}
-        for s in seeds:
+        for s in range(gap_seeds[size]):
             for name, fn in (("fast", void_and_cluster), ("reference", void_and_cluster_numpy)):
                 m = fn(size, seed=s)
                 rows[name]["psnr"].append(photo_psnr(m, images))
@@ -101,15 +110,17 @@ def section_default(seeds, quick):
         gap_p = float(np.mean(rows["fast"]["psnr"]) - np.mean(rows["reference"]["psnr"]))
         gap_l = float(np.mean(rows["fast"]["leakage"]) - np.mean(rows["reference"]["leakage"]))
         out["fast_vs_reference"][str(size)] = {k: {q: mean_spread(v) for q, v in d.items()} for k, d in rows.items()}
-        out["fast_vs_reference"][str(size)].update(psnr_gap_db=round(gap_p, 4), leakage_gap=round(gap_l, 4))
+        out["fast_vs_reference"][str(size)].update(
+            psnr_gap_db=round(gap_p, 4), leakage_gap=round(gap_l, 4), seeds=gap_seeds[size],
+            psnr_gap_se_db=round(paired_se(rows["fast"]["psnr"], rows["reference"]["psnr"]), 4))
     print("1. Default mask: compiled V&C vs the numpy reference (sigma 1.5; PSNR: six photos, Gaussian 1.5 blur)")
-    table([(s, f"{d['fast']['psnr']['mean']:.3f}", f"{d['reference']['psnr']['mean']:.3f}",
-            f"{d['psnr_gap_db']:+.3f}", f"{d['fast']['leakage']['mean']:.4f}",
+    table([(s, d["seeds"], f"{d['fast']['psnr']['mean']:.3f}", f"{d['reference']['psnr']['mean']:.3f}",
+            f"{d['psnr_gap_db']:+.3f} ± {d['psnr_gap_se_db']:.3f}", f"{d['fast']['leakage']['mean']:.4f}",
             f"{d['reference']['leakage']['mean']:.4f}", f"{d['leakage_gap']:+.4f}",
             mark(abs(d["psnr_gap_db"]) <= BARS["default_psnr_gap_db"]
                  and abs(d["leakage_gap"]) <= BARS["default_leakage_gap"]))
            for s, d in out["fast_vs_reference"].items()],
-          ["size", "PSNR fast", "PSNR ref", "gap", "leak fast", "leak ref", "gap", "bar"])
+          ["size", "seeds", "PSNR fast", "PSNR ref", "gap ± s.e.", "leak fast", "leak ref", "gap", "bar"])
     rows = []
     for size in (64, 256) + (() if quick else (1024,)):
         white = np.mean([mask_metrics(white_noise(size, seed=900 + s))["anisotropy"] for s in seeds[:2]])
@@ -199,6 +210,8 @@ def section_matched(seeds, size):
         }
         res["gain_vs_vac_1.5_db"] = round(res["matched"]["six"]["mean"] - res["vac_1.5"]["six"]["mean"], 4)
         res["gain_vs_best_sigma_db"] = round(res["matched"]["six"]["mean"] - res["best_single_sigma"]["six"]["mean"], 4)
+        res["gain_vs_best_sigma_se_db"] = round(paired_se([photo_psnr(m, images, blur) for m in matched],
+                                                          [photo_psnr(vac[s][best], images, blur) for s in seeds]), 4)
         res["gain_vs_vac_1.5_held_out_db"] = round(res["matched"]["held_out"]["mean"]
                                                    - res["vac_1.5"]["held_out"]["mean"], 4)
         out[blur] = res
@@ -212,9 +225,11 @@ def section_matched(seeds, size):
                      f"{r['best_single_sigma']['sigma']:g}: {r['best_single_sigma']['six']['mean']:.3f} "
                      f"({r['best_single_sigma']['held_out']['mean']:.3f})",
                      f"{r['matched']['six']['mean']:.3f} ({r['matched']['held_out']['mean']:.3f})",
-                     f"{r['gain_vs_vac_1.5_db']:+.3f}", f"{r['gain_vs_best_sigma_db']:+.3f}",
+                     f"{r['gain_vs_vac_1.5_db']:+.3f}",
+                     f"{r['gain_vs_best_sigma_db']:+.3f} ± {r['gain_vs_best_sigma_se_db']:.3f}",
                      ",".join(sorted(set(r["matched"]["kernel"]))), f"{r['matched']['seconds']['max']:.1f}", bar))
-    table(rows, ["blur", "V&C 1.5", "best single sigma", "matched", "gain vs 1.5", "vs best", "kernel", "s", "bar"])
+    table(rows, ["blur", "V&C 1.5", "best single sigma", "matched", "gain vs 1.5", "vs best ± s.e.", "kernel", "s",
+                 "bar"])
     return out
 
 
@@ -264,10 +279,10 @@ def section_speed(quick):
         masks_module._SHIPPED.clear()  # a cold load: manifest, hash check, the array
         loads[str(size)] = round(timed(lambda s=size: shipped_mask(s))[0], 4)
     out["shipped_load_s"] = loads
-    fast = [timed(lambda r=r: void_and_cluster(256, seed=r))[:2] for r in range(3)]
+    fast = [timed(lambda: void_and_cluster(256, seed=0))[:2] for _ in range(7)]  # best of 7; the same mask
     out["vac_256_wall_s"], out["vac_256_cpu_s"] = min(f[0] for f in fast), min(f[1] for f in fast)
-    ref = timed(lambda: void_and_cluster_numpy(256, seed=0))[:2]
-    out["numpy_256_wall_s"], out["numpy_256_cpu_s"] = ref
+    refs = [timed(lambda: void_and_cluster_numpy(256, seed=0))[:2] for _ in range(3)]  # best of 3
+    ref = out["numpy_256_wall_s"], out["numpy_256_cpu_s"] = min(r[0] for r in refs), min(r[1] for r in refs)
     out["speedup_256_wall"] = round(ref[0] / out["vac_256_wall_s"], 1)
     out["speedup_256_cpu"] = round(ref[1] / out["vac_256_cpu_s"], 1)
     if not quick:
@@ -359,6 +374,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--quick", action="store_true", help="2 seeds, no 1024² runs")
+    ap.add_argument("--gap-seeds", type=int, nargs=2, default=[32, 6], metavar=("N64", "N256"),
+                    help="seeds of the compiled-vs-reference comparison at 64² and 256²")
     ap.add_argument("--out", default="docs", help="folder for bench_halftone.json")
     ap.add_argument("--figures", default=os.path.join("docs", "halftone"), help="folder for the figures")
     ap.add_argument("--no-plots", action="store_true")
@@ -377,7 +394,8 @@ def main(argv=None):
               "machine": {"cpu": platform.processor() or platform.machine(), "cpus": os.cpu_count(),
                           "python": platform.python_version(), "numpy": np.__version__}}
     result["speed"] = section_speed(args.quick)
-    result["default_mask"] = section_default(seeds, args.quick)
+    gap_seeds = dict(zip((64, 256), (2, 2) if args.quick else args.gap_seeds))
+    result["default_mask"] = section_default(seeds, args.quick, gap_seeds)
     result["photos_256"] = section_photos(seeds, 256)
     result["matched_256"] = section_matched(seeds, 256)
     result["learned"] = section_learned(seeds, (256,) if args.quick else (256, 1024))
@@ -387,6 +405,7 @@ def main(argv=None):
     path = os.path.join(args.out, "bench_halftone.json")
     atomic_write(path, lambda tmp: Path(tmp).write_text(json.dumps(result, indent=1)))
     print(f"wrote {path} ({result['seconds']['wall']} s wall, {result['seconds']['cpu']} s CPU)")
+    docpages.after_benchmark(path)
     if not args.no_plots:
         os.makedirs(args.figures, exist_ok=True)
         for p in figures(args.figures):

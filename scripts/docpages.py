@@ -256,13 +256,15 @@ def _mask_default(d):
     bars = d["bars"]
     rows = []
     for size, r in d["default_mask"]["fast_vs_reference"].items():
-        rows.append([f"{size}²", spread(r["fast"]["psnr"]), spread(r["reference"]["psnr"]), f"{r['psnr_gap_db']:+.3f}",
+        se = f" ± {r['psnr_gap_se_db']:.3f}" if "psnr_gap_se_db" in r else ""
+        rows.append([f"{size}²", r.get("seeds", len(d["seeds"])), spread(r["fast"]["psnr"]),
+                     spread(r["reference"]["psnr"]), f"{r['psnr_gap_db']:+.3f}{se}",
                      f"{r['fast']['leakage']['mean']:.4f}", f"{r['reference']['leakage']['mean']:.4f}",
                      f"{r['leakage_gap']:+.4f}"])
-    return (f"Seeds {', '.join(map(str, d['seeds']))}; bars: PSNR within {bars['default_psnr_gap_db']} dB, leakage "
-            f"within {bars['default_leakage_gap']}.\n\n"
-            + table(["size", "PSNR compiled", "PSNR reference", "gap", "leakage compiled", "leakage reference", "gap"],
-                    rows))
+    return (f"Bars: PSNR within {bars['default_psnr_gap_db']} dB, leakage within {bars['default_leakage_gap']}; "
+            "the gap is the mean of the per-seed differences ± its standard error.\n\n"
+            + table(["size", "seeds", "PSNR compiled", "PSNR reference", "gap", "leakage compiled",
+                     "leakage reference", "gap"], rows))
 
 
 @renders("mask-bars")
@@ -296,7 +298,9 @@ def _mask_matched(d):
                      f"σ {best['sigma']:g}: {best['six']['mean']:.3f} ({best['held_out']['mean']:.3f})",
                      f"{m['six']['mean']:.3f} ({m['held_out']['mean']:.3f})",
                      f"{gain['six']:+.3f} ({gain['held_out']:+.3f})",
-                     f"{m['six']['mean'] - best['six']['mean']:+.3f}", kernels, f"{m['seconds']['max']:.1f} s"])
+                     f"{m['six']['mean'] - best['six']['mean']:+.3f}"
+                     + (f" ± {r['gain_vs_best_sigma_se_db']:.3f}" if "gain_vs_best_sigma_se_db" in r else ""),
+                     kernels, f"{m['seconds']['max']:.1f} s"])
     return table(["blur", "V&C σ 1.5", "best single σ", "matched", "gain vs σ 1.5", "vs best σ", "kernel chosen",
                   "time (worst seed)"], rows)
 
