@@ -7,10 +7,12 @@
 Quality: mean CIEDE2000 between the Gaussian-blurred (σ 1.5 px, in linear light) halftone and the
 blurred image (:func:`e2e_apps.halftoning.colour.blurred_ciede2000`) for ``pico8``, ``epaper-7``
 and ``bw``, comparing blue-noise ordered dithering (the default mask, seeds 0..S-1), nearest-colour
-mapping (OKLab) and Floyd–Steinberg (serpentine, the same palette). Images: scikit-image's six
-benchmark photos in colour (camera, moon and brick are grey) and two held out, rocket and
-immunohistochemistry, that were not used to choose any setting. Bars: ordered ≤ 0.8×
-nearest and ≤ 1.3× Floyd–Steinberg, on both sets.
+mapping (OKLab) and Floyd–Steinberg (serpentine, the same palette). Three image sets, reported
+apart: "benchmark", scikit-image's six benchmark photos in colour (camera, moon and brick are grey);
+"dev", colour images that are in neither other set (retina, hubble_deep_field, colorwheel, the
+left stereo motorcycle, a synthetic smooth colour field), on which the mixing was developed; and
+"held_out", rocket and immunohistochemistry, not used to choose any setting. Bars: ordered ≤ 0.8×
+nearest and ≤ 1.3× Floyd–Steinberg, on the benchmark and held-out sets.
 
 Banding: a colour ramp (grey, saturated hues, pastels, dark hues) dithered by each method; the
 score is the largest change of the blurred output's CIELAB error over 8 px along the ramp, i.e. a
@@ -49,6 +51,9 @@ from e2e_apps.io.outputs import atomic_write  # noqa: E402
 
 IMAGES = ("camera", "astronaut", "coffee", "moon", "chelsea", "brick")
 HELD_OUT = ("rocket", "immunohistochemistry")
+#: colour photos (and a synthetic colour field) that are neither benchmark nor held out: the set on
+#: which the mixing was developed (the six are mostly grey and say little about colour)
+DEV = ("retina", "hubble_deep_field", "colorwheel", "motorcycle", "colour_field")
 PALETTES = ("pico8", "epaper-7", "bw")
 FIGURE_PALETTES = ("pico8", "epaper-7", "gameboy")
 BARS = {"ordered_vs_nearest": 0.8, "ordered_vs_fs": 1.3, "ordered_4096_s": 2.0, "diffusion_4096_s": 4.0}
@@ -57,11 +62,34 @@ BARS = {"ordered_vs_nearest": 0.8, "ordered_vs_fs": 1.3, "ordered_4096_s": 2.0, 
 def colour_image(name):
     from skimage import data
 
-    a = getattr(data, name)().astype(np.float32) / 255
+    if name == "colour_field":  # smooth random colour (Gaussian-filtered noise per channel), seed 0
+        from scipy.ndimage import gaussian_filter
+
+        rng = np.random.default_rng(0)
+        f = np.stack([gaussian_filter(rng.standard_normal((384, 384)), 24, mode="wrap") for _ in range(3)], -1)
+        return np.clip((f - f.mean()) / f.std() * 0.28 + 0.5, 0, 1).astype(np.float32)
+    if name == "motorcycle":
+        a = data.stereo_motorcycle()[0]
+    else:
+        a = getattr(data, name)()
+    a = a.astype(np.float32) / 255
+    if name == "retina":  # 1411² -> 706², area-filtered, to keep the run short
+        from skimage.transform import resize
+
+        a = resize(a, (706, 706), anti_aliasing=True).astype(np.float32)
     return np.repeat(a[..., None], 3, axis=-1) if a.ndim == 2 else a[..., :3]
 
 
+SMOOTH_CHROMA = True  # --no-smooth-chroma: ordered dithering mixes each pixel's own chroma (the old mixing)
+
+
 def render(img, pal, method, mask=None):
+    if method == "ordered" and not SMOOTH_CHROMA:
+        from e2e_apps.halftoning.dither import _decode_table, _mixer
+        from e2e_apps.halftoning.palettes import load_palette
+
+        p = load_palette(pal)
+        return p.rgb[_mixer(p, True)[0].dither(img, mask, _decode_table(True), smooth_chroma=False)]
     ind, p = palette_indices(img, pal, method, mask=mask)
     return p.rgb[ind]
 
@@ -248,6 +276,8 @@ def report(res, seeds, repeat):
                 print(f"{set_name:10s} {pal:9s} {r['ordered']:8.3f} {r['ordered_seed_min']:6.3f}-"
                       f"{r['ordered_seed_max']:<6.3f} {r['nearest']:8.3f} {r['floyd-steinberg']:7.3f} "
                       f"{r['ordered_vs_nearest']:8.3f} {r['ordered_vs_fs']:8.3f} {r['worst_image_ordered_vs_fs']:9.3f}")
+                if set_name == "dev":
+                    continue  # the development set carries no bar
                 bars[f"{set_name}/{pal}/ordered<=0.8*nearest"] = r["ordered_vs_nearest"] <= BARS["ordered_vs_nearest"]
                 bars[f"{set_name}/{pal}/ordered<=1.3*fs"] = r["ordered_vs_fs"] <= BARS["ordered_vs_fs"]
     if "ramp" in res:
@@ -282,13 +312,19 @@ def main(argv=None):
     ap.add_argument("--only", default=",".join(PARTS), help=f"parts to run, of {','.join(PARTS)} "
                     "(the JSON is written only when all run)")
     ap.add_argument("--out", default=str(ROOT / "docs" / "palette"))
+    ap.add_argument("--no-smooth-chroma", action="store_true", help="ordered dithering without the chroma "
+                    "pre-filter (the mixing before it), for comparison; quality and ramp only, no JSON")
     args = ap.parse_args(argv)
+    global SMOOTH_CHROMA
+    SMOOTH_CHROMA = not args.no_smooth_chroma
     parts = [p.strip() for p in args.only.split(",") if p.strip()]
     if any(p not in PARTS for p in parts):
         ap.error(f"--only: choose from {', '.join(PARTS)}")
     if args.quick:
         args.seeds, args.speed_size, args.repeat = 1, 1024, 1
         parts = [p for p in parts if p != "figure"]
+    if not SMOOTH_CHROMA:
+        parts = [p for p in parts if p in ("quality", "ramp")]
     out_dir = Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
     seeds = list(range(args.seeds))
@@ -296,12 +332,13 @@ def main(argv=None):
     masks = {s: load_mask(DEFAULT_MASK, seed=s) for s in seeds}
     res = {}
     if "quality" in parts:
-        images = {n: colour_image(n) for n in IMAGES + HELD_OUT}
+        images = {n: colour_image(n) for n in IMAGES + DEV + HELD_OUT}
         res["per_image"] = quality(images, seeds, masks)
         res["summary"] = {"benchmark": summarise(res["per_image"], IMAGES, seeds),
+                          "dev": summarise(res["per_image"], DEV, seeds),
                           "held_out": summarise(res["per_image"], HELD_OUT, seeds)}
     if "ramp" in parts:
-        res["ramp"] = ramps(masks[0], out_dir, not args.quick)
+        res["ramp"] = ramps(masks[0], out_dir, not args.quick and SMOOTH_CHROMA)
     if "figure" in parts:
         res["figure_commands"] = figure(out_dir)
     if "speed" in parts:
@@ -311,10 +348,10 @@ def main(argv=None):
     bars = report(res, seeds, args.repeat)
     load = os.getloadavg()
     print(f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}; {time.time() - t_start:.0f} s")
-    if len(parts) < len(PARTS) or args.quick:
+    if len(parts) < len(PARTS) or args.quick or not SMOOTH_CHROMA:
         print("a partial run: bench_palette.json not written")
         return
-    res.update(config={"mask": DEFAULT_MASK, "seeds": seeds, "images": IMAGES, "held_out": HELD_OUT,
+    res.update(config={"mask": DEFAULT_MASK, "seeds": seeds, "images": IMAGES, "dev": DEV, "held_out": HELD_OUT,
                        "palettes": PALETTES, "sigma": 1.5, "machine": platform.machine(), "cpus": os.cpu_count(),
                        "load_average": load}, bars=bars)
     text = json.dumps(res, indent=1)

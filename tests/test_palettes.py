@@ -118,6 +118,26 @@ def test_flat_patches_keep_their_light(vac32):
         assert len(np.unique(ind)) <= 4  # one simplex: at most 4 colours
 
 
+def test_chroma_filter_keeps_luminance_and_grey(vac32):
+    """Ordered mixing filters the chroma only: grey images and 'bw' are what the pixel's own colour
+    gives, and a patch of chroma noise keeps its mean light."""
+    from e2e_apps.halftoning.dither import _decode_table, _mixer
+
+    rng = np.random.default_rng(5)
+    grey = np.repeat(rng.random((48, 40, 1)), 3, axis=-1).astype(np.float32)
+    noisy = np.clip(0.5 + 0.15 * rng.standard_normal((64, 64, 3)), 0, 1).astype(np.float32)
+    dec = _decode_table(True)
+    for name in ("pico8", "epaper-7"):
+        mixer = _mixer(load_palette(name), True)[0]
+        assert np.array_equal(mixer.dither(grey, vac32, dec), mixer.dither(grey, vac32, dec, smooth_chroma=False))
+    bw = _mixer(load_palette("bw"), True)[0]
+    assert np.array_equal(bw.dither(noisy, vac32, dec), bw.dither(noisy, vac32, dec, smooth_chroma=False))
+    pal = load_palette("pico8")
+    ind, _ = palette_indices(noisy, pal, mask=vac32)
+    lin = srgb_to_linear(noisy.astype(np.float64)).reshape(-1, 3).mean(axis=0)
+    assert np.abs(srgb_to_linear(pal.rgb)[ind].reshape(-1, 3).mean(axis=0) - lin).max() < 0.01
+
+
 def test_black_white_palette_is_the_two_level_halftone(vac32):
     ramp = np.tile(np.linspace(0, 1, 256, dtype=np.float32), (64, 1))
     two = halftone(ramp, mask=vac32)
