@@ -41,6 +41,8 @@ from pathlib import Path
 
 import numpy as np
 
+import docpages  # scripts/docpages.py: rewrites the docs tables from this benchmark's JSON
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
@@ -357,6 +359,7 @@ def main(argv=None):
     text = json.dumps(res, indent=1)
     atomic_write(out_dir / "bench_palette.json", lambda tmp: Path(tmp).write_text(text))
     print(f"wrote {out_dir / 'bench_palette.json'}")
+    docpages.after_benchmark(out_dir / "bench_palette.json")
 
 
 if __name__ == "__main__":

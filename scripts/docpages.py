@@ -342,6 +342,48 @@ def _mask_learned(d):
             + f"\nLearned − V&C: {gaps} (bar ≥ {d['bars']['learned_gap_db']} dB).\n")
 
 
+@renders("palette-quality")
+def _palette_quality(d):
+    names = {"benchmark": "benchmark", "dev": "dev", "held_out": "held out"}
+    bars = d["bars"]
+    rows = []
+    for set_name, palettes in d["summary"].items():
+        for pal, r in palettes.items():
+            fs_bar = bars.get(f"{set_name}/{pal}/ordered<=1.3*fs")
+            ratio = f"{r['ordered_vs_fs']:.2f}"
+            rows.append([names.get(set_name, set_name), pal,
+                         f"{r['ordered']:.2f} ({r['ordered_seed_min']:.2f}–{r['ordered_seed_max']:.2f})",
+                         f"{r['nearest']:.2f}", f"{r['floyd-steinberg']:.2f}", f"{r['ordered_vs_nearest']:.2f}",
+                         f"**{ratio}**" if fs_bar is False else ratio, f"{r['worst_image_ordered_vs_fs']:.2f}"])
+    c = d["config"]
+    return (f"Mask {c['mask']}, seeds {', '.join(map(str, c['seeds']))}; σ = {c['sigma']} px. Bold: a bar missed "
+            "(the dev set carries none).\n\n"
+            + table(["set", "palette", "ordered (seeds)", "nearest", "F–S", "ordered / nearest (bar ≤ 0.8)",
+                     "ordered / F–S (bar ≤ 1.3)", "worst image, ordered / F–S"], rows))
+
+
+@renders("palette-ramp")
+def _palette_ramp(d):
+    r = d["ramp"]
+    pals = list(dict.fromkeys(k.split("/")[0] for k in r))
+
+    def scores(method):
+        return " / ".join(f"{r[f'{p}/{method}']['banding']:.1f}" for p in pals)
+    return (f"Banding score (the largest step of the blurred CIELAB error over 8 px along the ramp) for "
+            f"{' / '.join(pals)}: ordered {scores('ordered')}, Floyd–Steinberg {scores('floyd-steinberg')}, "
+            f"nearest {scores('nearest')}.\n")
+
+
+@renders("palette-speed")
+def _palette_speed(d):
+    sp, c = d["speed"], d["config"]
+    rows = [[m, f"{t['cpu_s']:.2f}", f"{t['wall_s']:.2f}"] for m, t in sp.items() if isinstance(t, dict)]
+    load = c.get("load_average")
+    return (f"A {sp['size']}² RGB image to `pico8` (16 colours), one thread, best of the runs"
+            + (f", load average {load[0]:.1f} on {c['cpus']} CPUs" if load else "") + " (bars: ordered ≤ 2 s, "
+            "every error-diffusion kernel ≤ 4 s):\n\n" + table(["method", "CPU s", "wall s"], rows))
+
+
 def render(text, docs):
     """`text` with every generated block rewritten; returns (new text, names of blocks that changed)."""
     changed = []
@@ -373,8 +415,8 @@ def refresh(docs=DOCS, check=False):
 
 
 def after_benchmark(json_path):
-    """Called by a benchmark once it has written `json_path`: refresh the pages if that is in `docs/`."""
-    if Path(json_path).resolve().parent == DOCS:
+    """Called by a benchmark once it has written `json_path`: refresh the pages if that is under `docs/`."""
+    if DOCS in Path(json_path).resolve().parents:
         for name in refresh():
             print(f"docs: rewrote {name}", file=sys.stderr)
 
