@@ -270,8 +270,8 @@ def _mask_default(d):
 @renders("mask-bars")
 def _mask_bars(d):
     b = d["bars"]
-    keys = ("leakage_mean", "peak", "anisotropy_rel")
-    rows = [[f"{size}²", *(f"{r[k]['mean']:.4g} ({r[k]['max']:.4g})" for k in keys),
+    digits = {"leakage_mean": 4, "peak": 3, "anisotropy_rel": 3}
+    rows = [[f"{size}²", *(f"{r[k]['mean']:.{n}f} ({r[k]['max']:.{n}f})" for k, n in digits.items()),
              "exact" if r["exact_uniform"] else "NOT exact", f"{r['seam_ratio']['mean']:.3f}"]
             for size, r in d["default_mask"]["mask_bars"].items()]
     return table(["size", f"leakage (≤ {b['leakage_mean']})", f"peak (≤ {b['peak']:g})",
