@@ -142,6 +142,19 @@ def _coords(img, y, x, decode, A, a0, d, x3, z):
 
 
 @numba.njit(cache=True, inline="always")
+def _hull_point(proj, p, fr, d, z):
+    """Into ``z``: the nearest hull point of a colour in table cell ``p`` at fraction ``fr``, the
+    trilinear mix of the ``proj`` table's 8 nodes around it (a convex combination, so in the hull)."""
+    for i in range(d):
+        acc = 0.0
+        for corner in range(8):
+            b0, b1, b2 = corner & 1, (corner >> 1) & 1, (corner >> 2) & 1
+            wgt = (fr[0] if b0 else 1.0 - fr[0]) * (fr[1] if b1 else 1.0 - fr[1]) * (fr[2] if b2 else 1.0 - fr[2])
+            acc += wgt * proj[p[0] + b0, p[1] + b1, p[2] + b2, i]
+        z[i] = acc
+
+
+@numba.njit(cache=True, inline="always")
 def _decode_row(img, y, decode, W, row, chroma):
     """Row ``y`` of ``img`` decoded to linear light into ``row`` ``(W, 3)``; into ``chroma`` ``(W, 4)``
     its two opponent chroma values and their horizontal ``[1, 2, 1] / 4`` filter (edges repeated)."""
@@ -202,14 +215,7 @@ def _dither(img, decode, mask, W, winv, A, a0, proj, start, d, origin, inv, neig
                 s0 = start[p[0] + (fr[0] > 0.5), p[1] + (fr[1] > 0.5), p[2] + (fr[2] > 0.5)]
                 s, mn = _walk(z, s0, d, origin, inv, neighbours, lam)
                 if mn < -1e-7:  # outside the hull: the interpolated nearest hull point
-                    for i in range(d):
-                        acc = 0.0
-                        for corner in range(8):
-                            b0, b1, b2 = corner & 1, (corner >> 1) & 1, (corner >> 2) & 1
-                            wgt = (fr[0] if b0 else 1.0 - fr[0]) * (fr[1] if b1 else 1.0 - fr[1]) * \
-                                (fr[2] if b2 else 1.0 - fr[2])
-                            acc += wgt * proj[p[0] + b0, p[1] + b1, p[2] + b2, i]
-                        z[i] = acc
+                    _hull_point(proj, p, fr, d, z)
                     s, mn = _walk(z, s0, d, origin, inv, neighbours, lam)
                     if mn < -1e-6:
                         s, mn = _search(z, d, origin, inv, lam)
@@ -254,14 +260,7 @@ def _project(img, decode, A, a0, back, proj, start, interior, d, origin, inv, ne
             s0 = start[p[0] + (fr[0] > 0.5), p[1] + (fr[1] > 0.5), p[2] + (fr[2] > 0.5)]
             s, mn = _walk(z, s0, d, origin, inv, neighbours, lam)
             if mn < -1e-7:
-                for i in range(d):
-                    acc = 0.0
-                    for corner in range(8):
-                        b0, b1, b2 = corner & 1, (corner >> 1) & 1, (corner >> 2) & 1
-                        wgt = (fr[0] if b0 else 1.0 - fr[0]) * (fr[1] if b1 else 1.0 - fr[1]) * \
-                            (fr[2] if b2 else 1.0 - fr[2])
-                        acc += wgt * proj[p[0] + b0, p[1] + b1, p[2] + b2, i]
-                    z[i] = acc
+                _hull_point(proj, p, fr, d, z)
             for c in range(3):
                 acc = back[c, 3]
                 for i in range(d):
