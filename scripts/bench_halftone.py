@@ -185,7 +185,8 @@ def section_matched(seeds, size):
     out = {}
     vac = {s: {sg: void_and_cluster(size, seed=s, sigma=sg) for sg in SIGMAS} for s in seeds}
     for blur in BLURS:
-        sweep = {sg: float(np.mean([photo_psnr(vac[s][sg], images, blur) for s in seeds])) for sg in SIGMAS}
+        six = {sg: [photo_psnr(vac[s][sg], images, blur) for s in seeds] for sg in SIGMAS}  # per seed
+        sweep = {sg: float(np.mean(v)) for sg, v in six.items()}
         best = max(sweep, key=sweep.get)
         matched, info, times = [], [], []
         for s in seeds:
@@ -193,25 +194,21 @@ def section_matched(seeds, size):
             matched.append(m)
             info.append(inf)
             times.append(dt)
+        matched_six = [photo_psnr(m, images, blur) for m in matched]
+
+        def scores(masks, on_six):
+            return {"six": mean_spread(on_six), "held_out": mean_spread([photo_psnr(m, held, blur) for m in masks]),
+                    "flat_grey": mean_spread([viewer_psnr(m, blur) for m in masks])}
         res = {
-            "vac_1.5": {"six": mean_spread([photo_psnr(vac[s][1.5], images, blur) for s in seeds]),
-                        "held_out": mean_spread([photo_psnr(vac[s][1.5], held, blur) for s in seeds]),
-                        "flat_grey": mean_spread([viewer_psnr(vac[s][1.5], blur) for s in seeds])},
-            "best_single_sigma": {"sigma": best,
-                                  "six": mean_spread([photo_psnr(vac[s][best], images, blur) for s in seeds]),
-                                  "held_out": mean_spread([photo_psnr(vac[s][best], held, blur) for s in seeds]),
-                                  "flat_grey": mean_spread([viewer_psnr(vac[s][best], blur) for s in seeds])},
-            "matched": {"kernel": [i["kernel"] for i in info],
-                        "six": mean_spread([photo_psnr(m, images, blur) for m in matched]),
-                        "held_out": mean_spread([photo_psnr(m, held, blur) for m in matched]),
-                        "flat_grey": mean_spread([viewer_psnr(m, blur) for m in matched]),
+            "vac_1.5": scores([vac[s][1.5] for s in seeds], six[1.5]),
+            "best_single_sigma": {"sigma": best, **scores([vac[s][best] for s in seeds], six[best])},
+            "matched": {"kernel": [i["kernel"] for i in info], **scores(matched, matched_six),
                         "seconds": mean_spread(times)},
             "sigma_sweep_six": {f"{k:g}": round(v, 4) for k, v in sweep.items()},
         }
         res["gain_vs_vac_1.5_db"] = round(res["matched"]["six"]["mean"] - res["vac_1.5"]["six"]["mean"], 4)
         res["gain_vs_best_sigma_db"] = round(res["matched"]["six"]["mean"] - res["best_single_sigma"]["six"]["mean"], 4)
-        res["gain_vs_best_sigma_se_db"] = round(paired_se([photo_psnr(m, images, blur) for m in matched],
-                                                          [photo_psnr(vac[s][best], images, blur) for s in seeds]), 4)
+        res["gain_vs_best_sigma_se_db"] = round(paired_se(matched_six, six[best]), 4)
         res["gain_vs_vac_1.5_held_out_db"] = round(res["matched"]["held_out"]["mean"]
                                                    - res["vac_1.5"]["held_out"]["mean"], 4)
         out[blur] = res

@@ -30,60 +30,51 @@ def _rgb_to_xyz(primaries, white):
     return xyz * np.linalg.solve(xyz, w), w
 
 
+def _xyz(v):
+    return b"XYZ \0\0\0\0" + b"".join(_s15(c) for c in v)
+
+
+def _mluc(text):
+    t = text.encode("utf-16-be")
+    return b"mluc\0\0\0\0" + struct.pack(">II", 1, 12) + b"enUS" + struct.pack(">II", len(t), 28) + t
+
+
+def _icc(space, tags):
+    """An ICC v4 display profile of colour space ``space`` (``b"RGB "`` or ``b"GRAY"``) holding ``tags``,
+    a list of (signature, data)."""
+    offset = 128 + 4 + 12 * len(tags)
+    table, blob = b"", b""
+    for sig, data in tags:
+        data += b"\0" * (-len(data) % 4)
+        table += sig + struct.pack(">II", offset + len(blob), len(data))
+        blob += data
+    body = struct.pack(">I", len(tags)) + table + blob
+    header = (struct.pack(">I", 128 + len(body)) + b"\0\0\0\0" + bytes([4, 0x30, 0, 0]) + b"mntr" + space + b"XYZ "
+              + struct.pack(">6H", 2024, 1, 1, 0, 0, 0) + b"acsp" + b"\0" * 28
+              + b"".join(_s15(c) for c in D50) + b"\0" * 48)
+    assert len(header) == 128
+    return header + body
+
+
 def p3_profile():
     """An ICC v4 Display P3 profile (matrix/TRC, sRGB tone curve as ``para`` type 3)."""
     m, white = _rgb_to_xyz([(0.680, 0.320), (0.265, 0.690), (0.150, 0.060)], (0.3127, 0.3290))
     lms_s, lms_d = BRADFORD @ white, BRADFORD @ D50
     chad = np.linalg.inv(BRADFORD) @ np.diag(lms_d / lms_s) @ BRADFORD
     col = chad @ m  # colorants adapted to D50
-
-    def xyz(v):
-        return b"XYZ \0\0\0\0" + b"".join(_s15(c) for c in v)
-
-    def mluc(text):
-        t = text.encode("utf-16-be")
-        return b"mluc\0\0\0\0" + struct.pack(">II", 1, 12) + b"enUS" + struct.pack(">II", len(t), 28) + t
-
     trc = b"para\0\0\0\0" + struct.pack(">HH", 3, 0) + b"".join(
         _s15(c) for c in (2.4, 1 / 1.055, 0.055 / 1.055, 1 / 12.92, 0.04045))
-    tags = [(b"desc", mluc("Display P3 (test)")), (b"cprt", mluc("public domain")), (b"wtpt", xyz(D50)),
-            (b"rXYZ", xyz(col[:, 0])), (b"gXYZ", xyz(col[:, 1])), (b"bXYZ", xyz(col[:, 2])),
-            (b"rTRC", trc), (b"gTRC", trc), (b"bTRC", trc),
-            (b"chad", b"sf32\0\0\0\0" + b"".join(_s15(c) for c in chad.ravel()))]
-    offset = 128 + 4 + 12 * len(tags)
-    table, blob = b"", b""
-    for sig, data in tags:
-        data += b"\0" * (-len(data) % 4)
-        table += sig + struct.pack(">II", offset + len(blob), len(data))
-        blob += data
-    body = struct.pack(">I", len(tags)) + table + blob
-    header = (struct.pack(">I", 128 + len(body)) + b"\0\0\0\0" + bytes([4, 0x30, 0, 0]) + b"mntrRGB XYZ "
-              + struct.pack(">6H", 2024, 1, 1, 0, 0, 0) + b"acsp" + b"\0" * 28
-              + b"".join(_s15(c) for c in D50) + b"\0" * 4 + b"\0" * 16 + b"\0" * 28)
-    assert len(header) == 128
-    return header + body
+    return _icc(b"RGB ", [(b"desc", _mluc("Display P3 (test)")), (b"cprt", _mluc("public domain")),
+                          (b"wtpt", _xyz(D50)), (b"rXYZ", _xyz(col[:, 0])), (b"gXYZ", _xyz(col[:, 1])),
+                          (b"bXYZ", _xyz(col[:, 2])), (b"rTRC", trc), (b"gTRC", trc), (b"bTRC", trc),
+                          (b"chad", b"sf32\0\0\0\0" + b"".join(_s15(c) for c in chad.ravel()))])
 
 
 def grey_profile(gamma):
     """An ICC v4 GRAY profile whose kTRC is the pure power ``gamma`` (a ``curv`` with one entry)."""
-    def mluc(text):
-        t = text.encode("utf-16-be")
-        return b"mluc\0\0\0\0" + struct.pack(">II", 1, 12) + b"enUS" + struct.pack(">II", len(t), 28) + t
-
-    tags = [(b"desc", mluc(f"Gray gamma {gamma}")), (b"cprt", mluc("public domain")),
-            (b"wtpt", b"XYZ \0\0\0\0" + b"".join(_s15(c) for c in D50)),
-            (b"kTRC", b"curv\0\0\0\0" + struct.pack(">IH", 1, int(round(gamma * 256))))]
-    offset = 128 + 4 + 12 * len(tags)
-    table, blob = b"", b""
-    for sig, data in tags:
-        data += b"\0" * (-len(data) % 4)
-        table += sig + struct.pack(">II", offset + len(blob), len(data))
-        blob += data
-    body = struct.pack(">I", len(tags)) + table + blob
-    header = (struct.pack(">I", 128 + len(body)) + b"\0\0\0\0" + bytes([4, 0x30, 0, 0]) + b"mntrGRAYXYZ "
-              + struct.pack(">6H", 2024, 1, 1, 0, 0, 0) + b"acsp" + b"\0" * 28
-              + b"".join(_s15(c) for c in D50) + b"\0" * 48)
-    return header + body
+    return _icc(b"GRAY", [(b"desc", _mluc(f"Gray gamma {gamma}")), (b"cprt", _mluc("public domain")),
+                          (b"wtpt", _xyz(D50)),
+                          (b"kTRC", b"curv\0\0\0\0" + struct.pack(">IH", 1, int(round(gamma * 256))))])
 
 
 def write_tagged(path, array_u16, icc):

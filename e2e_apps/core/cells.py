@@ -19,7 +19,8 @@ import numba
 import numpy as np
 
 __all__ = ["pairs_within_cells", "pairs_adaptive_cells", "neighbour_lists", "neighbour_lists_adaptive", "grid_shape",
-           "cell_sort", "counting_sort", "stencil_offsets", "near_cells", "max_candidates", "gather_candidates"]
+           "cell_keys", "cell_sort", "counting_sort", "stencil_offsets", "near_cells", "max_candidates",
+           "gather_candidates"]
 
 ADAPTIVE_QUANTILE = 0.05  # the adaptive grid's cell side: this quantile of the radii
 
@@ -49,9 +50,10 @@ def _wrapped(points):
     return np.ascontiguousarray(x)
 
 
-@numba.njit(cache=True)
-def counting_sort(xt, nc):  # pragma: no cover (compiled)
-    """:func:`cell_sort` for points given as ``xt`` ``(D, N)``."""
+@numba.njit(cache=True, inline="always")
+def cell_keys(xt, nc):  # pragma: no cover (compiled)
+    """Row-major cell index ``keys`` ``(N,)`` of points ``xt`` ``(D, N)`` on a grid of ``nc`` cells per
+    axis, and the cell bounds ``start`` ``(cells + 1,)``: cell ``c`` holds ``start[c]:start[c + 1]``."""
     dim, n = xt.shape
     ncell = 1
     for d in range(dim):
@@ -61,15 +63,21 @@ def counting_sort(xt, nc):  # pragma: no cover (compiled)
     for i in range(n):
         key = 0
         for d in range(dim):
-            c = min(max(int(xt[d, i] * nc[d]), 0), nc[d] - 1)
-            key = key * nc[d] + c
+            key = key * nc[d] + min(max(int(xt[d, i] * nc[d]), 0), nc[d] - 1)
         keys[i] = key
         start[key + 1] += 1
     for c in range(ncell):
         start[c + 1] += start[c]
+    return keys, start
+
+
+@numba.njit(cache=True)
+def counting_sort(xt, nc):  # pragma: no cover (compiled)
+    """:func:`cell_sort` for points given as ``xt`` ``(D, N)``."""
+    keys, start = cell_keys(xt, nc)
     fill = start[:-1].copy()
-    order = np.empty(n, np.int64)
-    for i in range(n):
+    order = np.empty(xt.shape[1], np.int64)
+    for i in range(xt.shape[1]):
         order[fill[keys[i]]] = i
         fill[keys[i]] += 1
     return order, start

@@ -38,7 +38,7 @@ import numpy as np
 import torch
 
 from ..errors import InputError
-from .cells import (gather_candidates, grid_shape, max_candidates, near_cells,
+from .cells import (cell_keys, gather_candidates, grid_shape, max_candidates, near_cells,
                     neighbour_lists_adaptive, stencil_offsets)
 from .filter import TABLE_SIZE
 
@@ -382,19 +382,7 @@ def _sort_cells(xt, perm, nc):  # pragma: no cover (compiled)
     """:func:`.cells.counting_sort` and :func:`_permute` in one: ``xt`` ``(D, N)`` and ``perm`` sorted
     by cell (stable) and the cell bounds ``start``."""
     dim, n = xt.shape
-    ncell = 1
-    for d in range(dim):
-        ncell *= nc[d]
-    keys = np.empty(n, np.int64)
-    start = np.zeros(ncell + 1, np.int64)
-    for i in range(n):
-        key = 0
-        for d in range(dim):
-            key = key * nc[d] + min(max(int(xt[d, i] * nc[d]), 0), nc[d] - 1)
-        keys[i] = key
-        start[key + 1] += 1
-    for c in range(ncell):
-        start[c + 1] += start[c]
+    keys, start = cell_keys(xt, nc)
     fill = start[:-1].copy()
     out, p = np.empty_like(xt), np.empty_like(perm)
     for i in range(n):

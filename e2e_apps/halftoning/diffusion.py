@@ -69,6 +69,16 @@ def kernel_weights(name):
 
 
 @numba.njit(cache=True, inline="always")
+def table_decode(decode, value):  # pragma: no cover (compiled)
+    """A stored value in ``[0, 1]`` through the table ``decode`` (``T + 1`` entries over ``[0, 1]``,
+    linearly interpolated): the kernels' sRGB (or identity) decode to their working space."""
+    nt = decode.shape[0] - 1
+    u = value * nt
+    k = min(int(u), nt - 1)
+    return decode[k] + (u - k) * (decode[k + 1] - decode[k])
+
+
+@numba.njit(cache=True, inline="always")
 def _scan(y, w, serpentine):
     if serpentine and y % 2 == 1:
         return w - 1, -1, -1
@@ -82,7 +92,6 @@ def _levels_kernel(img, decode, lev, dy, dx, wt, serpentine, out):
     h, w, nc = img.shape
     rows = dy.max() + 1
     err = np.zeros((rows, w + 4, nc))
-    nt = decode.shape[0] - 1
     nl = lev.shape[0]
     ntap = dy.shape[0]
     slot = np.empty(ntap, np.int64)
@@ -93,11 +102,7 @@ def _levels_kernel(img, decode, lev, dy, dx, wt, serpentine, out):
             slot[t] = (y + dy[t]) % rows
         for x in range(start, stop, step):
             for c in range(nc):
-                u = img[y, x, c] * nt
-                k = int(u)
-                if k >= nt:
-                    k = nt - 1
-                v = decode[k] + (u - k) * (decode[k + 1] - decode[k]) + err[r0, x + 2, c]
+                v = table_decode(decode, img[y, x, c]) + err[r0, x + 2, c]
                 lo, hi = 0, nl - 1  # nearest level: binary search on the midpoints
                 while lo < hi:
                     mid = (lo + hi) // 2
@@ -120,7 +125,6 @@ def _palette_kernel(img, decode, P, W, lin, index, dy, dx, wt, serpentine, out):
     rows = dy.max() + 1
     k_n = P.shape[0]
     err = np.zeros((rows, w + 4, 3))
-    nt = decode.shape[0] - 1
     v = np.empty(3)
     ntap = dy.shape[0]
     slot = np.empty(ntap, np.int64)
@@ -131,11 +135,7 @@ def _palette_kernel(img, decode, P, W, lin, index, dy, dx, wt, serpentine, out):
             slot[t] = (y + dy[t]) % rows
         for x in range(start, stop, step):
             for c in range(3):
-                u = img[y, x, c] * nt
-                k = int(u)
-                if k >= nt:
-                    k = nt - 1
-                a = decode[k] + (u - k) * (decode[k + 1] - decode[k]) + err[r0, x + 2, c]
+                a = table_decode(decode, img[y, x, c]) + err[r0, x + 2, c]
                 v[c] = a
             o0 = W[0, 0] * v[0] + W[0, 1] * v[1] + W[0, 2] * v[2]
             o1 = W[1, 0] * v[0] + W[1, 1] * v[1] + W[1, 2] * v[2]

@@ -43,6 +43,7 @@ import numba
 import numpy as np
 
 from .colour import opponent_matrix
+from .diffusion import table_decode
 
 __all__ = ["Mixer"]
 
@@ -130,13 +131,8 @@ def _node(x3, g, p, fr):
 def _coords(img, y, x, decode, A, a0, d, x3, z):
     """Pixel ``(y, x)`` (sRGB codes in ``[0, 1]``) decoded to linear light ``x3`` through the table
     ``decode``, and its coordinates ``z = A x3 - a0`` in the palette's hull frame."""
-    nt = decode.shape[0] - 1
     for c in range(3):
-        u = img[y, x, c] * nt
-        k = int(u)
-        if k >= nt:
-            k = nt - 1
-        x3[c] = decode[k] + (u - k) * (decode[k + 1] - decode[k])
+        x3[c] = table_decode(decode, img[y, x, c])
     for i in range(d):
         z[i] = A[i, 0] * x3[0] + A[i, 1] * x3[1] + A[i, 2] * x3[2] - a0[i]
 
@@ -158,15 +154,10 @@ def _hull_point(proj, p, fr, d, z):
 def _decode_row(img, y, decode, W, row, chroma):
     """Row ``y`` of ``img`` decoded to linear light into ``row`` ``(W, 3)``; into ``chroma`` ``(W, 4)``
     its two opponent chroma values and their horizontal ``[1, 2, 1] / 4`` filter (edges repeated)."""
-    nt = decode.shape[0] - 1
     w = img.shape[1]
     for x in range(w):
         for c in range(3):
-            u = img[y, x, c] * nt
-            k = int(u)
-            if k >= nt:
-                k = nt - 1
-            row[x, c] = decode[k] + (u - k) * (decode[k + 1] - decode[k])
+            row[x, c] = table_decode(decode, img[y, x, c])
         chroma[x, 0] = W[1, 0] * row[x, 0] + W[1, 1] * row[x, 1] + W[1, 2] * row[x, 2]
         chroma[x, 1] = W[2, 0] * row[x, 0] + W[2, 1] * row[x, 1] + W[2, 2] * row[x, 2]
     for x in range(w):
