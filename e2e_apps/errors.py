@@ -7,7 +7,11 @@ the argument, the bad value and a valid example; the CLIs print them as one line
 
 
 class E2EError(Exception):
-    """Base class of every error this package raises on purpose."""
+    """Base class of every error this package raises on purpose. Its message is one line: line
+    breaks that came in with the input (a file name, an argument) are shown escaped."""
+
+    def __str__(self):
+        return super().__str__().replace("\r", "\\r").replace("\n", "\\n")
 
 
 class InputError(E2EError, ValueError):
@@ -44,3 +48,34 @@ def check_count(name, value, minimum=1, example=1024):
     if not ok:
         raise InputError(f"{name} must be an integer >= {minimum}, got {value!r} (e.g. {name}={example})")
     return int(value)
+
+
+def shorten(text, limit=200):
+    """``text`` cut to about ``limit`` characters, keeping its start and end (for long paths and
+    arguments in messages).
+
+    >>> shorten("a" * 30 + "b" * 30, limit=20)
+    'aaaaaaaaaaaaa…bbbbb'
+    """
+    text = str(text)
+    return text if len(text) <= limit else text[: limit * 2 // 3] + "…" + text[-(limit // 3 - 1):]
+
+
+def quote(value, limit=200):
+    """``repr(value)`` for an error message, cut to about ``limit`` characters, with the length of
+    a long string (a long argument is not echoed whole).
+
+    >>> quote("#000000," * 3)
+    "'#000000,#000000,#000000,'"
+    >>> quote("x" * 1000, limit=20)
+    "'xxxxxxxxxxxx…xxxx' (1000 characters)"
+    """
+    text = repr(value)
+    if len(text) <= limit:
+        return text
+    return shorten(text, limit) + (f" ({len(value)} characters)" if isinstance(value, str) else "")
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C, with what the run left behind (e.g. a checkpoint kept for resuming) as its message;
+    the CLIs print it instead of "no output was written"."""

@@ -97,7 +97,7 @@ def _gradient_pyramid(rho, sigmas):
         while s / f >= 4 and min(coarse.shape) > 8:
             coarse, f = _downsample(coarse), 2 * f
         b = gaussian_filter(coarse, s / f, mode="reflect")
-        gy, gx = np.gradient(b)
+        gy, gx = (np.gradient(b, axis=a) if b.shape[a] > 1 else np.zeros_like(b) for a in (0, 1))  # 1-px sides
         out.append((f, gx / f, gy / f))
     return out
 

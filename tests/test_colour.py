@@ -191,16 +191,20 @@ def test_unreadable_profile(tmp_path, capsys):
         assert "--no-icc" in err
     assert run(main, [tmp_path / "junk.tif", "-o", tmp_path / "out.png", "--no-icc", "-q"], capsys)[0] == 0
     stored, info = read_image(tmp_path / "junk.tif", linear=False)  # stored values need no profile
-    assert stored.shape == (8, 8, 3) and "unreadable ICC profile ignored" in info.notes
+    assert stored.shape == (8, 8, 3) and any(n.startswith("unreadable ICC profile ignored") for n in info.notes)
 
 
-def test_profile_of_another_space_is_ignored_with_a_note(tmp_path):
+def test_profile_of_another_space_is_refused_unless_ignored(tmp_path):
     from PIL import ImageCms
 
     lab = ImageCms.ImageCmsProfile(ImageCms.createProfile("LAB")).tobytes()
     write_tagged(tmp_path / "lab.tif", np.full((4, 4, 3), 1000, np.uint16), lab)
-    _, info = read_image(tmp_path / "lab.tif")
-    assert info.transfer == "srgb" and any("ignored" in n for n in info.notes)
+    with pytest.raises(ImageError, match="is for Lab.*--no-icc"):
+        read_image(tmp_path / "lab.tif")
+    _, info = read_image(tmp_path / "lab.tif", icc=False)
+    assert info.transfer == "srgb"
+    _, info = read_image(tmp_path / "lab.tif", linear=False)  # stored values need no profile
+    assert any("ignored" in n for n in info.notes)
 
 
 def test_oklab_and_opponent_reference_values():

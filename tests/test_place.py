@@ -89,13 +89,13 @@ def test_mask_keeps_points_inside_and_exact_count(tmp_path):
     mask = (((xx - 45) ** 2 + (yy - 30) ** 2) < 25 ** 2).astype(np.float32)
     path = tmp_path / "mask.png"
     write_image(path, mask)
-    p = place(400, "blue", mask=path, seed=0)
+    p = place(400, "blue", region_mask=path, seed=0)
     assert len(p) == 400 and p.bounds == (0.0, 0.0, 90.0, 60.0)
     col, row = p.positions[:, 0] - 0.5, 60 - p.positions[:, 1] - 0.5  # pixel centres; row 0 is at y = H
     r = np.hypot(col - 45, row - 30)
     assert r.max() < 25 + 0.75 and r.max() > 23  # inside the disc (to a pixel), and reaching its edge
     with pytest.raises(InputError, match="empty"):
-        place(10, "blue", mask=np.zeros((8, 8)))
+        place(10, "blue", region_mask=np.zeros((8, 8)))
 
 
 @pytest.mark.parametrize("noise", ["blue", "white"])  # adaptive filter, thinning
@@ -120,7 +120,7 @@ def test_min_distance_is_met_and_impossible_requests_are_refused():
 
 
 def test_objects_mix_by_weight_and_transforms_stay_in_their_ranges():
-    p = place(3000, "white", objects={"flower": 3, "tree": 1}, scale=(0.5, 2.0), rotation=(10, 20), size=0.1,
+    p = place(3000, "white", objects={"flower": 3, "tree": 1}, scale=(0.5, 2.0), rotation=(10, 20), footprint=0.1,
               seed=0)
     frac = (p.object_ids == 0).mean()
     assert abs(frac - 0.75) < 4 * math.sqrt(0.75 * 0.25 / 3000)
@@ -251,7 +251,7 @@ def test_render_composites_sprites_with_alpha_over_the_background():
     red = np.zeros((32, 32, 4), np.float32)
     red[..., 0], red[8:24, 8:24, 3] = 1.0, 1.0  # an opaque red square in a transparent border
     obj = ObjectType("square", sprite=red)
-    p = place(1, "white", region=(1, 1), objects=[obj], size=0.5, scale=(1, 1), rotation=(0, 0), seed=0)
+    p = place(1, "white", region=(1, 1), objects=[obj], footprint=0.5, scale=(1, 1), rotation=(0, 0), seed=0)
     p.positions[0, :2] = 0.5
     img = p.render(size=64, background=(0.0, 0.0, 1.0))
     assert img.shape == (64, 64, 3)
@@ -343,7 +343,7 @@ def test_preview_rotation_is_counter_clockwise_seen_from_above():
     arrow = np.zeros((20, 40, 4), np.float32)  # a non-square sprite: a bar with a red tip at +x
     arrow[8:12, :, 1:3], arrow[8:12, :, 3] = 1.0, 1.0
     arrow[8:12, 32:, :3] = [1.0, 0.0, 0.0]
-    p = place(1, "white", objects=[ObjectType("arrow", sprite=arrow)], size=0.8, scale=(1, 1), rotation=(90, 90))
+    p = place(1, "white", objects=[ObjectType("arrow", sprite=arrow)], footprint=0.8, scale=(1, 1), rotation=(90, 90))
     p.positions[0, :2] = 0.5
     img = p.render(size=80, background=(0.0, 0.0, 0.0))
     red = (img[..., 0] > 0.5) & (img[..., 1] < 0.2)

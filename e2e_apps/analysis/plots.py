@@ -106,7 +106,8 @@ def plot_sheet(points, path, title=None, seed=0):
         twin.set_ylabel("anisotropy (dB)", color="C3")
         iso = -10.0 * math.log10(r)
         twin.axhline(iso, color="C3", lw=0.6, ls=":")
-        twin.set_ylim(min(iso - 10, np.nanmin(a_db) - 1 if np.isfinite(a_db).any() else iso - 10), max(iso + 10, 5))
+        finite = a_db[np.isfinite(a_db)]  # -inf where a shell is exactly isotropic (e.g. identical points)
+        twin.set_ylim(min(iso - 10, max(finite.min() - 1, iso - 60) if finite.size else iso - 10), max(iso + 10, 5))
         if mean_db is not None:
             ax.text(0.98, 0.04, f"mean anisotropy {mean_db:.1f} dB (isotropic {iso:.1f})", ha="right",
                     transform=ax.transAxes, fontsize=8, color="C3")

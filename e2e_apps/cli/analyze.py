@@ -8,7 +8,11 @@ not at all; an existing one is replaced only with ``--force``, and an input neve
 """
 import sys
 
-from .common import add_common, entry, parser
+from .common import add_common, count, entry, parser
+
+#: The analysis's peak memory per point, bytes (measured: 10^6 points 2.1 GB, 10^5 2.3 GB: the
+#: spectra's frequency grid dominates until N is large), and the default --max-points.
+BYTES_PER_POINT, ANALYZE_MAX_POINTS = 2500, 4_000_000
 
 
 def build_parser():
@@ -18,6 +22,8 @@ def build_parser():
     p.add_argument("-o", "--output", required=True, help="plot sheet (.png)")
     p.add_argument("--json", default=None, metavar="FILE", help="also write the metrics to this JSON file")
     p.add_argument("--title", default=None, help="title of the plot sheet")
+    p.add_argument("--max-points", type=count, default=ANALYZE_MAX_POINTS, metavar="N",
+                   help="refuse point files of more points (memory guard)")
     add_common(p, n=None, filter_default=None, output=False, device=False)
     return p
 
@@ -39,7 +45,12 @@ def main(argv):
     from .. import analysis
     from ..io.points import read_points
 
-    sets = [read_points(p) for p in args.points]
+    from ..core.memory import check_memory
+    from ..io.points import count_points
+
+    total = sum(count_points(p) for p in args.points)
+    check_memory(total, BYTES_PER_POINT, what=f"{total} points")
+    sets = [read_points(p, max_points=args.max_points) for p in args.points]
     shapes = {s.shape for s in sets}
     if len(shapes) != 1:
         listing = ", ".join(f"{p}: {s.shape}" for p, s in zip(args.points, sets))

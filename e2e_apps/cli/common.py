@@ -37,13 +37,16 @@ Every command imports its heavy modules (torch, numba, OpenImageIO, matplotlib, 
 its ``main``, so ``--help`` is fast and Ctrl-C during start-up prints one line.
 """
 import argparse
+import contextlib
 import errno
 import functools
+import logging
 import os
 import signal
 import sys
+import warnings
 
-from ..errors import E2EError, InputError
+from ..errors import E2EError, InputError, quote
 
 DEFAULT_MAX_POINTS = 10_000_000
 
@@ -71,19 +74,20 @@ class Formatter(argparse.ArgumentDefaultsHelpFormatter):
         return super()._get_help_string(action)
 
 
-def number(kind, expected, minimum=None, maximum=None):
-    """An argparse ``type``: ``kind(text)`` within ``[minimum, maximum]`` (finite), or a usage error
-    "expected EXPECTED, got 'text'"."""
+def number(kind, expected, minimum=None, maximum=None, exclusive=False):
+    """An argparse ``type``: ``kind(text)`` within ``[minimum, maximum]`` (finite; ``exclusive``:
+    above ``minimum``, not at it), or a usage error "expected EXPECTED, got 'text'"."""
 
     def convert(text):
         try:
             value = (kind(float(text)) if kind is int and "e" in text.lower() and float(text).is_integer()
                      else kind(text))
         except (ValueError, OverflowError):
-            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}") from None
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {quote(text)}") from None
         if value != value or value in (float("inf"), float("-inf")) or \
-                (minimum is not None and value < minimum) or (maximum is not None and value > maximum):
-            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
+                (minimum is not None and (value <= minimum if exclusive else value < minimum)) or \
+                (maximum is not None and value > maximum):
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {quote(text)}")
         return value
 
     return convert
@@ -91,6 +95,7 @@ def number(kind, expected, minimum=None, maximum=None):
 
 count = number(int, "an integer >= 1", minimum=1)
 seed = number(int, "an integer >= 0", minimum=0)
+positive = number(float, "a number > 0", minimum=0, exclusive=True)
 
 
 pixels = number(int, "an integer >= 0 (0 = no limit)", minimum=0)
@@ -134,6 +139,28 @@ def add_common(p, n=4096, filter_default="blue-d2", output=True, max_points=DEFA
     return p
 
 
+#: What sets the size of each command's job, for the out-of-memory message.
+JOB_SIZE = {"e2e-sample": "-n", "e2e-train": "-n, --batch", "e2e-analyze": "fewer or smaller point files",
+            "e2e-halftone": "a smaller image", "e2e-mask": "WIDTH HEIGHT", "e2e-stipple": "-n, a smaller image",
+            "e2e-place": "-n, --preview-size"}
+
+
+@contextlib.contextmanager
+def _libraries_quiet():
+    """Keep the libraries' own warnings (numpy's floating-point RuntimeWarnings, trimesh's log)
+    off stderr: a failure is the one error line, and a run that succeeds succeeded (the inputs that
+    made them are refused or handled; ``--traceback`` shows them)."""
+    root = logging.getLogger()
+    silent = logging.NullHandler()  # a handler, so logging's last resort (stderr) stays unused
+    root.addHandler(silent)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            yield
+    finally:
+        root.removeHandler(silent)
+
+
 def entry(fn):
     """Decorate ``main(argv)``: E2EErrors and OS errors become one line on stderr and exit 2, Ctrl-C
     one line and exit 130. ``E2E_TRACEBACK=1`` or ``--traceback`` shows the traceback instead."""
@@ -149,25 +176,33 @@ def entry(fn):
         if module == "__main__":  # python -m e2e_apps.cli.NAME
             module = getattr(sys.modules["__main__"].__spec__, "name", "e2e")
         prog = "e2e-" + module.rsplit(".", 1)[-1]
+        quiet = contextlib.nullcontext() if debug else _libraries_quiet()
         try:
-            fn(argv)
+            with quiet:
+                fn(argv)
         except (E2EError, OSError, MemoryError) as exc:
             if debug:
                 raise
             if isinstance(exc, MemoryError):
-                exc = "out of memory; lower the size of the job (-n, --max-points, image size)"
+                exc = f"out of memory; lower the size of the job ({JOB_SIZE.get(prog, 'its inputs')})"
             elif isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT) and not exc.filename:
                 exc = f"{exc.strerror} while writing the output; nothing was written"
             print(f"{prog}: error: {exc}", file=sys.stderr)
             raise SystemExit(2) from None
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as exc:
             if debug:
                 raise
-            print(f"{prog}: interrupted; no output was written", file=sys.stderr)
+            print(f"{prog}: {str(exc) or 'interrupted; no output was written'}", file=sys.stderr)
             raise SystemExit(130) from None
         return 0
 
     return main
+
+
+def input_files(*values):
+    """The values that name existing files (a ``--filter``, ``--mask``, ``--palette``, ``--blur`` …
+    may be a name or a file): the inputs an output must never replace."""
+    return [v for v in values if isinstance(v, (str, os.PathLike)) and str(v) and os.path.isfile(v)]
 
 
 def device(name):

@@ -42,7 +42,7 @@ import time
 
 from ..errors import InputError
 from ..io.images import DEFAULT_MAX_PIXELS, READ_EXTENSIONS, WRITE_FORMATS
-from .common import add_common, check_shared, count, deprecated, entry, number, parser, pixels
+from .common import add_common, check_shared, count, deprecated, entry, input_files, number, parser, pixels
 from .mask import DEFAULT_MASK, DEFAULT_MASK_SIZE, EXPORT_EXTENSIONS, MASK_NAMES, map_name
 
 SUFFIX = "_halftone"
@@ -250,7 +250,7 @@ def _halftone_cli(argv):
     # cheap checks first: every header (bombs, non-images) and every output path
     for src in inputs:
         read_header(src, max_pixels=args.max_pixels, icc=args.icc and args.linear)
-    protect = list(inputs)
+    protect = list(inputs) + input_files(args.mask, args.palette)
     if args.export_mask is not None:
         if any(os.path.realpath(args.export_mask) == os.path.realpath(o) for o in outputs):
             raise InputError(f"--export-mask {args.export_mask} is also an image output")

@@ -8,7 +8,7 @@ import sys
 import time
 
 from ..errors import InputError
-from .common import add_common, check_shared, deprecated, entry, number, parser
+from .common import add_common, check_shared, deprecated, entry, input_files, number, parser, positive
 
 # the names of e2e_apps.halftoning (repeated so that --help loads no numba; a test keeps them equal)
 MASK_NAMES = ("learned", "void-and-cluster", "bayer", "white")
@@ -16,6 +16,9 @@ DEFAULT_MASK, DEFAULT_MASK_SIZE = "void-and-cluster", 128
 EXPORT_EXTENSIONS = (".png", ".tif", ".tiff", ".exr", ".npy", ".xml")
 
 _int = number(int, "an integer")
+#: Peak bytes per mask pixel of making and writing a mask (measured: Bayer and white to PNG/EXR
+#: 23-30, void-and-cluster 40); .xml maps are text with every entry, so they are capped in size.
+BYTES_PER_PIXEL, MAX_XML_PIXELS = 48, 1 << 20
 
 
 def map_name(mask_name, shape):
@@ -39,7 +42,7 @@ def _build_mask_parser():
     p.add_argument("--mask", default=DEFAULT_MASK, metavar="NAME",
                    help=f"which mask: {'|'.join(MASK_NAMES)}|bayerN (N a power of two)")
     deprecated(p, "--method", "--mask")
-    p.add_argument("--sigma", type=float, default=None, help="void-and-cluster Gaussian std (default 1.5)")
+    p.add_argument("--sigma", type=positive, default=None, help="void-and-cluster Gaussian std, px (default 1.5)")
     p.add_argument("--blur", default=None, metavar="SPEC",
                    help="make the void-and-cluster mask matched to this blur (the eye at a viewing distance, "
                         "a printer's dot spread): gaussian:S (px), binomial:K, box:K (K odd) or a kernel FILE.npy")
@@ -56,7 +59,8 @@ def _mask_cli(argv):
     from ..io.images import check_output_path
 
     say = (lambda *a: None) if args.quiet else (lambda msg: print(msg, file=sys.stdout))
-    hw = parse_size((args.height or args.width, args.width), "WIDTH HEIGHT", "e2e-mask 256 -o mask.png")
+    hw = parse_size((args.width if args.height is None else args.height, args.width), "WIDTH HEIGHT",
+                    "e2e-mask 256 -o mask.png")
     check_shared(args)
     method = args.mask.strip().lower()
     is_bayer = method.startswith("bayer") and (method == "bayer" or method[5:].isdigit())
@@ -68,19 +72,28 @@ def _mask_cli(argv):
         raise InputError("--blur applies to --mask void-and-cluster only")
     if args.blur is not None and args.sigma is not None:
         raise InputError("give --sigma or --blur, not both (--blur chooses the kernel for that blur)")
+    inputs = []
     if args.blur is not None:
         from ..halftoning.blur import parse_blur
 
         parse_blur(args.blur)  # a bad spec fails before any work
+        inputs = input_files(args.blur)
     if args.name is not None and not args.output.lower().endswith(".xml"):
         raise InputError("--name applies to .xml (ImageMagick) outputs only")
     ext = os.path.splitext(args.output)[1].lower()
     if ext not in EXPORT_EXTENSIONS:
         raise InputError(f"-o {args.output}: use one of {', '.join(EXPORT_EXTENSIONS)}")
-    check_output_path(args.output, overwrite=args.force, extensions=(ext,))
+    check_output_path(args.output, protect=inputs, overwrite=args.force, extensions=(ext,))
+    if ext == ".xml" and hw[0] * hw[1] > MAX_XML_PIXELS:
+        raise InputError(f"-o {args.output}: an ImageMagick map (.xml) holds at most {MAX_XML_PIXELS} entries "
+                         f"(1024x1024), got {hw[1]}x{hw[0]}; write .png, .exr or .npy for larger masks")
+    from ..core.memory import check_memory
+
+    check_memory(hw[0] * hw[1], BYTES_PER_PIXEL, what=f"a {hw[1]}x{hw[0]} mask")
     t0 = time.perf_counter()
     if method in ("void-and-cluster", "vac"):
-        params = {"blur": args.blur} if args.blur is not None else ({"sigma": args.sigma} if args.sigma else {})
+        params = {"blur": args.blur} if args.blur is not None else (
+            {"sigma": args.sigma} if args.sigma is not None else {})
         mask = load_mask("void-and-cluster", size=hw, seed=args.seed, **params)
     else:
         try:
@@ -90,7 +103,7 @@ def _mask_cli(argv):
                              f"use --mask void-and-cluster") from None
     dt = time.perf_counter() - t0
     export_mask(mask, args.output, name=args.name or map_name(method if method != "vac" else "void-and-cluster",
-                                                                 hw), overwrite=args.force)
+                                                                 hw), protect=inputs, overwrite=args.force)
     say(f"{method} mask {hw[1]}x{hw[0]} -> {args.output} ({dt:.2f}s)")
 
 

@@ -107,9 +107,9 @@ def _place_cli(argv):
 
     with tqdm(total=1 + len(outputs), desc="e2e-place", unit="step", file=sys.stderr, leave=False,
               disable=True if args.quiet else None) as bar:
-        scene = place(args.n, noise=args.noise, region=args.region, density=args.density, mask=args.region_mask,
+        scene = place(args.n, noise=args.noise, region=args.region, density=args.density, region_mask=args.region_mask,
                       mesh=args.mesh, objects=args.objects, seed=args.seed, min_distance=args.min_distance,
-                      scale=args.scale, rotation=args.rotation, size=args.footprint, periodic=args.periodic,
+                      scale=args.scale, rotation=args.rotation, footprint=args.footprint, periodic=args.periodic,
                       device=args.device)
         bar.update()
         with BatchWriter() as bw:

@@ -1,5 +1,5 @@
 """``e2e-sample``: draw points with a learned filter and write them (.npy, .txt, .csv)."""
-from .common import add_common, check_shared, entry, parser
+from .common import add_common, check_shared, entry, input_files, parser
 
 FORMATS = (".npy", ".txt", ".csv")
 
@@ -13,7 +13,7 @@ def main(argv):
     from ..io.outputs import check_output
 
     check_output(args.output, force=args.force, extensions=FORMATS,
-                 protect=[args.filter] if args.filter.endswith(".npz") else ())
+                 protect=input_files(args.filter))
     from ..core.sampling import sample
     from ..io.points import write_points
 

@@ -42,7 +42,7 @@ from ..io.images import (DEFAULT_MAX_PIXELS, WRITE_FORMATS, BatchWriter, check_o
 from ..io.points import FORMATS as POINT_FORMATS
 from ..io.points import write_points
 from ..io.vector import VECTOR_FORMATS, pdf_bytes, svg_bytes
-from .common import add_common, check_shared, deprecated, entry, number, parser, pixels
+from .common import add_common, check_shared, deprecated, entry, input_files, number, parser, pixels
 
 SUFFIX = "_stipple"
 AUTO_PREVIEW = "\0auto"  # a bare --preview (the old flag): OUT_preview.png
@@ -109,7 +109,7 @@ def _plan_outputs(args):
     """Validate every output path before any work; returns (output, points, preview)."""
     src = args.input
     out = args.output or os.path.splitext(src)[0] + SUFFIX + ".svg"
-    protect = [src] + ([args.density] if args.density else [])
+    protect = [src] + input_files(args.density, args.filter)
     check_output_path(out, protect=protect, overwrite=args.force, extensions=OUTPUTS)
     planned = [out]
     if args.points is not None:
@@ -184,7 +184,7 @@ def _cli(argv):
     from ..stippling import order_path, path_length, render_dots, stipple
 
     filt = load_filter(args.filter)
-    protect = [args.input] + ([args.density] if args.density else [])
+    protect = [args.input] + input_files(args.density, args.filter)
     t0 = time.perf_counter()
     img, info = read_image(args.input, linear=args.linear, max_pixels=args.max_pixels)
     shape = img.shape[:2]

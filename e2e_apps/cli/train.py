@@ -12,12 +12,11 @@ with ``--force``. ``--start`` may not be the output.
 from argparse import SUPPRESS
 from pathlib import Path
 
-from .common import add_common, check_shared, entry, number, parser
+from .common import add_common, check_shared, entry, input_files, number, parser, positive
 
 # TrainConfig's defaults, repeated so that --help needs no torch (a test keeps them equal)
 DEFAULTS = dict(dim=2, n=1024, target="bnot", steps=400, iterations=12, kernel="rbf", reach=3.0, init="jitter",
                 batch=4, lr=3e-3, lr_final=3e-4)
-positive = number(float, "a number > 0", minimum=0)
 
 
 def build_parser():
@@ -65,9 +64,12 @@ def main(argv):
         raise InputError(f"-o must name a .npz filter file, got {str(out)!r} (e.g. -o my-filter.npz)")
     ckpt = Path(args.checkpoint) if args.checkpoint else out.with_name(out.name + ".ckpt")
     log = out.with_name(out.name + ".log.jsonl")
-    from ..io.outputs import check_output, same_file
+    from ..errors import Interrupted
+    from ..io.outputs import check_output, make_folders, remove_folders, same_file
 
-    protect = [args.start] if args.start and Path(args.start).exists() else []
+    task_path = (args.task or "").partition(":")[2]
+    task_files = [str(f) for f in Path(task_path).iterdir()] if task_path and Path(task_path).is_dir() else [task_path]
+    protect = input_files(args.start, args.target, *task_files)
     check_output(out, protect=protect, force=args.force, extensions=(".npz",))
     for side, flag in ((ckpt, "--checkpoint"), (log, "log")):
         if same_file(side, out) or any(same_file(side, q) for q in protect):
@@ -90,10 +92,23 @@ def main(argv):
                    lr_final=args.lr_final, seed=args.seed, start=args.start)
     if args.start:  # the start filter's global stage, if it has one
         options.update({k: v for k, v in architecture.items() if k.startswith("global_")})
-    filt, report = train(args.program, checkpoint=ckpt, device=args.device, progress=not args.quiet, log=log,
-                         restart=args.force, **options)
-    report["held_out_loss"] = evaluate(filt, args.program, n=args.n, init=args.init, target=args.target)
-    save_filter(filt, out, overwrite=args.force)
+    made = [f for side in (out, ckpt, log) for f in make_folders(side)]  # the log is written from step 1
+    had_log = log.exists()
+    try:
+        filt, report = train(args.program, checkpoint=ckpt, device=args.device, progress=not args.quiet, log=log,
+                             restart=args.force, **options)
+        report["held_out_loss"] = evaluate(filt, args.program, n=args.n, init=args.init, target=args.target)
+        save_filter(filt, out, overwrite=args.force)
+    except BaseException as exc:
+        if ckpt.exists():
+            if isinstance(exc, KeyboardInterrupt):
+                raise Interrupted(f"interrupted; no filter was written; the checkpoint {ckpt} and the log {log} "
+                                  f"were kept: run the same command again to resume") from None
+            raise
+        if not had_log:
+            log.unlink(missing_ok=True)
+        remove_folders(made)
+        raise
     ckpt.unlink(missing_ok=True)
     if not args.quiet:
         import json

@@ -17,6 +17,10 @@ from ..io.outputs import atomic_write
 from .filter import Filter
 
 FORMAT = 1
+#: Largest |weight| a filter file may hold. Shipped filters stay below 0.6; with the guarded
+#: denominator ``1 + Σ|k|`` the update saturates long before this (it then no longer depends on the
+#: weights' size), so larger weights mark a broken or tampered file.
+MAX_WEIGHT = 100.0
 
 
 def filters_dir():
@@ -82,6 +86,10 @@ def read_filter(path, expected_sha256=None):
     if weights.shape != tuple(filt.weights.shape) or not np.all(np.isfinite(weights)):
         raise FilterFileError(f"filter file {str(path)!r}: weights must be finite with shape "
                               f"{tuple(filt.weights.shape)}, got {weights.shape}")
+    if np.abs(weights).max(initial=0.0) > MAX_WEIGHT:
+        raise FilterFileError(f"filter file {str(path)!r}: weights up to {np.abs(weights).max():.3g} in size; a "
+                              f"filter's weights stay within ±{MAX_WEIGHT:g} (trained ones within ±1), so the file "
+                              f"is broken or tampered with")
     with torch.no_grad():
         filt.weights.copy_(torch.as_tensor(weights))
     try:

@@ -43,7 +43,7 @@ import math
 import numpy as np
 import torch
 
-from ..errors import ProgramError
+from ..errors import ProgramError, quote
 from . import grid, losses
 
 AXES = "xyzwv"
@@ -161,29 +161,33 @@ class Program:
         self.fixed, self.max_axis, self._cache = set(), -1, {}
         try:
             tree = ast.parse(self.text, mode="eval")
-            kind, self._fn = self._build(tree.body)
+            kind, built = self._build(tree.body)
         except SyntaxError as exc:
             col = exc.offset or len(self.text)  # unexpected end of input has no offset
-            raise ProgramError(f"program {self.text!r}: syntax error at col {col}: {exc.msg}") from None
+            raise ProgramError(f"program {quote(self.text)}: syntax error at col {col}: {exc.msg}") from None
         except (RecursionError, MemoryError):
             raise ProgramError(f"program nests too deeply (at most about {MAX_DEPTH} levels of calls, brackets or "
                                f"operators are accepted); write it flatter, e.g. 'bn(s) + proj(bn(s))'") from None
         if kind != "loss":
-            raise ProgramError(f"program {self.text!r} must be a loss such as bn(s), got a {kind} expression")
+            raise ProgramError(f"program {quote(self.text)} must be a loss such as bn(s), got a {kind} expression")
+        self._fn, self.weight = built
+        if not 0 < self.weight < math.inf:  # 0*bn(s), 1e-400*bn(s), bn(s) - bn(s): nothing (or ascent) to train
+            raise ProgramError(f"program {quote(self.text)}: its loss weights sum to {self.weight:g}; a program "
+                               f"needs a positive, finite total weight (e.g. 'bn(s) + 0.5*pcf(s)')")
         self.fixed = tuple(sorted(self.fixed))
 
     def __call__(self, x):
         if x.shape[-1] <= self.max_axis:
-            raise ProgramError(f"program {self.text!r} names axis {AXES[self.max_axis]} "
+            raise ProgramError(f"program {quote(self.text)} names axis {AXES[self.max_axis]} "
                                f"but the pattern is {x.shape[-1]}D")
         return self._fn(x)
 
     def __repr__(self):
-        return f"Program({self.text!r})"
+        return f"Program({quote(self.text)})"
 
     # each builder returns (kind, value): kind in loss | set | number | string | axes
     def _error(self, node, message):
-        raise ProgramError(f"program {self.text!r}, col {node.col_offset + 1}: {message}")
+        raise ProgramError(f"program {quote(self.text)}, col {node.col_offset + 1}: {message}")
 
     def _build(self, node):
         if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)) and not isinstance(node.value, bool):
@@ -202,7 +206,8 @@ class Program:
             if kind == "number":
                 return "number", sign * val
             if kind == "loss":
-                return "loss", lambda x: sign * val(x)
+                fn, w = val
+                return "loss", (lambda x: sign * fn(x), sign * w)
             self._error(node, f"cannot negate a {kind}")
         if isinstance(node, ast.BinOp) and isinstance(node.op, (ast.Add, ast.Sub, ast.Mult, ast.Div)):
             return self._binop(node)
@@ -219,12 +224,14 @@ class Program:
             return "number", {ast.Add: lv + rv, ast.Sub: lv - rv, ast.Mult: lv * rv, ast.Div: lv / rv if rv else 0}[op]
         if op in (ast.Add, ast.Sub) and lk == rk == "loss":
             sign = 1.0 if op is ast.Add else -1.0
-            return "loss", lambda x: lv(x) + sign * rv(x)
+            (lf, lw), (rf, rw) = lv, rv
+            return "loss", (lambda x: lf(x) + sign * rf(x), lw + sign * rw)
         if op is ast.Mult and {lk, rk} == {"loss", "number"}:
-            fn, w = (lv, rv) if lk == "loss" else (rv, lv)
-            return "loss", lambda x: w * fn(x)
+            (fn, fw), w = (lv, rv) if lk == "loss" else (rv, lv)
+            return "loss", (lambda x: w * fn(x), w * fw)
         if op is ast.Div and lk == "loss" and rk == "number" and rv != 0:
-            return "loss", lambda x: lv(x) / rv
+            fn, fw = lv
+            return "loss", (lambda x: fn(x) / rv, fw / rv)
         self._error(node, f"cannot combine {lk} and {rk} with {type(node.op).__name__}; losses add, numbers scale them")
 
     def _call(self, node):
@@ -262,12 +269,12 @@ class Program:
                 lo, hi = float(kw.get("sigma_min", 1.0)), float(kw.get("sigma_max", 3.0))
                 if not 0 < lo <= hi:
                     self._error(node, f"discrepancy needs 0 < sigma_min <= sigma_max (pixels), got {lo}, {hi}")
-                return "loss", self._slice_loss(None, sets, sigmas=(lo, hi))
+                return "loss", (self._slice_loss(None, sets, sigmas=(lo, hi)), 1.0)
             if set(kw) - {"target"}:
                 self._error(node, f"{name}() on threshold slices takes only target=, got {sorted(kw)}")
-            return "loss", self._slice_loss(kw.get("target", "step"), sets)
+            return "loss", (self._slice_loss(kw.get("target", "step"), sets), 1.0)
         one = self._make_loss(node, name, kw)
-        return "loss", lambda x: torch.stack([one(p) for p in sets(x)]).mean()
+        return "loss", (lambda x: torch.stack([one(p) for p in sets(x)]).mean(), 1.0)
 
     def _make_loss(self, node, name, kw):
         if name in ("bn", "spectrum"):
@@ -329,18 +336,18 @@ class Program:
             for p in sets(x):
                 free = [a for a in range(p.shape[-1]) if a not in self.fixed]
                 if len(free) != 1:
-                    raise ProgramError(f"program {self.text!r}: threshold() needs exactly one free axis, "
+                    raise ProgramError(f"program {quote(self.text)}: threshold() needs exactly one free axis, "
                                        f"the pattern has {len(free)}")
                 gx, gy = sorted(self.fixed)
                 n = p.shape[1]
                 xs = p[0, : min(n, 2), gx].detach()
                 w = int(round(0.5 / float(xs[0])))
                 if w < 1 or n % w or (n > 1 and abs(float(xs[-1] - xs[0]) * w - (1 if w > 1 else 0)) > 1e-6):
-                    raise ProgramError(f"program {self.text!r}: threshold() needs the pixel grid in raster order "
+                    raise ProgramError(f"program {quote(self.text)}: threshold() needs the pixel grid in raster order "
                                        f"(e2e_apps.core.grid.grid_points)")
                 f = SLICE_LOSS_FUNCTIONS
                 if not f:
-                    raise ProgramError(f"program {self.text!r}: threshold() needs the dither mask's slice losses; "
+                    raise ProgramError(f"program {quote(self.text)}: threshold() needs the dither mask's slice losses; "
                                        f"import e2e_apps.halftoning first")
                 values = p[..., free[0]].reshape(p.shape[0], n // w, w)
                 levels = f["slice_levels"](32, rng, extremes)

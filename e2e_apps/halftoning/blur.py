@@ -21,7 +21,7 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["parse_blur", "blur_label", "apply_blur", "BLUR_HELP"]
+__all__ = ["parse_blur", "blur_label", "apply_blur", "fold_kernel", "BLUR_HELP"]
 
 BLUR_HELP = "gaussian:S (S px), binomial:K or box:K (K odd), or a kernel FILE.npy"
 _MAX_TAPS = 31
@@ -45,8 +45,10 @@ def _check_kernel(k, where):
     if k.shape[0] % 2 == 0 or k.shape[1] % 2 == 0 or max(k.shape) > 129:
         raise InputError(f"{where}: a blur kernel needs odd sides up to 129 (it is centred), got shape {k.shape}")
     k = k.astype(np.float64)
-    if not np.isfinite(k).all() or (k < 0).any() or k.sum() <= 0:
+    if not np.isfinite(k).all() or (k < 0).any() or not k.max() > 0:
         raise InputError(f"{where}: a blur kernel must be finite and non-negative with a positive sum")
+    if k.max() > 1e300 / k.size:  # huge values: to the peak first, so that the sum cannot overflow
+        k = k / k.max()
     return k / k.sum()
 
 
@@ -97,9 +99,32 @@ def blur_label(spec):
     return "custom"
 
 
+def fold_kernel(kernel, shape):
+    """A centred ``kernel`` with odd sides wrapped onto an ``(H, W)`` torus: where it is wider than
+    the torus, its periodic images are summed into the offsets ``-(n//2) .. n//2`` (the kernel of
+    the same periodic blur, odd sides at most ``n + 1``); a smaller kernel is returned as it is."""
+    k = np.asarray(kernel, dtype=np.float64)
+    for axis, n in enumerate(shape):
+        r = k.shape[axis] // 2
+        if 2 * r + 1 <= n:
+            continue
+        folded = np.zeros(k.shape[:axis] + (2 * (n // 2) + 1,) + k.shape[axis + 1:])
+        target = (np.arange(-r, r + 1) + n // 2) % n  # offset -> index in -(n//2) .. n - n//2 - 1
+        np.add.at(folded, (slice(None),) * axis + (target,), k)
+        k = folded
+    return k
+
+
 def apply_blur(image, blur, mode="reflect"):
     """``image`` (2-D) convolved with the blur (spec or kernel); ``mode`` as in scipy.ndimage
-    (``"reflect"`` for photos, ``"wrap"`` on the torus)."""
+    (``"reflect"`` for photos, ``"wrap"`` on the torus: kernels wider than 31 taps by FFT)."""
     from scipy.ndimage import convolve
 
-    return convolve(np.asarray(image, dtype=np.float64), parse_blur(blur), mode=mode)
+    img, k = np.asarray(image, dtype=np.float64), parse_blur(blur)
+    if mode != "wrap" or max(k.shape) <= _MAX_TAPS:
+        return convolve(img, k, mode=mode)
+    k = fold_kernel(k, img.shape)
+    full = np.zeros(img.shape)
+    ry, rx = k.shape[0] // 2, k.shape[1] // 2
+    np.add.at(full, np.ix_(np.arange(-ry, ry + 1) % img.shape[0], np.arange(-rx, rx + 1) % img.shape[1]), k)
+    return np.fft.irfft2(np.fft.rfft2(img) * np.fft.rfft2(full), s=img.shape)

@@ -21,7 +21,7 @@ import re
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, quote
 
 __all__ = ["Palette", "load_palette", "palette_names", "BUILTIN_PALETTES", "PALETTE_EXTENSIONS"]
 
@@ -99,7 +99,7 @@ _HEX = re.compile(r"^#?([0-9a-fA-F]{3}|[0-9a-fA-F]{6})$")
 def _parse_hex(token, where):
     m = _HEX.match(token)
     if not m:
-        raise InputError(f"{where}: {token!r} is not a hex colour; use #RRGGBB or #RGB (e.g. #ff8000)")
+        raise InputError(f"{where}: {quote(token, 40)} is not a hex colour; use #RRGGBB or #RGB (e.g. #ff8000)")
     h = m.group(1)
     if len(h) == 3:
         h = "".join(c * 2 for c in h)
@@ -107,7 +107,7 @@ def _parse_hex(token, where):
 
 
 def _read_gpl(path):
-    with open(path, encoding="utf-8", errors="replace") as fh:
+    with open(path, encoding="utf-8-sig", errors="replace") as fh:
         lines = fh.read().splitlines()
     if not lines or lines[0].strip() != "GIMP Palette":
         raise InputError(f"{path}: not a GIMP palette (the first line must be 'GIMP Palette')")
@@ -128,7 +128,7 @@ def _read_gpl(path):
 
 
 def _read_hexfile(path):
-    with open(path, encoding="utf-8", errors="replace") as fh:
+    with open(path, encoding="utf-8-sig", errors="replace") as fh:
         lines = fh.read().splitlines()
     rows = []
     for no, line in enumerate(lines, start=1):
@@ -177,9 +177,9 @@ def load_palette(spec):
             return _finish(reader(s), os.path.basename(s), f"palette file {s}")
         tokens = [t for t in re.split(r"[,\s]+", s) if t]
         if len(tokens) == 1 and not tokens[0].startswith("#"):
-            raise InputError(f"unknown palette {s!r}; use a built-in ({', '.join(BUILTIN_PALETTES)}), a hex list "
+            raise InputError(f"unknown palette {quote(s)}; use a built-in ({', '.join(BUILTIN_PALETTES)}), a hex list "
                              f"('#000000,#ffffff') or a .gpl/.hex/.act file")
-        return _finish([_parse_hex(t, f"palette {s!r}") for t in tokens], "custom", f"palette {s!r}")
+        return _finish([_parse_hex(t, f"palette {quote(s)}") for t in tokens], "custom", f"palette {quote(s)}")
     if isinstance(spec, np.ndarray) and np.issubdtype(spec.dtype, np.number):
         a = np.asarray(spec)
         if a.ndim != 2 or a.shape[1] != 3:

@@ -30,7 +30,7 @@ import numba
 import numpy as np
 
 from ..errors import InputError
-from .blur import parse_blur
+from .blur import fold_kernel, parse_blur
 from .vac import gaussian_kernel, torus_window, void_and_cluster
 
 __all__ = ["autocorrelation", "viewer_window", "viewer_error", "viewer_error_brute", "viewer_psnr", "swap_delta",
@@ -41,11 +41,14 @@ PROBE_SEEDS = (0, 1, 2, 3)  #: the seeds of matched_mask's probe masks
 
 
 def autocorrelation(kernel):
-    """``A = g ⋆ g`` of a 2-D kernel ``g`` (odd sides ``(a, b)``): ``(2a - 1, 2b - 1)``, centred."""
+    """``A = g ⋆ g`` of a 2-D kernel ``g`` (odd sides ``(a, b)``): ``(2a - 1, 2b - 1)``, centred
+    (kernels wider than 31 taps by FFT, clipped at 0)."""
     from scipy.signal import correlate
 
     g = np.asarray(kernel, dtype=np.float64)
-    return correlate(g, g, mode="full", method="direct")
+    if max(g.shape) <= 31:
+        return correlate(g, g, mode="full", method="direct")
+    return np.maximum(correlate(g, g, mode="full", method="fft"), 0.0)
 
 
 def viewer_window(blur, shape):
@@ -229,7 +232,7 @@ def matched_mask(size, blur, seed=0, sigmas=MATCH_SIGMAS, sweeps=8, return_info=
 
     hw = parse_size(size)
     seed = _check_seed(seed)
-    g = parse_blur(blur)
+    g = fold_kernel(parse_blur(blur), hw)  # a blur wider than the mask wraps around it
     a_kernel = autocorrelation(g)
     probe = _probe_shape(hw)
     field = probe_field()

@@ -22,7 +22,7 @@ import numpy as np
 from ..errors import ImageError
 from .colour import srgb_to_linear
 
-__all__ = ["Profile", "read_profile", "srgb_profile_bytes"]
+__all__ = ["Profile", "read_profile", "srgb_profile_bytes", "declares_profile"]
 
 
 def _cms():
@@ -136,6 +136,33 @@ class Profile:
         out = np.asarray(cms.applyTransform(Image.fromarray(u8, mode), t), dtype=np.float32) / 255
         out = out if mode == "RGB" else out[..., None]
         return srgb_to_linear(out.astype(np.float64)).astype(np.float32)
+
+
+def declares_profile(path, file_format):
+    """Whether the PNG or JPEG file ``path`` carries an ICC profile (an ``iCCP`` chunk before the
+    image data, or an ``APP2 ICC_PROFILE`` segment before the scan), whether or not it is readable:
+    libpng and libjpeg drop a bad one silently, so the reader asks the file. Other formats: False."""
+    with open(path, "rb") as fh:
+        if file_format == "png":
+            fh.seek(8)
+            while True:
+                head = fh.read(8)
+                if len(head) < 8 or head[4:] in (b"IDAT", b"IEND"):
+                    return False
+                if head[4:] == b"iCCP":
+                    return True
+                fh.seek(struct.unpack(">I", head[:4])[0] + 4, 1)
+        if file_format == "jpeg":
+            start = 2
+            while True:
+                fh.seek(start)
+                head = fh.read(4)
+                if len(head) < 4 or head[0] != 0xFF or head[1] in (0xD9, 0xDA):  # end of image, start of scan
+                    return False
+                if head[1] == 0xE2 and fh.read(12) == b"ICC_PROFILE\0":
+                    return True
+                start += 2 + struct.unpack(">H", head[2:])[0]
+    return False
 
 
 def read_profile(data, where="ICC profile"):

@@ -243,26 +243,29 @@ def read_image(path, linear=True, max_pixels=None, icc=True):
     return _read(path, linear=linear, max_pixels=max_pixels, pixels=True, icc=icc)
 
 
-def _profile(spec, p, nch_colour, notes, strict):
+def _profile(spec, p, file_format, nch_colour, notes, strict):
     """The embedded ICC profile that decodes this image's colour, or None (sRGB ones, mismatches).
     An unreadable profile raises ImageError when ``strict`` (it would decode the colour), else it
     is noted and ignored (stored values only are asked for)."""
-    raw = spec.getattribute("ICCProfile")
-    if raw is None or len(raw) == 0:
-        return None
-    from .icc import read_profile
+    from .icc import declares_profile, read_profile
 
+    where = f"{p}: embedded ICC profile"
+    hint = "(ignore it with --no-icc / icc=False)"
+    raw = spec.getattribute("ICCProfile")
     try:
-        prof = read_profile(np.asarray(raw, dtype=np.uint8).tobytes(),
-                            f"{p}: embedded ICC profile (ignore it with --no-icc / icc=False)")
-    except ImageError:
+        if raw is None or len(raw) == 0:
+            if declares_profile(p, file_format):  # the decoder dropped a profile it could not read
+                raise ImageError(f"{where} cannot be read (corrupt, truncated or of another colour space) {hint}")
+            return None
+        prof = read_profile(np.asarray(raw, dtype=np.uint8).tobytes(), f"{where} {hint}")
+        want = "GRAY" if nch_colour == 1 else "RGB"
+        if prof.space != want:
+            raise ImageError(f"{where} '{prof.description}' is for {prof.space}, which cannot decode "
+                             f"{nch_colour}-channel colour {hint}")
+    except ImageError as exc:
         if strict:
             raise
-        notes.append("unreadable ICC profile ignored")
-        return None
-    want = "GRAY" if nch_colour == 1 else "RGB"
-    if prof.space != want:
-        notes.append(f"{prof.space} ICC profile '{prof.description}' ignored ({nch_colour}-channel colour)")
+        notes.append(f"unreadable ICC profile ignored ({exc})")
         return None
     if prof.is_srgb:
         return None
@@ -347,7 +350,7 @@ def _read(path, linear, max_pixels, pixels, icc=True):
             out_names = out_names + ("A",)
         associated = alpha_idx is not None and not spec.get_int_attribute("oiio:UnassociatedAlpha", 0) \
             and file_format not in ("png",)
-        prof = _profile(spec, p, 3 if cmyk else len(colour), notes, linear or not pixels) \
+        prof = _profile(spec, p, file_format, 3 if cmyk else len(colour), notes, linear or not pixels) \
             if icc and not cmyk else None
         if prof is not None:
             transfer = "icc"

@@ -24,9 +24,10 @@ import re
 import tempfile
 from pathlib import Path
 
-from ..errors import OutputError
+from ..errors import OutputError, shorten
 
 TEMP_MARK = ".e2e-tmp"
+NAME_MAX = 255  #: bytes in one file or folder name (Linux, macOS, Windows)
 _TEMP = re.compile(r"\.(?P<name>.+)\.(?P<pid>\d+)-[^.]+" + re.escape(TEMP_MARK) + r"[^/]*$")
 
 
@@ -66,6 +67,13 @@ def check_output(path, *, protect=(), force=False, extensions=None, flag="-o"):
         raise OutputError(f"{flag} {p}: is a folder; give a file name")
     if os.path.lexists(p) and not force:
         raise OutputError(f"{flag} {p}: exists; pass --force to replace it")
+    if os.path.exists(p) and not os.path.isfile(p):
+        raise OutputError(f"{flag} {p}: exists and is not a regular file (a device, pipe or socket); "
+                          f"it is never replaced, choose another path")
+    for part in Path(p).parts:
+        if len(os.fsencode(part)) > NAME_MAX:
+            raise OutputError(f"{flag} {shorten(p)}: the name {shorten(part, 60)} is {len(os.fsencode(part))} "
+                              f"bytes long; file systems allow at most {NAME_MAX}")
     folder = Path(os.path.abspath(p)).parent
     base = _existing_ancestor(folder)
     if not base.is_dir():
@@ -85,13 +93,22 @@ def _alive(pid):
     return True
 
 
+def _temp_stem(name):
+    """``name`` as it appears in its temporary files' names, cut so that those stay within
+    :data:`NAME_MAX` bytes (room for the pid, the random part, the mark and a 16-byte extension)."""
+    room = NAME_MAX - len(f"..{2 ** 22}-12345678{TEMP_MARK}") - 16
+    while len(os.fsencode(name)) > room:
+        name = name[:-1]
+    return name
+
+
 def clean_stale(path):
     """Remove temporary files for ``path`` left by killed runs (their process is gone)."""
     folder, name = os.path.split(os.path.abspath(os.fspath(path)))
     with contextlib.suppress(OSError):
         for entry in os.scandir(folder):
             m = _TEMP.fullmatch(entry.name)
-            if m and m["name"] == name and int(m["pid"]) != os.getpid() and not _alive(int(m["pid"])):
+            if m and m["name"] == _temp_stem(name) and int(m["pid"]) != os.getpid() and not _alive(int(m["pid"])):
                 with contextlib.suppress(OSError):
                     os.unlink(entry.path)
 
@@ -126,6 +143,34 @@ def publish(tmp, path, force=False):
     os.unlink(tmp)
 
 
+def make_folders(path):
+    """Make the missing folders above the file ``path`` (like ``mkdir -p``); returns those made,
+    outermost first, for :func:`remove_folders`."""
+    folder = Path(os.path.abspath(os.fspath(path))).parent
+    missing, made = [], []
+    while not folder.exists() and folder != folder.parent:
+        missing.append(folder)
+        folder = folder.parent
+    for f in reversed(missing):
+        try:
+            f.mkdir()
+        except FileExistsError:
+            continue
+        except OSError as exc:
+            remove_folders(made)
+            raise OutputError(f"{os.fspath(path)}: cannot make the folder {shorten(f)} "
+                              f"({exc.strerror or exc})") from None
+        made.append(f)
+    return made
+
+
+def remove_folders(made):
+    """Remove the folders :func:`make_folders` made, innermost first, where they are still empty."""
+    for folder in reversed(made):
+        with contextlib.suppress(OSError):
+            folder.rmdir()
+
+
 class Batch:
     """Write several files all-or-nothing.
 
@@ -152,24 +197,12 @@ class Batch:
         for _, final, _ in self._pending:
             if same_file(final, p):
                 raise OutputError(f"{p}: two outputs of this run would be written to the same file")
-        folder = Path(os.path.abspath(p)).parent
-        missing = []
-        while not folder.exists() and folder != folder.parent:
-            missing.append(folder)
-            folder = folder.parent
-        for f in reversed(missing):
-            try:
-                f.mkdir()
-            except FileExistsError:
-                continue
-            except OSError as exc:
-                raise OutputError(f"{p}: cannot make the folder {f} ({exc.strerror or exc})") from None
-            self._made.append(f)
+        self._made += make_folders(p)
         clean_stale(p)
-        base = os.path.basename(p)
         suffix = os.path.splitext(p)[1] if suffix is None else suffix
         try:
-            fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(p)), prefix=f".{base}.{os.getpid()}-",
+            fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(p)),
+                                       prefix=f".{_temp_stem(os.path.basename(p))}.{os.getpid()}-",
                                        suffix=TEMP_MARK + suffix)
         except OSError as exc:
             raise OutputError(f"{p}: cannot write into its folder ({exc.strerror or exc})") from None
@@ -206,9 +239,7 @@ class Batch:
             with contextlib.suppress(OSError):
                 os.unlink(tmp)
         self._pending = []
-        for folder in reversed(self._made):
-            with contextlib.suppress(OSError):
-                folder.rmdir()
+        remove_folders(self._made)
         self._made = []
 
     def __enter__(self):
@@ -218,11 +249,18 @@ class Batch:
         if exc_type is None:
             self.commit()
             return False
-        names = ", ".join(final for _, final, _ in self._pending)
+        pending = [(tmp, final) for tmp, final, _ in self._pending]
+        names = ", ".join(final for _, final in pending)
         self.abort()
         if names and isinstance(exc, OSError) and not isinstance(exc, OutputError) and _disk_full(exc):
             raise OutputError(f"{names}: writing failed, the disk is full ({exc.strerror or exc}); "
                               "nothing was written") from None
+        if isinstance(exc, OSError):  # a writer's error names the user's path, never a temporary one
+            text = str(exc)
+            for tmp, final in pending:
+                text = text.replace(tmp, final)
+            if text != str(exc):
+                raise OutputError(text) from None
         return False
 
 

@@ -38,7 +38,26 @@ def _format(path, what):
     return ext
 
 
-def read_points(path):
+def count_points(path):
+    """The number of points in the file ``path``, before reading it: exact for ``.npy`` (from its
+    header; 0 if unreadable, left to :func:`read_points`), estimated for text from the file's size and
+    the lines of its first 64 KiB."""
+    path = Path(path)
+    try:
+        with open(path, "rb") as fh:
+            if path.suffix.lower() == ".npy":
+                major, _ = np.lib.format.read_magic(fh)
+                shape = (np.lib.format.read_array_header_1_0 if major == 1 else
+                         np.lib.format.read_array_header_2_0)(fh, max_header_size=10_000)[0]
+                return int(shape[0]) if shape else 1
+            head = fh.read(1 << 16)
+    except (OSError, ValueError):
+        return 0
+    lines = max(head.count(b"\n"), 1)
+    return int(path.stat().st_size / (len(head) / lines))
+
+
+def read_points(path, max_points=None):
     """Read a point set.
 
     Parameters
@@ -46,6 +65,8 @@ def read_points(path):
     path : str or Path
         ``.npy`` (a 2D float array ``(N, D)``, or 1D ``(N,)`` read as ``(N, 1)``; no pickles),
         ``.txt`` or ``.csv`` (see the module docstring).
+    max_points : int, optional
+        Refuse a file of more points (:func:`count_points`, checked before reading it).
 
     Returns
     -------
@@ -63,6 +84,9 @@ def read_points(path):
     if not path.is_file():
         raise PointsFileError(f"points file {str(path)!r} does not exist" if not path.exists()
                               else f"points file {str(path)!r} is not a regular file")
+    if max_points is not None and count_points(path) > max_points:
+        raise InputError(f"points file {str(path)!r} holds {'about ' if ext != '.npy' else ''}{count_points(path)} "
+                         f"points, more than the limit of {max_points} (--max-points); raise it for a larger run")
     if ext == ".npy":
         try:
             arr = np.load(path, allow_pickle=False)

@@ -13,7 +13,7 @@ import os
 import numpy as np
 import trimesh
 
-from ..errors import InputError
+from ..errors import InputError, quote
 from ..io.colour import srgb_to_linear
 from ..io.images import read_image
 from . import assets
@@ -61,12 +61,28 @@ class ObjectType:
         return np.concatenate([rgb, disc[..., 3:]], -1).astype(np.float32)
 
 
-def check_manifold(mesh, what):
-    """Raise InputError for an empty mesh, NaN vertices, or edges shared by more than two faces."""
+#: Largest vertex coordinate accepted: glTF stores float32, and areas and normals (squares and
+#: cross products of coordinates) must stay finite in float64.
+MAX_COORDINATE = 1e12
+
+
+def check_vertices(mesh, what):
+    """Raise InputError for an empty mesh or vertices that are NaN/Inf or beyond :data:`MAX_COORDINATE`
+    (run it before anything computes with them)."""
     if len(mesh.faces) == 0 or len(mesh.vertices) == 0:
         raise InputError(f"{what}: mesh has no triangles")
-    if not np.all(np.isfinite(mesh.vertices)):
+    v = np.asarray(mesh.vertices)
+    if not np.all(np.isfinite(v)):
         raise InputError(f"{what}: mesh has NaN/Inf vertices")
+    if np.abs(v).max() > MAX_COORDINATE:
+        raise InputError(f"{what}: vertex coordinates up to {np.abs(v).max():.3g}; at most {MAX_COORDINATE:g} are "
+                         f"accepted (rescale the mesh)")
+
+
+def check_manifold(mesh, what):
+    """Raise InputError for an empty mesh, bad vertices (:func:`check_vertices`), or edges shared by
+    more than two faces."""
+    check_vertices(mesh, what)
     _, counts = np.unique(mesh.edges_sorted, axis=0, return_counts=True)
     bad = int((counts > 2).sum())
     if bad:
@@ -91,6 +107,7 @@ def load_mesh(path, what="mesh"):
                          f"{str(exc).splitlines()[0] if str(exc) else 'no details'})") from None
     if not isinstance(loaded, trimesh.Trimesh):
         raise InputError(f"{what} {p!r}: holds no triangle mesh")
+    check_vertices(loaded, f"{what} {p!r}")
     loaded.merge_vertices()
     check_manifold(loaded, f"{what} {p!r}")
     return loaded
@@ -133,7 +150,7 @@ def parse_spec(text):
         try:
             return head, float(tail)
         except ValueError:
-            raise InputError(f"object {text!r}: the weight after ':' must be a number (e.g. tree:2)") from None
+            raise InputError(f"object {quote(text)}: the weight after ':' must be a number (e.g. tree:2)") from None
     return str(text), 1.0
 
 

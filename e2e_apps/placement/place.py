@@ -2,6 +2,7 @@
 a terrain mesh. See :mod:`.points` for the boundary handling and :mod:`.terrain` for meshes."""
 import math
 import os
+import warnings
 
 import numpy as np
 import trimesh
@@ -49,8 +50,9 @@ def _weight_image(source, what):
     return np.asarray(img, np.float64)
 
 
-def place(n, noise="pink", region=None, density=None, mask=None, mesh=None, objects=None, seed=0, *,
-          min_distance=None, scale=(0.8, 1.2), rotation=(0.0, 360.0), size=None, periodic=False, device="cpu"):
+def place(n, noise="pink", region=None, density=None, region_mask=None, mesh=None, objects=None, seed=0, *,
+          min_distance=None, scale=(0.8, 1.2), rotation=(0.0, 360.0), footprint=None, periodic=False, device="cpu",
+          **old):
     """Scatter ``n`` objects on a coloured-noise pattern.
 
     Parameters
@@ -61,11 +63,11 @@ def place(n, noise="pink", region=None, density=None, mask=None, mesh=None, obje
         ``white``, ``blue``, ``green``, ``pink``, ``red`` or ``violet`` (see :data:`.points.NOISES`).
     region : (W, H), optional
         The rectangle ``[0, W] × [0, H]`` in region units; default ``(1, 1)``, the image size in pixels
-        with ``mask``/``density``, or the mesh's footprint with ``mesh``.
+        with ``region_mask``/``density``, or the mesh's footprint with ``mesh``.
     density : path or array ``(rows, cols)``, optional
         Relative density over the region (scaled so its maximum is 1). Blue noise follows it
         adaptively, other colours by thinning (see :mod:`.points`).
-    mask : path or array ``(rows, cols)``, optional
+    region_mask : path or array ``(rows, cols)``, optional
         Where objects may go: values >= 0.5 (white). Images are stretched over the region, row 0 at
         the top (``y = H``); alpha, when present, multiplies.
     mesh : path or trimesh.Trimesh, optional
@@ -81,12 +83,16 @@ def place(n, noise="pink", region=None, density=None, mask=None, mesh=None, obje
         Uniform random factor on the base size, per instance.
     rotation : (low, high)
         Uniform random rotation about the up axis in degrees, per instance.
-    size : float, optional
-        Base footprint diameter in region units; default the mean spacing ``sqrt(area / n)``.
+    footprint : float, optional
+        Base footprint diameter in region units, at most 1000 times the region's longer side;
+        default the mean spacing ``sqrt(area / n)``.
     periodic : bool
         Use the torus pattern as is: a tileable square region (``W == H``); no mesh.
     device : str
         Torch device of the filter.
+    mask, size
+        The old names of ``region_mask`` and ``footprint``: they still work for one release, with a
+        ``DeprecationWarning``.
 
     Returns
     -------
@@ -99,6 +105,13 @@ def place(n, noise="pink", region=None, density=None, mask=None, mesh=None, obje
     >>> p.positions.shape, bool((p.positions[:, 0] < 4).all())
     ((300, 3), True)
     """
+    renamed = {"mask": "region_mask", "size": "footprint"}
+    if set(old) - set(renamed):
+        raise TypeError(f"place() got unexpected keyword arguments {sorted(set(old) - set(renamed))}")
+    for name in old:
+        warnings.warn(f"place({name}=) is deprecated and will be removed in the next release; use {renamed[name]}=",
+                      DeprecationWarning, stacklevel=2)
+    mask, size = old.get("mask", region_mask), old.get("size", footprint)
     n = check_count("n", n, example=500)
     noise = P.check_noise(noise)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
@@ -108,7 +121,7 @@ def place(n, noise="pink", region=None, density=None, mask=None, mesh=None, obje
     scale = _range(scale, "scale", "(0.8, 1.2)", positive=True)
     rotation = _range(rotation, "rotation", "(0, 360)")
     if size is not None and not (isinstance(size, (int, float)) and math.isfinite(size) and size > 0):
-        raise InputError(f"size must be a positive number (region units), got {size!r} (e.g. size=0.05)")
+        raise InputError(f"footprint must be a positive number (region units), got {size!r} (e.g. footprint=0.05)")
     if min_distance is not None:
         if noise != "blue":
             raise InputError(f"min_distance applies to noise='blue' only, got noise={noise!r}")
@@ -131,7 +144,7 @@ def place(n, noise="pink", region=None, density=None, mask=None, mesh=None, obje
         origin = np.zeros(2)
     images = []
     if mask is not None:
-        images.append(("mask", (_weight_image(mask, "mask") >= 0.5).astype(np.float64), True))
+        images.append(("mask", (_weight_image(mask, "region_mask") >= 0.5).astype(np.float64), True))
     if density is not None:
         d = _weight_image(density, "density")
         images.append(("density", d / d.max() if d.max() > 0 else d, False))
@@ -141,6 +154,9 @@ def place(n, noise="pink", region=None, density=None, mask=None, mesh=None, obje
     if periodic and not math.isclose(region[0], region[1], rel_tol=1e-9):
         raise InputError(f"periodic placement needs a square region (the torus is square), got {region}")
 
+    if size is not None and size * scale[1] > 1000 * max(region):
+        raise InputError(f"footprint {size:g} (x scale up to {scale[1]:g}) is over 1000 times the region's longer "
+                         f"side {max(region):g}; give it in region units (e.g. footprint=0.05)")
     fill = 1.0
     for what, img, _ in images:
         fill *= float(img.mean())

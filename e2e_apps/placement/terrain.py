@@ -13,10 +13,9 @@ The mesh must be a heightfield: every triangle faces up (the ``y`` component of 
 trapezoid-map triangle finder, in O(log T) per point.
 """
 import numpy as np
-from matplotlib import tri as mtri
 
 from ..errors import InputError
-from .objects import check_manifold
+from .objects import check_manifold, check_vertices
 
 MIN_UP = 0.02  # smallest y component of a face normal: steeper faces are walls, not a heightfield
 
@@ -31,6 +30,7 @@ class Heightfield:
     """
 
     def __init__(self, mesh, what="mesh"):
+        check_vertices(mesh, what)
         mesh = mesh.copy()
         mesh.merge_vertices()
         check_manifold(mesh, what)
@@ -48,6 +48,7 @@ class Heightfield:
         v = mesh.vertices
         self.xy = np.stack([v[:, 0], -v[:, 2]], -1)
         self.z = v[:, 1].copy()
+        from matplotlib import tri as mtri  # only when a terrain is used
         try:
             self._tri = mtri.Triangulation(self.xy[:, 0], self.xy[:, 1], mesh.faces[keep])
             self._finder = self._tri.get_trifinder()
