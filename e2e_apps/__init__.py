@@ -16,7 +16,8 @@ from .errors import E2EError, FilterFileError, ImageError, InputError, OutputErr
 __version__ = "0.1.0"
 
 _LAZY = {  # public name -> module that defines it
-    "sample": ".core.sampling", "load_filter": ".core.files", "known_filters": ".core.files",
+    "sample": ".core.sampling", "load_filter": ".core.files", "load_record": ".core.files",
+    "known_filters": ".core.files", "FilterRecord": ".core.record",
     "Filter": ".core.filter", "parse": ".core.program", "train": ".core.train",
     "halftone": ".halftoning", "dither_mask": ".halftoning",
     "apply_filter": ".core.apply", "adaptive_sample": ".core.adaptive", "stipple": ".stippling",

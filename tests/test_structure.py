@@ -61,3 +61,35 @@ def test_imports_run_down_the_floors():
            if floor(m) != floor(n) and (FLOORS[floor(n)] >= FLOORS[floor(m)])
            and not (floor(m) == "top")]
     assert not bad, bad
+
+
+USE_PATH = {  # applying filters and masks: numpy and compiled kernels only
+    "sample": "e2e_apps.sample(64)",
+    "apply_filter": "e2e_apps.apply_filter(e2e_apps.load_record('blue-proj-d3'), np.random.rand(64, 3))",
+    "adaptive_sample": "e2e_apps.adaptive_sample(np.ones((16, 16)), 64)",
+    "stipple": "e2e_apps.stipple(np.random.default_rng(0).random((24, 24)), 60, refine=2)",
+    "place": "e2e_apps.place(40, noise='pink')",
+    "halftone": "e2e_apps.halftone(np.random.default_rng(0).random((16, 16)))",
+    "dither_mask": "e2e_apps.dither_mask(16)",
+}
+
+
+def test_the_use_path_imports_no_torch():
+    import subprocess
+    import sys
+
+    code = ["import sys", "import numpy as np", "import e2e_apps", *USE_PATH.values(),
+            "print(sorted({'torch'} & set(sys.modules)))"]
+    res = subprocess.run([sys.executable, "-c", "\n".join(code)], capture_output=True, text=True)
+    assert res.returncode == 0 and res.stdout.strip().splitlines()[-1] == "[]", (res.stdout, res.stderr[-2000:])
+
+
+def test_the_core_use_modules_import_no_torch_at_module_level():
+    use = ("points", "record", "files", "apply", "fastpath", "cells", "spectral", "sampling", "adaptive",
+           "neighbours", "memory")
+    for name in use:
+        tree = ast.parse((PACKAGE / "core" / f"{name}.py").read_text())
+        top = [n for n in tree.body if isinstance(n, (ast.Import, ast.ImportFrom))]
+        names = {a.name.split(".")[0] for n in top for a in n.names} | {
+            (n.module or "").split(".")[0] for n in top if isinstance(n, ast.ImportFrom)}
+        assert "torch" not in names, name

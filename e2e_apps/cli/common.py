@@ -42,7 +42,6 @@ import errno
 import functools
 import logging
 import os
-import signal
 import sys
 import warnings
 
@@ -167,9 +166,6 @@ def entry(fn):
 
     @functools.wraps(fn)
     def main(argv=None):
-        if signal.getsignal(signal.SIGINT) is not signal.default_int_handler and \
-                getattr(signal.getsignal(signal.SIGINT), "__module__", "") == "e2e_apps.cli":
-            signal.signal(signal.SIGINT, signal.default_int_handler)  # start-up is over (see e2e_apps.cli)
         argv = sys.argv[1:] if argv is None else list(argv)
         debug = "--traceback" in argv or os.environ.get("E2E_TRACEBACK") == "1"
         module = getattr(fn, "__module__", "e2e")

@@ -7,12 +7,11 @@ cells), then the global stage (:mod:`.spectral`) if the filter has one. With ``d
 torch forward runs on a float32 copy on that device. Both compute :meth:`Filter.forward`.
 """
 import numpy as np
-import torch
 
 from ..errors import InputError
 from .fastpath import apply_fast
-from .filter import TABLE_SIZE, Filter
 from .points import wrap
+from .record import TABLE_SIZE
 from .spectral import descend
 
 
@@ -21,7 +20,7 @@ def apply_filter(filt, points, spacing=None, density=None, device="cpu"):
 
     Parameters
     ----------
-    filt : Filter
+    filt : FilterRecord or Filter
     points : array ``(N, D)`` or ``(B, N, D)`` (sets filtered one by one), any real values: they are
         wrapped into ``[0, 1)``.
     spacing : None, float or sequence of ``D`` floats
@@ -38,7 +37,7 @@ def apply_filter(filt, points, spacing=None, density=None, device="cpu"):
     float64 array of the input's shape in ``[0, 1)``; fixed (gridded) axes are the wrapped input,
     exactly.
     """
-    if not isinstance(filt, Filter):
+    if not hasattr(filt, "to_record"):  # a FilterRecord, or the trainable Filter (torch)
         raise InputError(f"filt must be a Filter (e.g. e2e_apps.load_filter('blue-d2')), got {type(filt).__name__}")
     arr = np.asarray(points, dtype=np.float64)
     if arr.ndim not in (2, 3) or arr.shape[-1] != filt.dim:
@@ -66,8 +65,12 @@ def apply_filter(filt, points, spacing=None, density=None, device="cpu"):
 def _torch_forward(filt, x, spacing, density, device):
     """The torch forward on a copy: float64 on the CPU (kernels with no compiled path), float32 on
     an accelerator."""
+    import torch
+
+    from .filter import Filter
+
     dtype = torch.float64 if str(device) == "cpu" else torch.float32
-    module = filt.exact_copy().to(device=device, dtype=dtype)
+    module = Filter.from_record(filt.to_record()).to(device=device, dtype=dtype)
     def dens(t):
         values = np.asarray(density(t[0].detach().cpu().double().numpy()), dtype=np.float64)
         return torch.as_tensor(values, dtype=t.dtype, device=t.device)[None]

@@ -35,12 +35,11 @@ import math
 
 import numba
 import numpy as np
-import torch
 
 from ..errors import InputError
 from .cells import (cell_keys, gather_candidates, grid_shape, max_candidates, near_cells,
                     neighbour_lists_adaptive, stencil_offsets)
-from .filter import TABLE_SIZE
+from .record import TABLE_SIZE
 
 __all__ = ["apply_fast", "numpy_density"]
 
@@ -52,6 +51,8 @@ JIT = {"fastmath": True, "error_model": "numpy", "cache": True}  # numpy errors:
 def numpy_density(torch_density):
     """Adapt a forward-style density (torch ``(B, N, D)`` → ``(B, N)``) to the numpy callable
     ``(N, D)`` → ``(N,)`` that :func:`apply_fast` takes."""
+    import torch
+
     def density(points):
         with torch.no_grad():
             return torch_density(torch.from_numpy(points)[None])[0].double().cpu().numpy()
@@ -432,12 +433,10 @@ def _strip_shape(ax, n):
 def _kernels(filt):
     """Per-iteration kernel data: ``kind``, radial weights ``(L, m)``, flattened tables
     ``(L, C, S^D)``, table size ``S`` and the squared support ``cut2`` in kernel coordinates."""
-    with torch.no_grad():
-        if filt.kernel == "radial":
-            wts = filt.weights.detach().double().cpu().numpy().copy()
-            return RADIAL, wts, np.zeros((filt.iterations, 1, 1)), 0, 1.0
-        size = TABLE_SIZE[filt.dim]
-        tabs = filt.kernel_tables(torch.float64).cpu().numpy().reshape(filt.iterations, -1, size ** filt.dim)
+    if filt.kernel == "radial":
+        return RADIAL, filt.numpy_weights(), np.zeros((filt.iterations, 1, 1)), 0, 1.0
+    size = TABLE_SIZE[filt.dim]
+    tabs = filt.numpy_tables()
     # non-zero only where a table node inside the unit ball is a corner: |u| < 1 + δ√D
     cut = 1.0 + 2.0 / (size - 1) * np.sqrt(filt.dim) + 1e-9
     return RBF, np.zeros((filt.iterations, 2)), np.ascontiguousarray(tabs), size, cut * cut
@@ -521,10 +520,14 @@ def apply_fast(filt, points, spacing=None, density=None):
 
 def _torch_forward(filt, x, spacing, density):
     """Fallback: the torch forward's local iterations in float64 (``rbf`` with ``D > 3``)."""
+    import torch
+
+    from .filter import Filter
+
     def dens(t):
         return torch.as_tensor(np.asarray(density(t[0].numpy()), dtype=np.float64))[None]
 
-    module = filt.exact_copy()
+    module = Filter.from_record(filt.to_record())
     module.global_steps = 0
     with torch.no_grad():
         out = module(torch.as_tensor(x)[None], spacing=spacing, density=None if density is None else dens)[0].numpy()

@@ -10,11 +10,10 @@ import zipfile
 from pathlib import Path
 
 import numpy as np
-import torch
 
 from ..errors import FilterFileError, InputError
 from ..io.outputs import atomic_write
-from .filter import Filter
+from .record import FilterRecord
 
 FORMAT = 1
 #: Largest |weight| a filter file may hold. Shipped filters stay below 0.6; with the guarded
@@ -45,7 +44,7 @@ def save_filter(filt, path, overwrite=True, settings=None):
     file); returns its sha256. ``settings``: an optional JSON-able dict of how an application uses
     the filter (e.g. a dither mask filter's slabs and passes), read back as ``filt.settings``."""
     config = json.dumps({"format": FORMAT, **filt.config()}, sort_keys=True)
-    weights = filt.weights.detach().cpu().double().numpy()
+    weights = filt.numpy_weights()
     extra = {} if settings is None else {"settings": np.array(json.dumps(settings, sort_keys=True))}
 
     def write(tmp):
@@ -56,8 +55,9 @@ def save_filter(filt, path, overwrite=True, settings=None):
     return sha256(path)
 
 
-def read_filter(path, expected_sha256=None):
-    """Load a filter file, checking its hash when ``expected_sha256`` is given.
+def read_record(path, expected_sha256=None):
+    """Load a filter file as plain data (:class:`~.record.FilterRecord`, no torch), checking its hash
+    when ``expected_sha256`` is given.
 
     Raises :class:`FilterFileError` for missing, corrupt, pickled, tampered or ill-shaped files."""
     path = Path(path)
@@ -79,24 +79,28 @@ def read_filter(path, expected_sha256=None):
         if config.pop("format") != FORMAT:
             raise ValueError("unsupported format version")
         weights = np.asarray(arrays["weights"], dtype=np.float64)
-        rbfs = config.pop("rbfs")
-        filt = Filter(**config, rbfs=rbfs)
+        empty = FilterRecord(**config)
     except (ValueError, TypeError, KeyError, InputError) as exc:
         raise FilterFileError(f"filter file {str(path)!r} has a bad config ({exc})") from None
-    if weights.shape != tuple(filt.weights.shape) or not np.all(np.isfinite(weights)):
+    if weights.shape != empty.weights.shape or not np.all(np.isfinite(weights)):
         raise FilterFileError(f"filter file {str(path)!r}: weights must be finite with shape "
-                              f"{tuple(filt.weights.shape)}, got {weights.shape}")
+                              f"{empty.weights.shape}, got {weights.shape}")
     if np.abs(weights).max(initial=0.0) > MAX_WEIGHT:
         raise FilterFileError(f"filter file {str(path)!r}: weights up to {np.abs(weights).max():.3g} in size; a "
                               f"filter's weights stay within ±{MAX_WEIGHT:g} (trained ones within ±1), so the file "
                               f"is broken or tampered with")
-    with torch.no_grad():
-        filt.weights.copy_(torch.as_tensor(weights))
     try:
-        filt.settings = json.loads(str(arrays["settings"])) if "settings" in arrays else {}
+        settings = json.loads(str(arrays["settings"])) if "settings" in arrays else {}
     except ValueError:
         raise FilterFileError(f"filter file {str(path)!r} has bad settings (not JSON)") from None
-    return filt
+    return FilterRecord(weights, settings, **config)
+
+
+def read_filter(path, expected_sha256=None):
+    """:func:`read_record` as the trainable :class:`~.filter.Filter` (imports torch)."""
+    from .filter import Filter
+
+    return Filter.from_record(read_record(path, expected_sha256))
 
 
 def manifest(folder=None):
@@ -112,21 +116,32 @@ def known_filters():
     return [e["id"] for e in manifest()["filters"]]
 
 
-def load_filter(name="blue-d2"):
-    """A shipped filter by id, or a ``.npz`` path. A short id (``"blue-d2"``) names its newest
-    version; a full id (``"blue-d2.v1"``) that version, so old outputs stay reproducible.
+def load_record(name="blue-d2"):
+    """A shipped filter by id, or a ``.npz`` path, as plain data (:class:`~.record.FilterRecord`,
+    what applying a filter needs; no torch). A short id (``"blue-d2"``) names its newest version; a
+    full id (``"blue-d2.v1"``) that version, so old outputs stay reproducible. A filter object (a
+    record or the trainable :class:`~.filter.Filter`) is returned as it is.
 
     An unknown id raises :class:`InputError` listing the known ids."""
-    if isinstance(name, Filter):
+    if hasattr(name, "to_record"):
         return name
     name = str(name)
     matches = [e for e in manifest()["filters"] if name in (e["id"], e["id"].rsplit(".v", 1)[0])]
     if matches:
         entry = max(matches, key=lambda e: int(e["id"].rsplit(".v", 1)[1]))
-        return read_filter(filters_dir() / entry["file"], entry["sha256"])
+        return read_record(filters_dir() / entry["file"], entry["sha256"])
     if name.endswith(".npz") or Path(name).is_file():
-        return read_filter(name)
+        return read_record(name)
     raise InputError(unknown_filter_message(name))
+
+
+def load_filter(name="blue-d2"):
+    """:func:`load_record` as the trainable :class:`~.filter.Filter` (imports torch; for training and
+    fine-tuning)."""
+    from .filter import Filter
+
+    filt = load_record(name)
+    return filt if isinstance(filt, Filter) else Filter.from_record(filt.to_record())
 
 
 def unknown_filter_message(name):

@@ -46,7 +46,6 @@ Gridded patterns: dimensions in ``fixed`` enter ``u`` but are never moved (e.g. 
 dither mask). Adaptive density: pass ``density`` (a function of positions) and the local spacing
 becomes ``h_i = (N ρ(x_i))^(-1/D)`` with the symmetric radius ``r_ij = reach (h_i + h_j) / 2``.
 """
-import itertools
 
 import numpy as np
 import torch
@@ -56,12 +55,10 @@ from torch import nn
 from ..errors import InputError
 from .neighbours import pairs_adaptive, pairs_within
 from .points import hammersley, wrap
-from .spectral import global_step_torch, stage_modes
+from .record import KERNELS, MAX_DIM, TABLE_SIZE, FilterRecord, check_config  # noqa: F401
+from .spectral import global_step_torch
 
-KERNELS = ("rbf", "radial")
-MAX_DIM = 10  # dimensions a filter supports (its RBF means are a Hammersley set)
 SKIN = 0.3  # Verlet-list margin, as a fraction of the reach
-TABLE_SIZE = {1: 257, 2: 129, 3: 49}  # grid points per axis of the tabulated RBF kernel
 CHUNK = 1 << 18  # neighbour pairs per chunk of an iteration
 
 
@@ -122,31 +119,13 @@ class Filter(nn.Module):
                  unit=False, global_steps=0, global_K=7, global_fraction=0.25, global_at=None,
                  global_step_size=1.0):
         super().__init__()
-        if not (isinstance(dim, (int, np.integer)) and 1 <= dim <= MAX_DIM):
-            raise InputError(f"dim must be an integer in 1..{MAX_DIM}, got {dim!r} (e.g. dim=2)")
-        if kernel not in KERNELS:
-            raise InputError(f"kernel must be one of {KERNELS}, got {kernel!r} (e.g. kernel='rbf')")
-        if unit and kernel != "rbf":
-            raise InputError(f"the unit channel needs kernel='rbf', got kernel={kernel!r}")
-        reach = np.broadcast_to(np.asarray(reach, dtype=np.float64), (iterations,)).copy()
-        if not np.all(reach > 0):
-            raise InputError(f"reach must be > 0 mean spacings, got {reach.tolist()} (e.g. reach=3.0)")
-        fixed = tuple(sorted({int(f) for f in fixed}))
-        if any(f < 0 or f >= dim for f in fixed) or len(fixed) >= dim:
-            raise InputError(f"fixed dims must be distinct axes in 0..{dim - 1} leaving one free, got {fixed}")
-        if not (int(global_steps) == global_steps >= 0 and int(global_K) == global_K >= 1):
-            raise InputError("global_steps must be an integer >= 0 and global_K >= 1, "
-                             f"got {global_steps!r}, {global_K!r}")
-        if global_steps and fixed:
-            raise InputError("the global stage is for free patterns; a gridded filter (fixed axes) cannot have one")
-        global_at = iterations if global_at is None else global_at
-        if not (int(global_at) == global_at and 0 <= global_at <= iterations and 0 < global_fraction <= 1):
-            raise InputError(f"global_at must be in 0..{iterations} and global_fraction in (0, 1], got "
-                             f"{global_at!r}, {global_fraction!r}")
-        self.global_steps, self.global_K, self.global_at = int(global_steps), int(global_K), int(global_at)
-        self.global_fraction, self.global_step_size = float(global_fraction), float(global_step_size)
-        self.dim, self.kernel, self.width, self.fixed, self.init = int(dim), kernel, float(width), fixed, str(init)
-        self.reach, self.rbfs, self.unit = reach, int(rbfs), bool(unit)
+        cfg = check_config(dim, iterations, rbfs, reach, width, kernel, fixed, init, unit, global_steps, global_K,
+                           global_fraction, global_at, global_step_size)
+        self.global_steps, self.global_K, self.global_at = cfg["global_steps"], cfg["global_K"], cfg["global_at"]
+        self.global_fraction, self.global_step_size = cfg["global_fraction"], cfg["global_step_size"]
+        self.dim, self.kernel, self.width, self.fixed = cfg["dim"], kernel, cfg["width"], cfg["fixed"]
+        self.reach, self.rbfs, self.unit, self.init = cfg["reach"], cfg["rbfs"], cfg["unit"], cfg["init"]
+        dim, fixed = self.dim, self.fixed
         self.weights = nn.Parameter(torch.zeros(iterations, rbfs * (2 if unit else 1), dtype=torch.float64))
         means = 2.0 * hammersley(rbfs, dim) - 1.0 if kernel == "rbf" else np.zeros((rbfs, dim))
         self.register_buffer("means", torch.as_tensor(means, dtype=torch.float64))
@@ -170,22 +149,31 @@ class Filter(nn.Module):
     def iterations(self):
         return self.weights.shape[0]
 
-    def config(self):
-        """Hyper-parameters as plain values (what a filter file stores besides the weights)."""
-        cfg = dict(dim=self.dim, iterations=self.iterations, rbfs=self.rbfs,
-                   reach=self.reach.tolist(), width=self.width, kernel=self.kernel, fixed=list(self.fixed),
-                   init=self.init, unit=self.unit)
-        if self.global_steps:  # only then: files and manifests of filters without a stage stay as they were
-            cfg.update(global_steps=self.global_steps, global_K=self.global_K, global_fraction=self.global_fraction,
-                       global_at=self.global_at, global_step_size=self.global_step_size)
-        return cfg
+    config = FilterRecord.config  # the same plain values and the same stage as the record's
+    stage_modes = FilterRecord.stage_modes
 
-    def stage_modes(self, n):
-        """The global stage's integer modes ``(M, D)`` for ``n`` points (empty without a stage)."""
-        if not self.global_steps or n < 2:
-            return np.zeros((0, self.dim), np.int64)
-        pairs = None if self.dim <= 2 else list(itertools.combinations(range(self.dim), 2))
-        return stage_modes(n, self.dim, axes_list=pairs, K_max=self.global_K, fraction=self.global_fraction)
+    @classmethod
+    def from_record(cls, record):
+        """The trainable module of a :class:`~.record.FilterRecord` (float64, its weights)."""
+        out = cls(**record.config())
+        with torch.no_grad():
+            out.weights.copy_(torch.as_tensor(record.weights))
+        out.settings = dict(getattr(record, "settings", {}))
+        return out
+
+    def to_record(self):
+        """This filter as plain data (:class:`~.record.FilterRecord`), its weights in float64."""
+        return FilterRecord(self.numpy_weights(), getattr(self, "settings", None), **self.config())
+
+    def numpy_weights(self):
+        return self.weights.detach().double().cpu().numpy().copy()
+
+    def numpy_tables(self):
+        """:meth:`kernel_tables` as numpy float64 ``(L, C, S^D)``, without gradients."""
+        with torch.no_grad():
+            size = TABLE_SIZE[self.dim]
+            return np.ascontiguousarray(self.kernel_tables(torch.float64).cpu().numpy().reshape(
+                self.iterations, -1, size ** self.dim))
 
     def part(self, lo, hi):
         """Iterations ``lo..hi-1`` as a filter of their own, without the global stage (a copy)."""

@@ -2,7 +2,6 @@
 import warnings
 
 import numpy as np
-import torch
 
 from ..errors import InputError, check_count
 
@@ -59,8 +58,8 @@ def _qmc():
 
 def wrap(x):
     """Map coordinates into ``[0, 1)`` (torus). Works on tensors and arrays."""
-    if isinstance(x, torch.Tensor):
-        return x - torch.floor(x)
+    if not isinstance(x, (np.ndarray, float, int, np.floating)):  # a torch tensor (training)
+        return x - x.floor()
     y = x - np.floor(x)
     return np.where(y >= 1.0, 0.0, y)
 
@@ -68,7 +67,7 @@ def wrap(x):
 def torus_offset(xi, xj):
     """Shortest toroidal offset ``xj - xi``, each component in ``[-1/2, 1/2]``."""
     d = xj - xi
-    return d - torch.round(d)
+    return d - (np.round(d) if isinstance(d, np.ndarray) else d.round())
 
 
 def _stratified(n, d, rng):

@@ -41,7 +41,6 @@ from functools import lru_cache
 
 import numba
 import numpy as np
-import torch
 
 from ..errors import InputError
 from .points import wrap
@@ -563,6 +562,8 @@ def global_step_torch(x, modes, step, target=None, periodic=True):
 
     Returns ``wrap(x + δ)`` ``(B, N, D)`` (not ``periodic``: clamped to ``[0, 1)``), differentiable in
     ``x`` and ``step``. Memory O(B N M)."""
+    import torch
+
     bsz, n, dim = x.shape
     k = torch.as_tensor(np.asarray(modes), dtype=x.dtype, device=x.device)  # (M, D)
     phase = (-2.0 * math.pi) * (x @ k.T)  # (B, N, M): e = cos + i sin = exp(-2πi k·x)
