@@ -84,8 +84,9 @@ def read_points(path, max_points=None):
     if not path.is_file():
         raise PointsFileError(f"points file {str(path)!r} does not exist" if not path.exists()
                               else f"points file {str(path)!r} is not a regular file")
-    if max_points is not None and count_points(path) > max_points:
-        raise InputError(f"points file {str(path)!r} holds {'about ' if ext != '.npy' else ''}{count_points(path)} "
+    count = count_points(path) if max_points is not None else 0
+    if max_points is not None and count > max_points:
+        raise InputError(f"points file {str(path)!r} holds {'about ' if ext != '.npy' else ''}{count} "
                          f"points, more than the limit of {max_points} (--max-points); raise it for a larger run")
     if ext == ".npy":
         try:
