@@ -16,9 +16,9 @@ from .errors import E2EError, FilterFileError, ImageError, InputError, OutputErr
 __version__ = "0.1.0"
 
 _LAZY = {  # public name -> module that defines it
-    "sample": ".core.sampling", "load_filter": ".core.files", "load_record": ".core.files",
-    "known_filters": ".core.files", "FilterRecord": ".core.record",
-    "Filter": ".core.filter", "parse": ".core.program", "train": ".core.train",
+    "sample": ".core.sampling", "load_filter": ".core.files", "known_filters": ".names",
+    "FilterRecord": ".core.record",
+    "Filter": ".training.filter", "parse": ".training.program", "train": ".training.train",
     "halftone": ".halftoning", "dither_mask": ".halftoning",
     "apply_filter": ".core.apply", "adaptive_sample": ".core.adaptive", "stipple": ".stippling",
     "place": ".placement", "Placement": ".placement",
@@ -32,9 +32,6 @@ def __getattr__(name):
         return importlib.import_module(".analysis", __name__)
     if name not in _LAZY:
         raise AttributeError(f"module 'e2e_apps' has no attribute {name!r}")
-    if name in ("train", "parse"):
-        importlib.import_module(".tasks", __name__)  # registers the envmap and font task families
-        importlib.import_module(".halftoning.gridded", __name__)  # registers threshold()'s slice losses
     value = getattr(importlib.import_module(_LAZY[name], __name__), name)
     globals()[name] = value
     return value

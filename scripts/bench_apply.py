@@ -34,7 +34,7 @@ torch.set_num_threads(1)
 import e2e_apps
 from e2e_apps.core.cells import pairs_within_cells
 from e2e_apps.core.fastpath import apply_fast
-from e2e_apps.core.filter import SKIN
+from e2e_apps.training.filter import SKIN
 from e2e_apps.core.neighbours import pairs_within
 from e2e_apps.core.points import initial_points
 

@@ -69,7 +69,8 @@ if str(ROOT) not in sys.path:
 
 import e2e_apps  # noqa: E402
 from e2e_apps import analysis  # noqa: E402
-from e2e_apps.core import files, losses  # noqa: E402
+from e2e_apps.core import files  # noqa: E402
+from e2e_apps.training import losses  # noqa: E402
 from e2e_apps.core.points import initial_points  # noqa: E402
 from e2e_apps.errors import E2EError  # noqa: E402
 

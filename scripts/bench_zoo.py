@@ -44,10 +44,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import e2e_apps  # noqa: E402
 from e2e_apps import analysis  # noqa: E402
-from e2e_apps.core import losses  # noqa: E402
+from e2e_apps.training import losses  # noqa: E402
 from e2e_apps.core.files import known_filters  # noqa: E402
 from e2e_apps.core.points import initial_points  # noqa: E402
-from e2e_apps.core.program import prefixes, projections  # noqa: E402
+from e2e_apps.training.program import prefixes, projections  # noqa: E402
 from recipes import low_power, pcf_error  # noqa: E402
 
 N = 1024

@@ -33,7 +33,7 @@ from e2e_apps.core.apply import apply_filter  # noqa: E402
 import e2e_apps  # noqa: E402
 from e2e_apps import analysis  # noqa: E402
 from e2e_apps.cli.common import entry, parser  # noqa: E402
-from e2e_apps.core import losses  # noqa: E402
+from e2e_apps.training import losses  # noqa: E402
 from e2e_apps.core.files import manifest  # noqa: E402
 from e2e_apps.io.outputs import atomic_write  # noqa: E402
 from e2e_apps.core.points import initial_points  # noqa: E402

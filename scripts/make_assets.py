@@ -4,7 +4,7 @@
 - ``assets/astronaut_colour.png``: the same photograph in colour, 256² (for palettes).
 - ``assets/ramp.png``: a 16-bit horizontal tone ramp (black → white, linear in stored value).
 - ``assets/envmaps/sky-{0..3}.exr``: procedural equirectangular skies, 256×128 half float
-  (:func:`e2e_apps.tasks.envmap.procedural_sky`), the training maps of ``task-envmap-d2``.
+  (:func:`e2e_apps.training.tasks.envmap.procedural_sky`), the training maps of ``task-envmap-d2``.
 - ``assets/place/``: flower, tree and rock sprites (RGBA PNG) and meshes (GLB), and ``terrain.obj``
   (:func:`e2e_apps.placement.write_assets`), for ``e2e-place``.
 
@@ -21,7 +21,7 @@ sys.path.insert(0, str(ROOT))
 
 from e2e_apps.io.images import write_image  # noqa: E402
 from e2e_apps.placement import write_assets as write_placement_assets  # noqa: E402
-from e2e_apps.tasks.envmap import write_procedural_maps  # noqa: E402
+from e2e_apps.training.tasks.envmap import write_procedural_maps  # noqa: E402
 
 
 def main():

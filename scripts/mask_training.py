@@ -6,7 +6,7 @@ the ``mask`` kind of ``scripts/recipes.toml``.
     python scripts/mask_training.py --steps 20 --out build/mask_try --no-manifest   # a quick try
 
 The mask is a gridded 3-D pattern (pixel centres fixed, one value per pixel). The filter is the
-core's gridded stencil (:func:`e2e_apps.core.grid.filter_grid`, a ``Filter(3, fixed=(0, 1),
+core's gridded stencil (:func:`e2e_apps.training.grid.filter_grid`, a ``Filter(3, fixed=(0, 1),
 unit=True)`` with the value-adaptive slabs of :mod:`e2e_apps.halftoning.gridded` and re-ranking
 between iterations), applied to a randomised Bayer start (no void-and-cluster anywhere). The loss
 is the exact mean over all grey levels of the squared error of the blurred halftone
@@ -35,8 +35,9 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 
 from e2e_apps import __version__  # noqa: E402
 from e2e_apps.core import grid  # noqa: E402
+from e2e_apps.training import grid as tgrid  # noqa: E402
 from e2e_apps.core.files import filters_dir, save_filter, sha256  # noqa: E402
-from e2e_apps.core.filter import Filter  # noqa: E402
+from e2e_apps.training.filter import Filter  # noqa: E402
 from e2e_apps.halftoning import gridded, viewer  # noqa: E402
 from e2e_apps.halftoning.learned import make_learned  # noqa: E402
 from e2e_apps.halftoning.vac import void_and_cluster  # noqa: E402
@@ -74,7 +75,7 @@ def viewer_loss(z, window):
     batch, on their exact uniform levels (straight-through: the gradient is ``A``'s sign sum)."""
     bsz, h, w = z.shape
     n = h * w
-    r = grid._ranked(z.reshape(-1), bsz).reshape(bsz, h, w)
+    r = tgrid._ranked(z.reshape(-1), bsz).reshape(bsz, h, w)
     oy, ox, a = window
     total = 0.0
     for dy, dx, wt in zip(oy, ox, a):
@@ -116,7 +117,7 @@ def train(cfg, progress=True, log=None):
     start_loss = None
     for step in bar:
         v0 = make_batch(cfg, step, filt)
-        z = grid.filter_grid(filt, v0, cfg.bands, rerank=True, band_of=gridded.band_of(cfg.bands))
+        z = tgrid.filter_grid(filt, v0, cfg.bands, rerank=True, band_of=gridded.band_of(cfg.bands))
         loss = viewer_loss(z, window)
         if not torch.isfinite(loss):
             raise SystemExit(f"training diverged at step {step}; lower --lr (now {cfg.lr})")

@@ -21,10 +21,10 @@ sys.path.insert(0, str(ROOT))
 from e2e_apps.core.apply import apply_filter  # noqa: E402
 import e2e_apps  # noqa: E402
 from e2e_apps import analysis  # noqa: E402
-from e2e_apps.core import losses  # noqa: E402
+from e2e_apps.training import losses  # noqa: E402
 from e2e_apps.core.files import read_filter, register_filter, save_filter  # noqa: E402
 from e2e_apps.core.points import initial_points  # noqa: E402
-from e2e_apps.core.train import train  # noqa: E402
+from e2e_apps.training.train import train  # noqa: E402
 
 BNOT_SOURCE = ("BNOT radial mean power spectrum (N=1024) from the public code release of 'Deep Point "
                "Correlation Design' (Leimkühler et al., SIGGRAPH Asia 2019), BSD-3-Clause; read at "
@@ -34,13 +34,13 @@ BNOT_SOURCE = ("BNOT radial mean power spectrum (N=1024) from the public code re
 
 def colour_source(colour):
     """Target provenance of a colour-of-noise filter: the release's table where one exists, else
-    the analytic curve of :mod:`e2e_apps.core.losses`."""
+    the analytic curve of :mod:`e2e_apps.training.losses`."""
     if colour in ("pink", "green"):
         return (f"{colour} radial mean power spectrum (N=1024) from the public code release of 'Deep Point "
                 f"Correlation Design' (Leimkühler et al., SIGGRAPH Asia 2019), BSD-3-Clause; read at training "
                 f"time from ../shared/targets/spectra/{colour}-powspec-radialmean-d2-n1024.txt, not redistributed "
-                f"(the analytic '{colour}' target of e2e_apps.core.losses is fitted to it)")
-    return f"analytic '{colour}' target (colours of noise), defined in e2e_apps.core.losses; no external data"
+                f"(the analytic '{colour}' target of e2e_apps.training.losses is fitted to it)")
+    return f"analytic '{colour}' target (colours of noise), defined in e2e_apps.training.losses; no external data"
 
 
 def fit_thomas(target, n=1024, fmax=8):
@@ -124,7 +124,7 @@ def low_power(points):
 def projection_metrics(filt, n=1024, realisations=10, seed=10_000):
     """Held-out metrics of a filter in ``D > 2``: the low-frequency power of every 2D projection
     (:func:`low_power`; the bar: each <= 0.5) and the full-dimensional relative radius."""
-    from e2e_apps.core.program import projections
+    from e2e_apps.training.program import projections
 
     y = apply_filter(filt, initial_points(n, filt.dim, filt.init, seed=seed, batch=realisations))
     proj = [low_power(p) for p in projections(y, 2)]
@@ -137,7 +137,7 @@ def projection_metrics(filt, n=1024, realisations=10, seed=10_000):
 def prefix_metrics(filt, n=1024, realisations=10, seed=10_000, fractions=(0.25, 0.5, 1.0)):
     """Held-out low-frequency power (:func:`low_power`) of the prefixes ``ceil(f n)`` of progressive
     sets (the bar: each <= 0.3)."""
-    from e2e_apps.core.program import prefixes
+    from e2e_apps.training.program import prefixes
 
     y = apply_filter(filt, initial_points(n, filt.dim, filt.init, seed=seed, batch=realisations))
     return {f"prefix_{int(np.ceil(f * n))}_low_frequency_power": round(low_power(p), 4)
@@ -282,10 +282,10 @@ def recipe_record(name):
 
 def add_stage(name, recipe, dry_run=False):
     """A ``stage`` recipe: ``start``'s trained local iterations plus a global stage (the
-    ``global_*`` options of :class:`~e2e_apps.core.filter.Filter`; it has no weights) placed before
+    ``global_*`` options of :class:`~e2e_apps.training.filter.Filter`; it has no weights) placed before
     the last ``before_last`` iterations; evaluated like :func:`run`. No training step is taken; the
     manifest says so."""
-    from e2e_apps.core.filter import Filter
+    from e2e_apps.training.filter import Filter
 
     start = recipe["start"]
     base = e2e_apps.load_filter(start)

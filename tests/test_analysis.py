@@ -8,7 +8,7 @@ import torch
 from scipy.stats import qmc
 
 from e2e_apps import analysis as A
-from e2e_apps.core import losses
+from e2e_apps.training import losses
 from e2e_apps.core.points import initial_points
 from e2e_apps.errors import InputError
 

@@ -159,7 +159,7 @@ def test_valid_odd_input_works(corpus, cli, argv, capsys, monkeypatch):
 
 
 def test_zero_weight_program_is_refused():
-    from e2e_apps.core.program import parse
+    from e2e_apps.training.program import parse
     from e2e_apps.errors import ProgramError
 
     for text in ("0*bn(s)", "1e-400*bn(s)", "bn(s) - bn(s)", "-bn(s)", "1e308*bn(s) + 1e308*bn(s)"):
@@ -169,7 +169,7 @@ def test_zero_weight_program_is_refused():
 
 
 def test_interrupted_training_says_what_it_kept(tmp_path, capsys, monkeypatch):
-    import e2e_apps.core.train as core_train
+    import e2e_apps.training.train as core_train
 
     def interrupted(program, checkpoint, log, **kwargs):
         Path(log).write_text('{"step": 0}\n')
@@ -250,7 +250,7 @@ def test_blur_specs(text):
                                  "prog(s, 0.5)", "grid(s, x)", ",", "target='white'", "bogus", "(", "1e308", "'"]),
                 min_size=1, max_size=10).map("".join))
 def test_sample_programs(text):
-    from e2e_apps.core.program import parse
+    from e2e_apps.training.program import parse
 
     _one_line_error(parse, text)
 

@@ -164,17 +164,11 @@ def test_every_cli_has_the_shared_flags(capsys):
 
 
 def test_cli_constants_match_the_library():
-    from e2e_apps.core.train import TrainConfig
-    from e2e_apps.halftoning import export, masks
-    from e2e_apps.placement.points import NOISES
+    from e2e_apps.training.train import TrainConfig
 
     cfg = TrainConfig()
     for key, value in train.DEFAULTS.items():
         assert getattr(cfg, key) == (value if key != "reach" else [value]), key
-    assert mask.MASK_NAMES == masks.mask_names()
-    assert (mask.DEFAULT_MASK, mask.DEFAULT_MASK_SIZE) == (masks.DEFAULT_MASK, masks.DEFAULT_MASK_SIZE)
-    assert tuple(mask.EXPORT_EXTENSIONS) == tuple(export.EXPORT_EXTENSIONS)
-    assert place.NOISES == tuple(NOISES)
 
 
 def test_clis_import_no_heavy_module():

@@ -68,7 +68,7 @@ def test_sample_cli_bad_input_is_one_line_exit_2(tmp_path, argv, needle):
 def test_train_cli_trains_and_resumes(tmp_path, monkeypatch):
     """Ctrl-C at step 27 exits 130 and keeps the step-25 checkpoint; rerunning the same command
     resumes from it and writes the filter an uninterrupted run writes."""
-    from e2e_apps.core import train as train_module
+    from e2e_apps.training import train as train_module
 
     def argv(out):
         return ["bn(s)", "--target", "step", "-n", "128", "--steps", "30", "--iterations", "2", "--kernel", "radial",
@@ -93,7 +93,7 @@ def test_train_cli_trains_and_resumes(tmp_path, monkeypatch):
     assert steps == [25, 26, 27, 28, 29]
     assert out.exists() and not (tmp_path / "mine.npz.ckpt").exists()
     a, b = e2e_apps.load_filter(str(out)), e2e_apps.load_filter(str(tmp_path / "whole.npz"))
-    assert np.array_equal(a.weights.detach().numpy(), b.weights.detach().numpy())
+    assert np.array_equal(a.weights, b.weights)
     assert e2e_apps.sample(50, filter=str(out)).shape == (50, 2)
 
 

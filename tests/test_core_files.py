@@ -6,8 +6,8 @@ import pytest
 import torch
 
 from e2e_apps.core import files
-from e2e_apps.core.filter import Filter
-from e2e_apps.core.train import train
+from e2e_apps.training.filter import Filter
+from e2e_apps.training.train import train
 from e2e_apps.errors import FilterFileError, InputError
 
 
@@ -22,7 +22,7 @@ def test_round_trip(tmp_path):
     f, path = make(tmp_path)
     digest = files.save_filter(f, path)
     g = files.read_filter(path, digest)
-    assert g.config() == f.config() and torch.equal(g.weights, f.weights)
+    assert g.config() == f.config() and np.array_equal(g.weights, f.numpy_weights())
 
 
 def test_round_trip_with_a_unit_channel_and_files_without_one(tmp_path):
@@ -31,7 +31,7 @@ def test_round_trip_with_a_unit_channel_and_files_without_one(tmp_path):
         f.weights.normal_(0, 0.2)
     assert f.weights.shape == (2, 12)
     g = files.read_filter(tmp_path / "u.npz", files.save_filter(f, tmp_path / "u.npz"))
-    assert g.unit and g.config() == f.config() and torch.equal(g.weights, f.weights)
+    assert g.unit and g.config() == f.config() and np.array_equal(g.weights, f.numpy_weights())
     old = {k: v for k, v in Filter(2, iterations=2, rbfs=6).config().items() if k != "unit"}  # a file from before
     np.savez(tmp_path / "old.npz", weights=np.zeros((2, 6)),
              config=np.array(json.dumps({"format": files.FORMAT, **old})))
@@ -94,7 +94,7 @@ def test_shipped_filters_pass_their_hash():
 
 def watch_steps(monkeypatch, stop=None):
     """Record the steps training runs; raise KeyboardInterrupt (as Ctrl-C would) at step ``stop``."""
-    from e2e_apps.core import train as train_module
+    from e2e_apps.training import train as train_module
 
     batch, steps = train_module._batch, []
 
@@ -135,7 +135,7 @@ def test_training_is_deterministic_and_lowers_the_loss():
     a, rep_a = train("bn(s, target='step')", **opts)
     b, rep_b = train("bn(s, target='step')", **opts)
     assert torch.equal(a.weights, b.weights)
-    from e2e_apps.core.train import evaluate
+    from e2e_apps.training.train import evaluate
     assert (evaluate(a, "bn(s)", n=256, target="step")
             < evaluate(Filter(2, 4, kernel="radial", init="stratified"), "bn(s)", n=256, target="step"))
 
@@ -145,7 +145,7 @@ def test_exact_copy_is_the_filter_as_loaded_from_its_file(tmp_path):
     with torch.no_grad():
         f.weights.normal_(0, 0.2)
     rounded = f.to(dtype=torch.float32).to(dtype=torch.float64)  # rounds the basis buffers too
-    loaded = files.read_filter(tmp_path / "f.npz", files.save_filter(rounded, tmp_path / "f.npz"))
+    loaded = Filter.from_record(files.read_filter(tmp_path / "f.npz", files.save_filter(rounded, tmp_path / "f.npz")))
     copy = rounded.exact_copy()
     assert not torch.equal(rounded.table_basis, loaded.table_basis)
     assert torch.equal(copy.table_basis, loaded.table_basis) and torch.equal(copy.weights, loaded.weights)

@@ -6,7 +6,7 @@ import torch
 from hypothesis import given, settings, strategies as st
 
 from e2e_apps.core.apply import apply_filter
-from e2e_apps.core.filter import Filter
+from e2e_apps.training.filter import Filter
 from e2e_apps.core.neighbours import pairs_adaptive, pairs_within
 from e2e_apps.core.points import PLAIN_INITS, initial_points
 from e2e_apps.errors import InputError
@@ -79,7 +79,7 @@ def test_fixed_dimensions_do_not_move():
 
 def test_verlet_lists_match_rebuilding_every_iteration(monkeypatch):
     """The skin only adds pairs beyond the reach, where the window is zero: same result."""
-    import e2e_apps.core.filter as module
+    import e2e_apps.training.filter as module
 
     f = random_filter(2, kernel="radial", scale=1.0)
     x = initial_points(400, 2, "random", seed=6)

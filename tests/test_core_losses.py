@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 import torch
 
-from e2e_apps.core import losses
+from e2e_apps.training import losses
 from e2e_apps.core.points import initial_points
 from e2e_apps.errors import InputError
 

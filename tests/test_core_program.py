@@ -4,7 +4,7 @@ import torch
 from hypothesis import given, settings, strategies as st
 
 from e2e_apps.core.points import initial_points
-from e2e_apps.core.program import KNOWN, Program, concentric_disk, parse
+from e2e_apps.training.program import KNOWN, Program, concentric_disk, parse
 from e2e_apps.errors import ProgramError
 
 X2 = torch.as_tensor(initial_points(256, 2, "random", seed=0, batch=2))

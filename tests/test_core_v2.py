@@ -7,7 +7,7 @@ import e2e_apps
 from e2e_apps import analysis
 from e2e_apps.core.apply import apply_filter
 from e2e_apps.core.files import load_filter, read_filter, save_filter
-from e2e_apps.core.filter import Filter
+from e2e_apps.training.filter import Filter
 from e2e_apps.core.points import initial_points
 
 
@@ -19,14 +19,14 @@ def band_power(x, lo=1.5, hi=6.5):
 
 def with_stage(base, **stage):
     out = Filter(**{**base.config(), **stage})
-    out.load_state_dict(base.state_dict())
+    out.load_state_dict(Filter.from_record(base.to_record()).state_dict())
     return out
 
 
 def test_short_id_is_the_newest_version_and_old_versions_stay_loadable():
     v2, v1 = load_filter("blue-d2"), load_filter("blue-d2.v1")
     assert v2.global_steps == 2 and v1.global_steps == 0
-    assert torch.equal(v2.weights, load_filter("blue-d2.v2").weights)
+    assert np.array_equal(v2.weights, load_filter("blue-d2.v2").weights)
     a, b = e2e_apps.sample(256, "blue-d2.v1", seed=4), e2e_apps.sample(256, "blue-d2", seed=4)
     assert a.shape == b.shape and not np.allclose(a, b)
 
@@ -55,7 +55,7 @@ def test_apply_path_equals_forward_with_a_stage(stage):
 
 
 def test_projective_stage_lowers_every_projection():
-    from e2e_apps.core.program import projections
+    from e2e_apps.training.program import projections
 
     v1, v2 = load_filter("blue-proj-d3.v1"), load_filter("blue-proj-d3")
     x = initial_points(1024, 3, v1.init, seed=900, batch=4)
@@ -66,7 +66,7 @@ def test_projective_stage_lowers_every_projection():
 
 
 def test_apply_leaves_the_filter_as_it_is():
-    filt = load_filter("blue-d2")
+    filt = Filter.from_record(load_filter("blue-d2"))  # the torch module: apply leaves its dtype and device
     weights = filt.weights.detach().clone()
     apply_filter(filt, initial_points(300, 2, "random", seed=1))
     assert filt.weights.dtype == torch.float64 and filt.weights.device.type == "cpu"
@@ -87,9 +87,9 @@ def test_gridded_filters_have_no_stage():
 
 def test_the_torch_path_used_on_accelerators_equals_the_compiled_path():
     """``device="cuda"`` runs the torch forward on a copy (float32 there); here in float64 on the CPU."""
-    from e2e_apps.core.apply import _torch_forward
+    from e2e_apps.training.filter import apply_torch
 
     filt = load_filter("blue-d2")
     x = initial_points(500, 2, filt.init, seed=12)
-    out = _torch_forward(filt, x, None, None, "cpu")
+    out = apply_torch(filt, x)
     assert np.abs((out - apply_filter(filt, x) + 0.5) % 1 - 0.5).max() < 1e-9

@@ -2,7 +2,6 @@
 import numpy as np
 import pytest
 
-from e2e_apps.cli.halftone import KERNELS as CLI_KERNELS
 from e2e_apps.errors import InputError
 from e2e_apps.halftoning import error_diffusion, floyd_steinberg, halftone, palette_indices
 from e2e_apps.halftoning.colour import opponent_matrix
@@ -12,7 +11,6 @@ from e2e_apps.io.colour import srgb_to_linear
 
 
 def test_kernel_tables():
-    assert CLI_KERNELS == KERNELS  # the CLI's copy (kept so that --help needs no numba)
     assert len(KERNELS) == 8 and {"floyd-steinberg", "jarvis-judice-ninke", "stucki", "atkinson", "burkes",
                                   "sierra", "sierra-two-row", "sierra-lite"} == set(KERNELS)
     for name in KERNELS:

@@ -7,8 +7,9 @@ import torch
 import e2e_apps
 from e2e_apps.core.cells import neighbour_lists, neighbour_lists_adaptive, pairs_adaptive_cells, pairs_within_cells
 from e2e_apps.core import fastpath
-from e2e_apps.core.fastpath import apply_fast, numpy_density
-from e2e_apps.core.filter import Filter
+from e2e_apps.core.fastpath import apply_fast
+from e2e_apps.training.filter import numpy_density
+from e2e_apps.training.filter import Filter
 from e2e_apps.core.neighbours import pairs_adaptive, pairs_within
 from e2e_apps.errors import InputError
 
@@ -37,7 +38,7 @@ def _torus_diff(a, b):
 
 def _forward64(filt, x, spacing=None, density=None, dtype=torch.float64):
     """``Filter.forward`` on a float64 copy (local iterations only), numpy in and out, wrapped."""
-    ref = filt.exact_copy()
+    ref = Filter.from_record(filt.to_record())
     ref.global_steps = 0
     with torch.no_grad():
         out = ref.to(dtype)(torch.as_tensor(x, dtype=dtype)[None], spacing=spacing, density=density)[0]

@@ -1,5 +1,5 @@
 """The gridded filter path (core), the randomised Bayer initialisation, the slabs, the soft threshold
-slices (halftoning.gridded) and the learned dither mask: the stencil path equals the generic
+slices (training.slices) and the learned dither mask: the stencil path equals the generic
 filter, ranks are a permutation, same seed same mask, the torus wraps (tileable), the learned mask
 beats its start on the closed-form viewer's error."""
 import numpy as np
@@ -7,10 +7,12 @@ import pytest
 import torch
 
 from e2e_apps.core import grid
-from e2e_apps.halftoning import gridded
-from e2e_apps.core.filter import Filter
-from e2e_apps.core.program import parse
 from e2e_apps.errors import InputError
+from e2e_apps.halftoning import gridded
+from e2e_apps.training import grid as tgrid
+from e2e_apps.training import slices
+from e2e_apps.training.filter import Filter
+from e2e_apps.training.program import parse
 from e2e_apps.halftoning.levels import rank_normalise
 from e2e_apps.halftoning.metrics import mask_metrics, slice_periodogram
 
@@ -40,10 +42,10 @@ def test_one_band_is_the_generic_filter(kernel, shape, slab, scale):
     scaled by ``a`` on the torus axis and spacing ``(sqrt(b)/W, sqrt(b)/H, a/b)``."""
     f = random_filter(kernel)
     v = torch.as_tensor(np.stack([gridded.randomised_bayer(shape, s) for s in range(2)]))
-    fast = grid.filter_grid(f, v, (slab,))
+    fast = tgrid.filter_grid(f, v, (slab,))
     h, w = shape
     spacing = (np.sqrt(slab) / w, np.sqrt(slab) / h, scale / slab)
-    generic = f(grid.grid_points(v * scale), spacing=spacing)[..., 2].reshape(v.shape)
+    generic = f(tgrid.grid_points(v * scale), spacing=spacing)[..., 2].reshape(v.shape)
     assert torus_diff(scale * fast.detach(), generic.detach()) < 1e-9
     assert np.abs((fast - v).detach().numpy()).max() > 0.05  # the filter did something
 
@@ -54,8 +56,8 @@ def test_grid_path_is_differentiable_like_the_generic_one(kernel):
     v = torch.as_tensor(gridded.randomised_bayer((10, 12), 3))[None]
     sp = (2.0 / 12, 2.0 / 10, 0.5 / 4.0)
     target = torch.linspace(0, 1, 120, dtype=torch.float64).reshape(1, 10, 12)
-    g1 = torch.autograd.grad((grid.filter_grid(f, v, (4.0,)) * target).sum(), f.weights)[0]
-    g2 = torch.autograd.grad((f(grid.grid_points(0.5 * v), spacing=sp)[..., 2].reshape(1, 10, 12) * target).sum() / 0.5,
+    g1 = torch.autograd.grad((tgrid.filter_grid(f, v, (4.0,)) * target).sum(), f.weights)[0]
+    g2 = torch.autograd.grad((f(tgrid.grid_points(0.5 * v), spacing=sp)[..., 2].reshape(1, 10, 12) * target).sum() / 0.5,
                              f.weights)[0]
     assert torch.allclose(g1, g2, atol=1e-8, rtol=1e-6)
 
@@ -66,7 +68,7 @@ def test_numpy_fast_path_equals_torch_path(kernel, rerank):
     bands = gridded.slab_bands(2, 32, 2)
     for shape in [(20, 24), (33, 17)]:
         v = gridded.randomised_bayer(shape, 1)
-        ref = grid.filter_grid(f, torch.as_tensor(v, dtype=torch.float32)[None], bands, rerank=rerank,
+        ref = tgrid.filter_grid(f, torch.as_tensor(v, dtype=torch.float32)[None], bands, rerank=rerank,
                                band_of=gridded.band_of(bands))[0]
         fast = grid.apply_grid(f, v, bands, rerank=rerank, band_of=gridded.band_of(bands))
         assert np.abs(fast - ref.detach().numpy()).max() < 2e-6  # float32
@@ -74,7 +76,7 @@ def test_numpy_fast_path_equals_torch_path(kernel, rerank):
 
 def test_rerank_gives_exact_levels_before_each_iteration_and_passes_gradients_straight_through():
     v = torch.tensor([[0.3, -0.1, 0.9, 0.35]], dtype=torch.float64, requires_grad=True)
-    r = grid._ranked(v.reshape(-1), 1)
+    r = tgrid._ranked(v.reshape(-1), 1)
     assert torch.equal(r.detach(), torch.tensor([0.375, 0.125, 0.875, 0.625], dtype=torch.float64))
     r.backward(torch.arange(4.0, dtype=torch.float64))
     assert torch.equal(v.grad, torch.arange(4.0, dtype=torch.float64)[None])
@@ -105,9 +107,9 @@ def test_unit_channel_orders_nearly_equal_values():
 
 def test_grid_filter_rejects_wrong_filters_and_shapes():
     with pytest.raises(InputError):
-        grid.filter_grid(Filter(3, fixed=(0,)), torch.zeros(1, 4, 4), (4.0,))
+        tgrid.filter_grid(Filter(3, fixed=(0,)), torch.zeros(1, 4, 4), (4.0,))
     with pytest.raises(InputError):
-        grid.filter_grid(Filter(3, fixed=(0, 1)), torch.zeros(4, 4), (4.0,))
+        tgrid.filter_grid(Filter(3, fixed=(0, 1)), torch.zeros(4, 4), (4.0,))
     with pytest.raises(InputError):
         gridded.slab_bands(0, 8)
     with pytest.raises(InputError):
@@ -121,7 +123,6 @@ def test_slab_bands_and_band_index():
     v = np.array([0.5, 0.3, 0.75, 0.1, 0.9, 1 / 64, 63 / 64, 1e-4, 0.0, 1.0])
     # b(v) = 1/min(v, 1 - v): 2, 3.3, 4, 10, 10, 64, 64, then clamped to the last band
     assert gridded.band_index(v, bands).tolist() == [0, 1, 1, 2, 2, 5, 5, 5, 5, 5]
-    assert gridded.band_index(torch.as_tensor(v), bands).tolist() == gridded.band_index(v, bands).tolist()
     assert gridded.band_index(v, (4.0,)).tolist() == [0] * len(v)
 
 
@@ -198,7 +199,7 @@ def test_randomised_bayer_closed_form_matches_proportional_merge(monkeypatch):
 def test_sharp_slices_equal_the_benchmark_periodogram():
     m = gridded.randomised_bayer((16, 24), 2)
     t = np.array([0.1, 0.5, 0.8])
-    S, g = gridded.slice_spectra(torch.as_tensor(m)[None], t, tau=1e-6)
+    S, g = slices.slice_spectra(torch.as_tensor(m)[None], t, tau=1e-6)
     for k, level in enumerate(t):
         ref, g_ref = slice_periodogram(m, level)
         assert float(g[0, k]) == pytest.approx(g_ref)
@@ -207,24 +208,24 @@ def test_sharp_slices_equal_the_benchmark_periodogram():
 
 def test_threshold_loss_prefers_stratified_masks():
     rng = np.random.default_rng(0)
-    levels = gridded.slice_levels(16, rng)
+    levels = slices.slice_levels(16, rng)
     white = torch.as_tensor(rng.permutation(64 * 64).reshape(1, 64, 64) / 4096.0)
     bayer = torch.as_tensor(gridded.randomised_bayer((64, 64), 0))[None]
-    lw, lb = (gridded.threshold_loss(v, levels, 8 / 4096) for v in (white, bayer))
+    lw, lb = (slices.threshold_loss(v, levels, 8 / 4096) for v in (white, bayer))
     assert float(lb) < 0.6 * float(lw)
     # quantile thresholds: a dot fraction is the same whatever the value histogram
-    assert float(gridded.threshold_loss(0.5 * bayer + 0.2, levels, 4 / 4096)) == pytest.approx(float(lb), rel=1e-9)
+    assert float(slices.threshold_loss(0.5 * bayer + 0.2, levels, 4 / 4096)) == pytest.approx(float(lb), rel=1e-9)
 
 
 def test_lowpass_loss_is_one_for_white_noise_and_low_for_blue_noise():
     from e2e_apps.halftoning.masks import void_and_cluster
 
     rng = np.random.default_rng(1)
-    levels = torch.as_tensor(gridded.slice_levels(32, rng))
+    levels = torch.as_tensor(slices.slice_levels(32, rng))
     white = torch.as_tensor(np.stack([rng.permutation(4096).reshape(64, 64) / 4096.0 for _ in range(4)]))
     vac = torch.as_tensor(void_and_cluster(64, seed=2))[None]
-    assert float(gridded.lowpass_loss(white, levels, 1e-6)) == pytest.approx(1.0, abs=0.1)
-    assert float(gridded.lowpass_loss(vac, levels, 1e-6)) < 0.3
+    assert float(slices.lowpass_loss(white, levels, 1e-6)) == pytest.approx(1.0, abs=0.1)
+    assert float(slices.lowpass_loss(vac, levels, 1e-6)) < 0.3
 
 
 def test_threshold_fraction_sets_the_shadow_and_highlight_levels():
@@ -235,16 +236,16 @@ def test_threshold_fraction_sets_the_shadow_and_highlight_levels():
     for text in ("bn(threshold(grid(s, xy)))", "bn(threshold(grid(s, xy), 0.5))", "bn(threshold(grid(s, xy), 0))",
                  "bn(threshold(grid(s, xy), 1))"):
         p = parse(text)
-        losses[text] = float(p(grid.grid_points(v)))
+        losses[text] = float(p(tgrid.grid_points(v)))
     values = list(losses.values())
     assert values[0] == values[1] and values[2] != values[3]
-    levels = gridded.slice_levels(32, np.random.default_rng(0), 0.25)
+    levels = slices.slice_levels(32, np.random.default_rng(0), 0.25)
     assert np.sum((levels <= 1 / 8) | (levels >= 7 / 8)) == 8
 
 
 def test_uniformity_loss():
-    assert float(grid.uniformity_loss(torch.as_tensor((np.arange(100) + 0.5) / 100)[None])) < 1e-12
-    assert float(grid.uniformity_loss(torch.full((1, 100), 0.5, dtype=torch.float64))) == pytest.approx(1.0, rel=1e-3)
+    assert float(tgrid.uniformity_loss(torch.as_tensor((np.arange(100) + 0.5) / 100)[None])) < 1e-12
+    assert float(tgrid.uniformity_loss(torch.full((1, 100), 0.5, dtype=torch.float64))) == pytest.approx(1.0, rel=1e-3)
 
 
 def test_threshold_operator_in_sample_programs():
@@ -252,9 +253,9 @@ def test_threshold_operator_in_sample_programs():
     assert p.fixed == (0, 1)
     v = torch.as_tensor(np.stack([gridded.randomised_bayer((32, 48), i) for i in range(2)]))
     p.calls = 0
-    a = p(grid.grid_points(v))
+    a = p(tgrid.grid_points(v))
     p.calls = 0
-    assert torch.equal(a, p(grid.grid_points(v))) and torch.isfinite(a)
+    assert torch.equal(a, p(tgrid.grid_points(v))) and torch.isfinite(a)
     for bad in ["pcf(threshold(grid(s, xy)))", "bn(threshold(s))", "bn(threshold(grid(s, xy)), fmax=3)",
                 "discrepancy(threshold(grid(s, xy)), sigma_min=-1)", "bn(threshold(grid(s, xy), 1.5))",
                 "bn(threshold(grid(s, xy), 0.25, 0.5))", "bn(threshold(grid(s, xy), xy))"]:

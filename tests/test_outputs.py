@@ -66,7 +66,7 @@ def test_inputs_are_never_outputs(tmp_path):
 # ----------------------------------------------------------------------------- training
 
 def _train(tmp_path, **kw):
-    from e2e_apps.core.train import train
+    from e2e_apps.training.train import train
 
     options = dict(n=64, steps=30, iterations=2, batch=2, seed=1)
     options.update(kw)
@@ -74,7 +74,7 @@ def _train(tmp_path, **kw):
 
 
 def test_interrupted_training_resumes_with_a_log_without_duplicates(tmp_path, monkeypatch):
-    from e2e_apps.core import train as train_module
+    from e2e_apps.training import train as train_module
 
     (tmp_path / "ref").mkdir()
     full, _ = _train(tmp_path / "ref")  # the same run, uninterrupted

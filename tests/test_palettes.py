@@ -9,7 +9,8 @@ from clitools import assert_clean_failure, listing, run
 from e2e_apps.cli.halftone import main
 from e2e_apps.errors import InputError
 from e2e_apps.halftoning import halftone, palette_indices, void_and_cluster
-from e2e_apps.halftoning.palettes import BUILTIN_PALETTES, load_palette, palette_names
+from e2e_apps.halftoning.palettes import load_palette, palette_names
+from e2e_apps.names import PALETTES
 from e2e_apps.io.colour import srgb_to_linear
 from e2e_apps.io.images import read_image, write_image, write_indexed
 
@@ -25,12 +26,12 @@ def vac32():
 def test_builtins():
     for name in ("bw", "gameboy", "cga", "ega", "pico8", "websafe", "epaper-bwr", "epaper-7"):
         assert name in palette_names()
-    sizes = {name: len(load_palette(name)) for name in BUILTIN_PALETTES}
+    sizes = {name: len(load_palette(name)) for name in PALETTES}
     assert sizes["bw"] == 2 and sizes["pico8"] == 16 and sizes["cga"] == 16 and sizes["ega"] == 64
     assert sizes["websafe"] == 216 and sizes["epaper-7"] == 7 and sizes["epaper-bwr"] == 3
     p = load_palette("PICO8")
     assert p.hex()[:3] == ["#000000", "#1d2b53", "#7e2553"] and p.colours.dtype == np.uint8
-    for name in BUILTIN_PALETTES:  # built-ins have no duplicates
+    for name in PALETTES:  # built-ins have no duplicates
         assert len(np.unique(load_palette(name).colours, axis=0)) == sizes[name]
 
 

@@ -1,12 +1,13 @@
 """The import graph of the package: no circles, and imports run down the floors only (the CLIs
-above the applications, the applications above analysis, core and io; no application imports
-another)."""
+above the applications, the applications above training, training above analysis, core and io;
+no application imports another; the light name table at the bottom)."""
 import ast
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[1] / "e2e_apps"
-APPLICATIONS = {"halftoning", "stippling", "placement", "tasks"}
-FLOORS = {"cli": 3, "top": 3, **{a: 2 for a in APPLICATIONS}, "analysis": 1.5, "core": 1, "io": 0, "errors": -1}
+APPLICATIONS = {"halftoning", "stippling", "placement"}
+FLOORS = {"cli": 3, "top": 3, **{a: 2 for a in APPLICATIONS}, "training": 1.75, "analysis": 1.5, "core": 1, "io": 0,
+          "errors": -1, "names": -2}
 
 
 def modules():
@@ -65,7 +66,7 @@ def test_imports_run_down_the_floors():
 
 USE_PATH = {  # applying filters and masks: numpy and compiled kernels only
     "sample": "e2e_apps.sample(64)",
-    "apply_filter": "e2e_apps.apply_filter(e2e_apps.load_record('blue-proj-d3'), np.random.rand(64, 3))",
+    "apply_filter": "e2e_apps.apply_filter(e2e_apps.load_filter('blue-proj-d3'), np.random.rand(64, 3))",
     "adaptive_sample": "e2e_apps.adaptive_sample(np.ones((16, 16)), 64)",
     "stipple": "e2e_apps.stipple(np.random.default_rng(0).random((24, 24)), 60, refine=2)",
     "place": "e2e_apps.place(40, noise='pink')",
@@ -84,12 +85,22 @@ def test_the_use_path_imports_no_torch():
     assert res.returncode == 0 and res.stdout.strip().splitlines()[-1] == "[]", (res.stdout, res.stderr[-2000:])
 
 
-def test_the_core_use_modules_import_no_torch_at_module_level():
-    use = ("points", "record", "files", "apply", "fastpath", "cells", "spectral", "sampling", "adaptive",
-           "neighbours", "memory")
-    for name in use:
-        tree = ast.parse((PACKAGE / "core" / f"{name}.py").read_text())
-        top = [n for n in tree.body if isinstance(n, (ast.Import, ast.ImportFrom))]
-        names = {a.name.split(".")[0] for n in top for a in n.names} | {
-            (n.module or "").split(".")[0] for n in top if isinstance(n, ast.ImportFrom)}
-        assert "torch" not in names, name
+def test_the_core_imports_no_torch_and_stays_small():
+    lines = 0
+    for f in sorted((PACKAGE / "core").glob("*.py")):
+        text = f.read_text()
+        lines += len(text.splitlines())
+        for node in ast.walk(ast.parse(text)):  # at any level, in any function
+            if isinstance(node, (ast.Import, ast.ImportFrom)):
+                names = {a.name for a in node.names} | {node.module or ""} if isinstance(node, ast.ImportFrom) \
+                    else {a.name for a in node.names}
+                assert not any(n == "torch" or n.startswith("torch.") for n in names), f.name
+    assert lines <= 2500, lines  # readable in one sitting
+
+
+def test_names_is_light():
+    """The name table imports the standard library only (commands read it for --help)."""
+    tree = ast.parse((PACKAGE / "names.py").read_text())
+    top = {a.name.split(".")[0] for n in tree.body if isinstance(n, ast.Import) for a in n.names} | {
+        (n.module or "").split(".")[0] for n in tree.body if isinstance(n, ast.ImportFrom)}
+    assert top <= {"importlib", "json", "pathlib"}, top

@@ -10,12 +10,12 @@ import e2e_apps
 from e2e_apps.core.apply import apply_filter
 from e2e_apps.cli import train as train_cli
 from e2e_apps.core.points import initial_points
-from e2e_apps.core.program import parse
+from e2e_apps.training.program import parse
 from e2e_apps.errors import ImageError, InputError, ProgramError
-from e2e_apps.tasks import family
-from e2e_apps.tasks.envmap import (EnvmapFamily, _pixel_directions, envmap_luminance, equirect_coords,
+from e2e_apps.training.tasks import family
+from e2e_apps.training.tasks.envmap import (EnvmapFamily, _pixel_directions, envmap_luminance, equirect_coords,
                                    hemisphere_directions, procedural_sky, read_envmap)
-from e2e_apps.tasks.font import EDGE, GlyphFamily, find_font, glyph_raster
+from e2e_apps.training.tasks.font import EDGE, GlyphFamily, find_font, glyph_raster
 
 ASSETS = Path(__file__).resolve().parents[1] / "assets" / "envmaps"
 

@@ -7,10 +7,10 @@ from scipy.optimize import minimize
 
 import e2e_apps
 from e2e_apps import analysis
-from e2e_apps.core import losses
+from e2e_apps.training import losses
 from e2e_apps.core.files import load_filter, manifest
 from e2e_apps.core.points import initial_points
-from e2e_apps.core.program import prefixes, projections
+from e2e_apps.training.program import prefixes, projections
 from e2e_apps.errors import InputError
 
 SPECTRA = losses.spectra_dir()  # shipped in the package: these tests always run
@@ -192,7 +192,7 @@ def test_bad_init_names_are_clear_errors(method, expected):
 
 
 def test_training_config_accepts_parametrised_inits():
-    from e2e_apps.core.train import TrainConfig
+    from e2e_apps.training.train import TrainConfig
 
     TrainConfig(init="thomas:2.1:0.4").check()
     with pytest.raises(InputError, match="thomas:MU:SIGMA"):

@@ -3,7 +3,7 @@
 Numpy in, numpy out. Every function takes one pattern ``(N, D)`` or ``R`` realisations of it
 ``(R, N, D)`` (spectral quantities are then averaged over the realisations, as is usual for
 periodograms), with coordinates in ``[0, 1)^D`` on the torus. The periodogram and the PCF are
-the core's (:mod:`e2e_apps.core.losses`), evaluated in float64 without gradients, so what is
+the core's (:mod:`e2e_apps.training.losses`), evaluated in float64 without gradients, so what is
 measured here is exactly what the training losses see.
 
 Frequencies ``f`` are integer radial frequencies on the unit torus (shell ``|k|`` in
@@ -26,7 +26,7 @@ True
 """
 import numpy as np
 
-from ..core import losses
+from ..training import losses
 from ..errors import InputError, check_count
 from .integration import INTEGRANDS, IntegrandFamily, integration_error
 from .plots import plot_sheet, save_compact_figure, save_figure, write_json

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core import losses
+from ..training import losses
 from ..errors import InputError, check_count
 from ..io.outputs import atomic_write
 from ._validate import _check_points

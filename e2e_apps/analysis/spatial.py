@@ -5,7 +5,7 @@ import numpy as np
 import torch
 from scipy.spatial import cKDTree
 
-from ..core import losses
+from ..training import losses
 from ..errors import InputError, check_count
 from ._validate import _check_points
 
@@ -54,7 +54,7 @@ def pcf(points, rmax=2.5, bins=128, seed=0):
 
 
 def packing_distance(n, dim):
-    """``d_max`` of ``n`` points in ``dim`` dimensions: :func:`e2e_apps.core.losses.packing_distance`."""
+    """``d_max`` of ``n`` points in ``dim`` dimensions: :func:`e2e_apps.training.losses.packing_distance`."""
     return losses.packing_distance(check_count("n", n), dim)
 
 

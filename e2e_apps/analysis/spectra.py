@@ -7,7 +7,7 @@ import math
 import numpy as np
 import torch
 
-from ..core import losses
+from ..training import losses
 from ..errors import InputError, check_count
 from ._validate import _check_points
 
@@ -151,7 +151,7 @@ def anisotropy_db(points, fmax=None, band=(0.5, 2.0)):
         Anisotropy per shell in dB (NaN for shells with fewer than two frequencies).
     mean_db : float
         ``10 log10`` of the mean of ``var/mean²`` over the shells in ``band`` — the dB value of
-        :func:`e2e_apps.core.losses.anisotropy` (the training loss).
+        :func:`e2e_apps.training.losses.anisotropy` (the training loss).
     """
     arr, _ = _check_points(points)
     _, n, dim = arr.shape

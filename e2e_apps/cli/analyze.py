@@ -65,7 +65,7 @@ def main(argv):
     if not args.quiet:
         import json
 
-        from ..core.losses import default_fmax
+        from ..training.losses import default_fmax
 
         full = default_fmax(points.shape[1], points.shape[2])
         if metrics["fmax"] < full:

@@ -43,12 +43,11 @@ import time
 from ..errors import InputError
 from ..io.images import DEFAULT_MAX_PIXELS, READ_EXTENSIONS, WRITE_FORMATS
 from .common import add_common, check_shared, count, deprecated, entry, input_files, number, parser, pixels
-from .mask import DEFAULT_MASK, DEFAULT_MASK_SIZE, EXPORT_EXTENSIONS, MASK_NAMES, map_name
+from ..names import DEFAULT_MASK, DEFAULT_MASK_SIZE, DIFFUSION_KERNELS, MASK_EXPORTS, MASKS, PALETTES
+from .mask import map_name
 
 SUFFIX = "_halftone"
-#: the error-diffusion kernels (kept here so that --help imports no numba; a test checks them)
-KERNELS = ("floyd-steinberg", "jarvis-judice-ninke", "stucki", "atkinson", "burkes", "sierra", "sierra-two-row",
-           "sierra-lite")
+KERNELS = tuple(DIFFUSION_KERNELS)
 METHODS = ("ordered", "nearest") + KERNELS
 
 _int = number(int, "an integer")
@@ -65,7 +64,7 @@ def _build_halftone_parser():
                    help="dither to fixed colours: a built-in (--palette list), '#000000,#ffffff,...' or a "
                         ".gpl/.hex/.act file")
     p.add_argument("--mask", default=None, metavar="NAME|FILE",
-                   help=f"dither mask: {'|'.join(MASK_NAMES)}|bayerN|a mask file (.png/.exr/.npy); "
+                   help=f"dither mask: {'|'.join(MASKS)}|bayerN|a mask file (.png/.exr/.npy); "
                         f"default {DEFAULT_MASK}")
     p.add_argument("--method", default="ordered", metavar="NAME",
                    help="ordered (the mask), nearest (palette colour, no dither) or an error-diffusion kernel: "
@@ -192,9 +191,7 @@ def _listing(args):
     """``--palette list`` / ``--method list``: the text to print, or None."""
     lines = []
     if args.palette == "list":
-        from ..halftoning.palettes import BUILTIN_PALETTES
-
-        lines += [f"{name:12s} {len(cols):3d} colours  {desc}" for name, (desc, cols) in BUILTIN_PALETTES.items()]
+        lines += [f"{name:12s} {len(cols):3d} colours  {desc}" for name, (desc, cols) in PALETTES.items()]
     if args.method == "list":
         lines += ["ordered              the dither mask (--mask); to --levels or a --palette",
                   "nearest              nearest palette colour in OKLab, no dithering (--palette only)"]
@@ -240,8 +237,8 @@ def _halftone_cli(argv):
         palette = load_palette(args.palette)
     if not args.inputs and args.export_mask is None:
         raise InputError("give at least one input image (or only --export-mask PATH)")
-    if args.export_mask is not None and os.path.splitext(args.export_mask)[1].lower() not in EXPORT_EXTENSIONS:
-        raise InputError(f"--export-mask {args.export_mask}: use one of {', '.join(EXPORT_EXTENSIONS)}")
+    if args.export_mask is not None and os.path.splitext(args.export_mask)[1].lower() not in MASK_EXPORTS:
+        raise InputError(f"--export-mask {args.export_mask}: use one of {', '.join(MASK_EXPORTS)}")
 
     inputs, folder_given = _expand_inputs(args.inputs)
     if args.output is not None and not args.inputs:

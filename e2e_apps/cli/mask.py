@@ -8,12 +8,8 @@ import sys
 import time
 
 from ..errors import InputError
+from ..names import DEFAULT_MASK, MASK_EXPORTS, MASKS, mask_name
 from .common import add_common, check_shared, deprecated, entry, input_files, number, parser, positive
-
-# the names of e2e_apps.halftoning (repeated so that --help loads no numba; a test keeps them equal)
-MASK_NAMES = ("learned", "void-and-cluster", "bayer", "white")
-DEFAULT_MASK, DEFAULT_MASK_SIZE = "void-and-cluster", 128
-EXPORT_EXTENSIONS = (".png", ".tif", ".tiff", ".exr", ".npy", ".xml")
 
 _int = number(int, "an integer")
 #: Peak bytes per mask pixel of making and writing a mask (measured: Bayer and white to PNG/EXR
@@ -40,7 +36,7 @@ def _build_mask_parser():
                    help="mask height (default: WIDTH)")
     p.add_argument("-o", "--output", required=True, help="mask.png|.tif|.exr|.npy|.xml")
     p.add_argument("--mask", default=DEFAULT_MASK, metavar="NAME",
-                   help=f"which mask: {'|'.join(MASK_NAMES)}|bayerN (N a power of two)")
+                   help=f"which mask: {'|'.join(MASKS)}|bayerN (N a power of two)")
     deprecated(p, "--method", "--mask")
     p.add_argument("--sigma", type=positive, default=None, help="void-and-cluster Gaussian std, px (default 1.5)")
     p.add_argument("--blur", default=None, metavar="SPEC",
@@ -62,13 +58,12 @@ def _mask_cli(argv):
     hw = parse_size((args.width if args.height is None else args.height, args.width), "WIDTH HEIGHT",
                     "e2e-mask 256 -o mask.png")
     check_shared(args)
-    method = args.mask.strip().lower()
-    is_bayer = method.startswith("bayer") and (method == "bayer" or method[5:].isdigit())
-    if method not in MASK_NAMES + ("vac",) and not is_bayer:
-        raise InputError(f"--mask must be one of {', '.join(MASK_NAMES)} or bayerN, got {args.mask!r}")
-    if args.sigma is not None and method not in ("void-and-cluster", "vac"):
+    method, _ = mask_name(args.mask)
+    if method is None:
+        raise InputError(f"--mask must be one of {', '.join(MASKS)} or bayerN, got {args.mask!r}")
+    if args.sigma is not None and method != "void-and-cluster":
         raise InputError("--sigma applies to --mask void-and-cluster only")
-    if args.blur is not None and method not in ("void-and-cluster", "vac"):
+    if args.blur is not None and method != "void-and-cluster":
         raise InputError("--blur applies to --mask void-and-cluster only")
     if args.blur is not None and args.sigma is not None:
         raise InputError("give --sigma or --blur, not both (--blur chooses the kernel for that blur)")
@@ -81,8 +76,8 @@ def _mask_cli(argv):
     if args.name is not None and not args.output.lower().endswith(".xml"):
         raise InputError("--name applies to .xml (ImageMagick) outputs only")
     ext = os.path.splitext(args.output)[1].lower()
-    if ext not in EXPORT_EXTENSIONS:
-        raise InputError(f"-o {args.output}: use one of {', '.join(EXPORT_EXTENSIONS)}")
+    if ext not in MASK_EXPORTS:
+        raise InputError(f"-o {args.output}: use one of {', '.join(MASK_EXPORTS)}")
     check_output_path(args.output, protect=inputs, overwrite=args.force, extensions=(ext,))
     if ext == ".xml" and hw[0] * hw[1] > MAX_XML_PIXELS:
         raise InputError(f"-o {args.output}: an ImageMagick map (.xml) holds at most {MAX_XML_PIXELS} entries "
@@ -91,20 +86,19 @@ def _mask_cli(argv):
 
     check_memory(hw[0] * hw[1], BYTES_PER_PIXEL, what=f"a {hw[1]}x{hw[0]} mask")
     t0 = time.perf_counter()
-    if method in ("void-and-cluster", "vac"):
+    if method == "void-and-cluster":
         params = {"blur": args.blur} if args.blur is not None else (
             {"sigma": args.sigma} if args.sigma is not None else {})
         mask = load_mask("void-and-cluster", size=hw, seed=args.seed, **params)
     else:
         try:
-            mask = load_mask(method, size=hw, seed=args.seed)
+            mask = load_mask(args.mask, size=hw, seed=args.seed)
         except NotImplementedError as exc:
             raise InputError(f"--mask {method}: the learned mask is not available in this build ({exc}); "
                              f"use --mask void-and-cluster") from None
     dt = time.perf_counter() - t0
-    export_mask(mask, args.output, name=args.name or map_name(method if method != "vac" else "void-and-cluster",
-                                                                 hw), protect=inputs, overwrite=args.force)
-    say(f"{method} mask {hw[1]}x{hw[0]} -> {args.output} ({dt:.2f}s)")
+    export_mask(mask, args.output, name=args.name or map_name(method, hw), protect=inputs, overwrite=args.force)
+    say(f"{args.mask.strip().lower()} mask {hw[1]}x{hw[0]} -> {args.output} ({dt:.2f}s)")
 
 
 _mask_cli.__module__ = "e2e_apps.cli.mask"

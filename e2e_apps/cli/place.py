@@ -21,10 +21,8 @@ import time
 
 from ..errors import InputError
 from ..io.images import WRITE_FORMATS
+from ..names import NOISES
 from .common import add_common, check_shared, deprecated, entry, parser
-
-# e2e_apps.placement.points.NOISES, repeated so that --help loads no torch (a test keeps them equal)
-NOISES = ("white", "blue", "green", "pink", "red", "violet")
 
 OUTPUTS = (("output", (".glb",)), ("csv", (".csv",)), ("json", (".json",)), ("ply", (".ply",)),
            ("preview", tuple(WRITE_FORMATS)))

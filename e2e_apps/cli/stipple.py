@@ -180,10 +180,10 @@ def _cli(argv):
             raise InputError(f"--render-scale {args.render_scale:g}: the render would be {rw}x{rh} pixels; "
                              f"keep it between 1 pixel and the pixel limit ({args.max_pixels}, --max-pixels)")
 
-    from ..core.files import load_record
+    from ..core.files import load_filter
     from ..stippling import order_path, path_length, render_dots, stipple
 
-    filt = load_record(args.filter)
+    filt = load_filter(args.filter)
     protect = [args.input] + input_files(args.density, args.filter)
     t0 = time.perf_counter()
     img, info = read_image(args.input, linear=args.linear, max_pixels=args.max_pixels)

@@ -1,7 +1,7 @@
 """``e2e-train``: train a filter against a sample program; resumable from its checkpoint.
 
 ``--task envmap:PATH|DIR`` or ``--task font[:NAME|FILE]`` trains against a task-discrepancy
-family instead (the program ``task(s, family=SPEC)``, see :mod:`e2e_apps.tasks`).
+family instead (the program ``task(s, family=SPEC)``, see :mod:`e2e_apps.training.tasks`).
 
 Files: the filter ``-o F.npz``, its checkpoint ``F.npz.ckpt`` (every 25 steps; removed when the
 run ends) and its loss log ``F.npz.log.jsonl``. An existing ``F.npz`` is replaced only with
@@ -76,10 +76,8 @@ def main(argv):
             raise InputError(f"{flag} {side} is the output or an input; choose another path")
         check_output(side, protect=protect, force=True, flag=flag)
 
-    from .. import tasks  # noqa: F401  (registers the envmap and font task families)
-    from ..halftoning import gridded  # noqa: F401  (registers threshold()'s slice losses)
     from ..core.files import load_filter, save_filter
-    from ..core.train import evaluate, train
+    from ..training.train import evaluate, train
 
     if args.task is not None:
         args.program = f"task(s, family={args.task!r})"

@@ -29,7 +29,7 @@ from scipy.ndimage import gaussian_filter
 
 from ..errors import InputError, check_count
 from .apply import apply_filter
-from .files import load_record
+from .files import load_filter
 from .points import initial_points
 
 __all__ = ["adaptive_sample", "check_density", "progress"]
@@ -128,7 +128,7 @@ def adaptive_sample(density, n, seed=0, filter="blue-d2", device="cpu", quiet=Tr
     d = check_density(density)
     d = d / d.max()  # scale-free, and no overflow in the cumulative sums
     n = check_count("n", n, example=20000)
-    filt = load_record(filter)
+    filt = load_filter(filter)
     if filt.dim != 2 or filt.fixed:
         raise InputError(f"filter must be a 2D filter with no fixed axes, got dim={filt.dim}, fixed={list(filt.fixed)}")
     h, w = d.shape

@@ -4,11 +4,13 @@
 device and weights). On the CPU the local iterations run compiled (:mod:`.fastpath`: a cell-list
 neighbour search and one pass over each point's neighbours per iteration, threads over rows of
 cells), then the global stage (:mod:`.spectral`) if the filter has one. With ``device="cuda"`` the
-torch forward runs on a float32 copy on that device. Both compute :meth:`Filter.forward`.
+torch forward runs on a float32 copy on that device (:func:`e2e_apps.training.filter.apply_torch`).
+Both compute ``Filter.forward``.
 """
 import numpy as np
 
 from ..errors import InputError
+from ..names import TORCH_PATHS, resolve
 from .fastpath import apply_fast
 from .points import wrap
 from .record import TABLE_SIZE
@@ -50,7 +52,7 @@ def apply_filter(filt, points, spacing=None, density=None, device="cpu"):
     if len(x) < 2:
         return x
     if str(device) != "cpu" or (filt.kernel == "rbf" and filt.dim not in TABLE_SIZE):
-        out = _torch_forward(filt, x, spacing, density, device)
+        out = resolve(TORCH_PATHS["apply"])(filt, x, spacing, density, device)  # an accelerator, or no compiled path
     elif density is not None or not filt.global_steps:
         out = apply_fast(filt, x, spacing, density)
     else:  # local iterations, the global stage, the remaining local iterations
@@ -60,22 +62,3 @@ def apply_filter(filt, points, spacing=None, density=None, device="cpu"):
             out = apply_fast(filt.part(filt.global_at, filt.iterations), out, spacing)
     out[:, list(filt.fixed)] = x[:, list(filt.fixed)]
     return out
-
-
-def _torch_forward(filt, x, spacing, density, device):
-    """The torch forward on a copy: float64 on the CPU (kernels with no compiled path), float32 on
-    an accelerator."""
-    import torch
-
-    from .filter import Filter
-
-    dtype = torch.float64 if str(device) == "cpu" else torch.float32
-    module = Filter.from_record(filt.to_record()).to(device=device, dtype=dtype)
-    def dens(t):
-        values = np.asarray(density(t[0].detach().cpu().double().numpy()), dtype=np.float64)
-        return torch.as_tensor(values, dtype=t.dtype, device=t.device)[None]
-
-    with torch.no_grad():
-        out = module(torch.as_tensor(x[None], dtype=dtype, device=device), spacing=spacing,
-                     density=None if density is None else dens)[0]
-    return wrap(out.cpu().double().numpy())

@@ -37,26 +37,16 @@ import numba
 import numpy as np
 
 from ..errors import InputError
+from ..names import TORCH_PATHS, resolve
 from .cells import (cell_keys, gather_candidates, grid_shape, max_candidates, near_cells,
                     neighbour_lists_adaptive, stencil_offsets)
 from .record import TABLE_SIZE
 
-__all__ = ["apply_fast", "numpy_density"]
+__all__ = ["apply_fast"]
 
 RADIAL, RBF = 0, 1
 STRIP_AHEAD, STRIP_SPLIT = 1, 4  # strip grid: rows one support radius wide, cells 1/4 of it long
 JIT = {"fastmath": True, "error_model": "numpy", "cache": True}  # numpy errors: lets sqrt/div vectorise
-
-
-def numpy_density(torch_density):
-    """Adapt a forward-style density (torch ``(B, N, D)`` → ``(B, N)``) to the numpy callable
-    ``(N, D)`` → ``(N,)`` that :func:`apply_fast` takes."""
-    import torch
-
-    def density(points):
-        with torch.no_grad():
-            return torch_density(torch.from_numpy(points)[None])[0].double().cpu().numpy()
-    return density
 
 
 # ----------------------------------------------------------------------------- per-pair kernels
@@ -461,7 +451,7 @@ def apply_fast(filt, points, spacing=None, density=None):
         pointwise (it sees the points in another order);
         spacing ``h_i = (N max(ρ_i, 1e-6))^(-1/D)`` per point, pair radius ``reach (h_i + h_j) / 2``
         (``spacing`` is then unused, as in forward). Wrap a forward-style torch density with
-        :func:`numpy_density`.
+        :func:`e2e_apps.training.filter.numpy_density`.
 
     Returns
     -------
@@ -481,7 +471,7 @@ def apply_fast(filt, points, spacing=None, density=None):
     if n < 2:
         return x0
     if filt.kernel == "rbf" and dim not in TABLE_SIZE:
-        return _torch_forward(filt, x0, spacing, density)
+        return resolve(TORCH_PATHS["apply"])(filt, x0, spacing, density, local_only=True)  # no compiled path
     kind, wts, tabs, size, cut2 = _kernels(filt)
     free = np.ones(dim)
     free[list(filt.fixed)] = 0.0
@@ -516,21 +506,3 @@ def apply_fast(filt, points, spacing=None, density=None):
     out[perm] = _wrap(xt.T)
     out[:, list(filt.fixed)] = x0[:, list(filt.fixed)]
     return out
-
-
-def _torch_forward(filt, x, spacing, density):
-    """Fallback: the torch forward's local iterations in float64 (``rbf`` with ``D > 3``)."""
-    import torch
-
-    from .filter import Filter
-
-    def dens(t):
-        return torch.as_tensor(np.asarray(density(t[0].numpy()), dtype=np.float64))[None]
-
-    module = Filter.from_record(filt.to_record())
-    module.global_steps = 0
-    with torch.no_grad():
-        out = module(torch.as_tensor(x)[None], spacing=spacing, density=None if density is None else dens)[0].numpy()
-    res = _wrap(out)
-    res[:, list(filt.fixed)] = x[:, list(filt.fixed)]
-    return res

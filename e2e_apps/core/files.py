@@ -1,8 +1,10 @@
 """Filter files (plain ``.npz`` arrays, never pickles) and the registry of shipped filters.
 
 A file holds ``weights`` ``(L, m)`` float64 and ``config``, a JSON string of the hyper-parameters
-(:meth:`Filter.config`). ``filters/manifest.json`` lists every shipped filter with its sha256,
-program, training record and evaluation metrics; loading a shipped filter checks the hash.
+(:meth:`~.record.FilterRecord.config`). ``filters/manifest.json`` lists every shipped filter with its
+sha256, program, training record and evaluation metrics (:mod:`e2e_apps.names` finds them); loading a
+shipped filter checks the hash. Files load as :class:`~.record.FilterRecord` (plain numpy data);
+training builds its torch module from one (``Filter.from_record``).
 """
 import hashlib
 import json
@@ -13,6 +15,7 @@ import numpy as np
 
 from ..errors import FilterFileError, InputError
 from ..io.outputs import atomic_write
+from ..names import filters_dir, find_filter, manifest, shipped
 from .record import FilterRecord
 
 FORMAT = 1
@@ -20,15 +23,6 @@ FORMAT = 1
 #: denominator ``1 + Σ|k|`` the update saturates long before this (it then no longer depends on the
 #: weights' size), so larger weights mark a broken or tampered file.
 MAX_WEIGHT = 100.0
-
-
-def filters_dir():
-    """Where shipped filters live: ``filters/`` of a source checkout, else the installed copy."""
-    here = Path(__file__).resolve().parents[1]
-    for folder in (here.parent / "filters", here / "filters"):
-        if (folder / "manifest.json").is_file():
-            return folder
-    return here.parent / "filters"
 
 
 def sha256(path):
@@ -55,7 +49,7 @@ def save_filter(filt, path, overwrite=True, settings=None):
     return sha256(path)
 
 
-def read_record(path, expected_sha256=None):
+def read_filter(path, expected_sha256=None):
     """Load a filter file as plain data (:class:`~.record.FilterRecord`, no torch), checking its hash
     when ``expected_sha256`` is given.
 
@@ -96,52 +90,21 @@ def read_record(path, expected_sha256=None):
     return FilterRecord(weights, settings, **config)
 
 
-def read_filter(path, expected_sha256=None):
-    """:func:`read_record` as the trainable :class:`~.filter.Filter` (imports torch)."""
-    from .filter import Filter
-
-    return Filter.from_record(read_record(path, expected_sha256))
-
-
-def manifest(folder=None):
-    """The shipped-filter manifest as a dict ``{"filters": [entry, ...]}`` (empty if none)."""
-    path = Path(folder or filters_dir()) / "manifest.json"
-    if not path.is_file():
-        return {"filters": []}
-    return json.loads(path.read_text())
-
-
-def known_filters():
-    """Ids of the shipped filters."""
-    return [e["id"] for e in manifest()["filters"]]
-
-
-def load_record(name="blue-d2"):
-    """A shipped filter by id, or a ``.npz`` path, as plain data (:class:`~.record.FilterRecord`,
-    what applying a filter needs; no torch). A short id (``"blue-d2"``) names its newest version; a
-    full id (``"blue-d2.v1"``) that version, so old outputs stay reproducible. A filter object (a
-    record or the trainable :class:`~.filter.Filter`) is returned as it is.
+def load_filter(name="blue-d2"):
+    """A shipped filter by id, or a ``.npz`` path, as plain data (:class:`~.record.FilterRecord`, no
+    torch). A short id (``"blue-d2"``) names its newest version; a full id (``"blue-d2.v1"``) that
+    version, so old outputs stay reproducible. A filter object (a record or the trainable
+    ``Filter``) is returned as it is.
 
     An unknown id raises :class:`InputError` listing the known ids."""
     if hasattr(name, "to_record"):
         return name
-    name = str(name)
-    matches = [e for e in manifest()["filters"] if name in (e["id"], e["id"].rsplit(".v", 1)[0])]
-    if matches:
-        entry = max(matches, key=lambda e: int(e["id"].rsplit(".v", 1)[1]))
-        return read_record(filters_dir() / entry["file"], entry["sha256"])
-    if name.endswith(".npz") or Path(name).is_file():
-        return read_record(name)
-    raise InputError(unknown_filter_message(name))
-
-
-def load_filter(name="blue-d2"):
-    """:func:`load_record` as the trainable :class:`~.filter.Filter` (imports torch; for training and
-    fine-tuning)."""
-    from .filter import Filter
-
-    filt = load_record(name)
-    return filt if isinstance(filt, Filter) else Filter.from_record(filt.to_record())
+    entry = find_filter(name)
+    if entry is not None:
+        return read_filter(entry["path"], entry["sha256"])
+    if str(name).endswith(".npz") or Path(str(name)).is_file():
+        return read_filter(name)
+    raise InputError(unknown_filter_message(str(name)))
 
 
 def unknown_filter_message(name):
@@ -149,7 +112,7 @@ def unknown_filter_message(name):
     whether the pattern (e.g. a colour of noise) is unknown or only shipped in other dimensions."""
     import re
 
-    ids = sorted({i.rsplit(".v", 1)[0] for i in known_filters()})
+    ids = shipped()
     dims = {}  # pattern -> dimensions it is shipped in
     for i in ids:
         pattern, _, dim = i.rpartition("-d")
@@ -164,8 +127,8 @@ def unknown_filter_message(name):
     elif match and same_dim:
         reason = f": no {pattern!r} pattern is shipped; in {dim}D there are {', '.join(same_dim)}"
     elif match:
-        shipped = sorted({d for v in dims.values() for d in v}, key=int)
-        reason = f": no filter is shipped for D = {dim} (shipped dimensions: {', '.join(shipped)})"
+        shipped_dims = sorted({d for v in dims.values() for d in v}, key=int)
+        reason = f": no filter is shipped for D = {dim} (shipped dimensions: {', '.join(shipped_dims)})"
     else:
         reason = ""
     return f"unknown filter {name!r}{reason}; known filters: {', '.join(ids) or 'none shipped'} (or pass a .npz file)"

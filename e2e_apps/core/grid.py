@@ -4,10 +4,11 @@ A gridded 3-D pattern has pixel centres ``x = (c + 1/2)/W``, ``y = (r + 1/2)/H``
 (``Filter(3, fixed=(0, 1))``, ``grid(s, xy)`` in a sample program) and one free value per pixel (a
 dither mask is one). Because the fixed axes form a full regular grid, the neighbours of a pixel are
 a fixed *stencil* of pixel offsets, so no neighbour search is needed. :func:`filter_grid` applies
-the :class:`~.filter.Filter` — same kernels (``Filter.kernel_values``), same guarded update
+a filter — same kernels (``Filter.kernel_values``), same guarded update
 ``v += Σ k(u) d_v / (1 + Σ |k|)`` (and the unit channel's steps ``±reach/b``, if the filter has
-one) — to value images ``(B, H, W)`` by gathering each pixel's stencil (differentiable, for
-training); :func:`apply_grid` is the same computation compiled with numba.
+one) — to value images. :func:`apply_grid` runs it compiled with numba on a filter record, numpy
+in, numpy out; ``e2e_apps.training.grid.filter_grid`` is the same computation in torch, by gathering
+each pixel's stencil (differentiable, for training).
 
 Slabs. Each pixel filters in the frame of a *slab* ``b``: spacing ``sqrt(b)`` px in x and y and
 ``1/b`` in value, i.e. a kernel reach of ``reach·sqrt(b)`` px and ``±reach/b`` in value. A filter
@@ -25,13 +26,12 @@ import math
 
 import numba
 import numpy as np
-import torch
 
 from ..errors import InputError
-from .filter import TABLE_SIZE
+from ..names import TORCH_PATHS, resolve
+from .record import TABLE_SIZE
 
-__all__ = ["refine", "uniform_levels", "grid_points", "stencil", "filter_grid", "grid_tables", "apply_grid",
-           "uniformity_loss"]
+__all__ = ["refine", "uniform_levels", "stencil", "grid_tables", "apply_grid"]
 
 
 def uniform_levels(values):
@@ -43,23 +43,12 @@ def uniform_levels(values):
 
 
 def _bands_of(values, bands, band_of):
+    """Band ids ``(…)`` int64 of numpy ``values``: ``band_of(values)``, or all 0 for a single slab."""
     if len(bands) == 1 or band_of is None:
         if len(bands) != 1:
             raise InputError(f"{len(bands)} slabs need a band_of function choosing one per pixel")
-        return torch.zeros(values.shape, dtype=torch.long, device=values.device) if isinstance(values, torch.Tensor) \
-            else np.zeros(values.shape, np.int64)
+        return np.zeros(np.shape(values), np.int64)
     return band_of(values)
-
-
-# ----------------------------------------------------------------------------- the filter on a grid
-
-def grid_points(values):
-    """The point set ``(B, H·W, 3)`` of value images ``(B, H, W)``: columns ``x = (c + 1/2)/W``,
-    ``y = (r + 1/2)/H``, ``v`` (raster order) — what the generic ``Filter.forward`` takes."""
-    bsz, h, w = values.shape
-    r, c = torch.meshgrid(torch.arange(h, dtype=values.dtype), torch.arange(w, dtype=values.dtype), indexing="ij")
-    xy = torch.stack([(c + 0.5) / w, (r + 0.5) / h], -1).reshape(1, h * w, 2).to(values.device)
-    return torch.cat([xy.expand(bsz, -1, -1), values.reshape(bsz, h * w, 1)], -1)
 
 
 def stencil(shape, radius_x, radius_y):
@@ -82,7 +71,7 @@ def stencil(shape, radius_x, radius_y):
 def _tabulated(filt):
     """Whether ``filt`` has a tabulated RBF kernel (what the 1-D offset tables and the compiled path
     need; other families run through the torch path)."""
-    return filt.kernel == "rbf" and hasattr(filt, "table_basis")
+    return filt.kernel == "rbf" and filt.dim in TABLE_SIZE
 
 
 def _support(filt):
@@ -98,20 +87,20 @@ def _support(filt):
 def _offset_tables(table, ux, uy):
     """1-D kernel tables ``(O, S, …)`` over the ``u_v`` nodes for offsets with kernel coordinates
     ``(ux, uy)``: the bilinear interpolation in ``(u_x, u_y)`` of the columns of a tabulated kernel
-    ``table`` ``(S, S, S, …)`` (``Filter.kernel_table``, trailing axes e.g. channels; zero outside
-    ``[-1, 1]``, as its trilinear reading at the ``u_v`` nodes). Differentiable in ``table``."""
+    ``table`` ``(S, S, S, …)`` (trailing axes e.g. channels; zero outside ``[-1, 1]``, as its
+    trilinear reading at the ``u_v`` nodes)."""
     size = table.shape[0]
     out = 0.0
-    pos = [(torch.as_tensor(u, dtype=torch.float64, device=table.device) + 1.0) * (0.5 * (size - 1)) for u in (ux, uy)]
-    base = [p.floor().long() for p in pos]
-    frac = [(p - b).to(table.dtype) for p, b in zip(pos, base)]
+    pos = [(np.asarray(u, dtype=np.float64) + 1.0) * (0.5 * (size - 1)) for u in (ux, uy)]
+    base = [np.floor(p).astype(np.int64) for p in pos]
+    frac = [p - b for p, b in zip(pos, base)]
     for dx in (0, 1):
         for dy in (0, 1):
             ix, iy = base[0] + dx, base[1] + dy
             weight = (frac[0] if dx else 1 - frac[0]) * (frac[1] if dy else 1 - frac[1])
-            weight = weight * ((ix >= 0) & (ix < size) & (iy >= 0) & (iy < size)).to(table.dtype)
-            out = out + (weight.reshape((-1,) + (1,) * (table.dim() - 2))
-                         * table[ix.clamp(0, size - 1), iy.clamp(0, size - 1)])
+            weight = weight * ((ix >= 0) & (ix < size) & (iy >= 0) & (iy < size))
+            out = out + (weight.reshape((-1,) + (1,) * (table.ndim - 2))
+                         * table[np.clip(ix, 0, size - 1), np.clip(iy, 0, size - 1)])
     return out
 
 
@@ -129,106 +118,6 @@ def _check_grid(filt, values, ndim):
                          f"fixed={tuple(filt.fixed)}")
     if values.ndim != ndim:
         raise InputError(f"values must have shape {'(B, H, W)' if ndim == 3 else '(H, W)'}, got {tuple(values.shape)}")
-
-
-def _lookup(tables, idx, frac):
-    """Linear interpolation in 1-D offset tables ``(O, S)`` at node ``idx`` (flat, ``(P, O)``) plus
-    ``frac``; the tables' end nodes are 0."""
-    slopes = torch.cat([tables[:, 1:] - tables[:, :-1], torch.zeros_like(tables[:, :1])], 1)
-    return torch.take(tables, idx) + frac * torch.take(slopes, idx)
-
-
-def _ranked(v, bsz):
-    """Straight-through re-ranking of flat values ``(B·H·W,)``: forward, each image's exact uniform
-    levels ``(rank + 1/2)/N``; backward, the identity (re-ranking is monotone and, for the nearly
-    uniform values between iterations, close to it)."""
-    flat = v.detach().reshape(bsz, -1)
-    n = flat.shape[1]
-    ranks = torch.empty_like(flat)
-    ranks.scatter_(1, torch.argsort(flat, dim=1, stable=True),
-                   (torch.arange(n, dtype=v.dtype, device=v.device) + 0.5).expand(bsz, -1) / n)
-    return v + (ranks.reshape(-1) - v).detach()
-
-
-def filter_grid(filt, values, bands, iterations=None, return_all=False, rerank=False, band_of=None):
-    """Apply a gridded 3-D filter (``fixed=(0, 1)``) to value images with the value-adaptive reach.
-
-    Parameters
-    ----------
-    filt : Filter
-        ``dim=3``, ``fixed=(0, 1)`` (axes x, y gridded; v free).
-    values : Tensor ``(B, H, W)``
-        One value per pixel in ``[0, 1)``; ``x`` = column, ``y`` = row.
-    bands : sequence of slabs ``b``
-        A pixel in band ``k`` uses slab ``bands[k]``: spacing ``sqrt(b)`` px in x and y and ``1/b``
-        in value, so its kernel reaches ``reach·sqrt(b)`` px and ``±reach/b`` in value.
-    band_of : callable, optional
-        ``values -> band ids`` (numpy or torch, not differentiated), needed for several bands.
-    iterations : int or None
-        Apply only the first ``iterations`` levels (default all).
-    return_all : bool
-        Return the list of the outputs of every iteration instead (for losses on intermediates).
-    rerank : bool
-        Re-rank the values to exact uniform levels before every iteration after the first
-        (straight-through: gradients pass as through the identity), so that bands and value
-        windows always refer to threshold levels; the values drift otherwise (a pixel's band follows
-        its value, not its level).
-
-    Returns
-    -------
-    Tensor ``(B, H, W)``, differentiable in the filter weights and in ``values``. The value axis is
-    an interval (no wrap; values may leave ``[0, 1)`` slightly — rank-normalise). With one band this
-    is ``Filter.forward`` on ``grid_points(a·v)`` with spacing ``(sqrt(b)/W, sqrt(b)/H, a/b)``,
-    divided by ``a`` (any ``a`` with no wrap), up to float rounding.
-    """
-    _check_grid(filt, values, 3)
-    bsz, h, w = values.shape
-    hw = h * w
-    size = TABLE_SIZE[3]
-    half = 0.5 * (size - 1)
-    tabulated = _tabulated(filt)
-    v = values.reshape(-1)
-    pixels = torch.arange(bsz * hw, device=v.device)
-    outputs = []
-    for level in range(filt.iterations if iterations is None else int(iterations)):
-        reach = float(filt.reach[level])
-        if rerank and level:
-            v = _ranked(v, bsz)
-        band = _bands_of(v.detach(), bands, band_of)
-        delta = torch.zeros_like(v)
-        table = filt.kernel_table(level, v.dtype) if tabulated else None
-        unit_table = filt.kernel_table(level, v.dtype, channel=1) if filt.unit else None
-        for k, slab in enumerate(bands):
-            p = pixels[band == k]
-            oy, ox, ux, uy = _band_stencil(filt, level, (h, w), slab)
-            if len(p) == 0 or len(oy) == 0:
-                continue
-            img, rc = p // hw, p % hw
-            r, c = rc // w, rc % w
-            oy_t, ox_t = torch.as_tensor(oy, device=v.device), torch.as_tensor(ox, device=v.device)
-            nb = img[:, None] * hw + ((r[:, None] + oy_t) % h) * w + (c[:, None] + ox_t) % w  # (P, O)
-            d = v[nb] - v[p][:, None]
-            u = d * (slab / reach)
-            if tabulated:  # linear interpolation of the offset's 1-D table; its end nodes are 0
-                pos = ((u + 1.0) * half).clamp(0.0, size - 1.0)
-                lo = pos.detach().floor().clamp(max=size - 2)
-                idx = lo.long() + torch.arange(len(oy), device=v.device)[None, :] * size
-                kv = _lookup(_offset_tables(table, ux, uy), idx, pos - lo)
-            else:  # windowed exactly: zero for |u| >= 1
-                uu = torch.stack([torch.as_tensor(ux, dtype=v.dtype, device=v.device).expand_as(u),
-                                  torch.as_tensor(uy, dtype=v.dtype, device=v.device).expand_as(u), u], -1)
-                kv = filt.kernel_values(uu.reshape(-1, 3), level).reshape(u.shape)
-                if filt.kernel == "radial":  # moves along unit directions
-                    d = d / torch.sqrt((uu * uu).sum(-1) + 1e-12)
-            num, den = (kv * d).sum(1), 1.0 + kv.abs().sum(1)
-            if filt.unit:  # the unit channel: moves ±reach/b (the value window), a step at d = 0
-                kq = _lookup(_offset_tables(unit_table, ux, uy), idx, pos - lo)
-                num = num + (kq * torch.sign(d)).sum(1) * (reach / slab)
-                den = den + kq.abs().sum(1)
-            delta = delta.index_put((p,), num / den)
-        v = v + delta
-        outputs.append(v.reshape(bsz, h, w))
-    return outputs if return_all else (outputs[-1] if outputs else values)
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
@@ -277,24 +166,26 @@ def grid_tables(filt, shape, bands):
     concatenated (``starts``, ``oy``, ``ox``), their value windows ``reach/b`` and the offsets' 1-D
     kernel tables ``(O, S, C)`` float32 (channel 1: the unit kernel, if the filter has one).
     Computed once per mask, shared by its passes."""
+    size = TABLE_SIZE[3]
+    kernels = filt.numpy_tables().reshape((filt.iterations, -1) + (size,) * 3)
+    kernels = np.moveaxis(kernels, 1, -1)  # (L, S, S, S, C)
     out = []
-    with torch.no_grad():
-        kernels = filt.kernel_tables().movedim(1, -1).contiguous()  # (L, S, S, S, C)
-        for level in range(filt.iterations):
-            parts = [_band_stencil(filt, level, shape, slab) for slab in bands]
-            tables = torch.cat([_offset_tables(kernels[level], ux, uy) for _, _, ux, uy in parts])  # (O, S, C)
-            out.append((np.cumsum([0] + [len(p[0]) for p in parts]).astype(np.int64),
-                        np.concatenate([p[0] for p in parts]).astype(np.int64),
-                        np.concatenate([p[1] for p in parts]).astype(np.int64),
-                        np.array([float(filt.reach[level]) / slab for slab in bands], np.float32),
-                        np.ascontiguousarray(tables.numpy(), dtype=np.float32)))
+    for level in range(filt.iterations):
+        parts = [_band_stencil(filt, level, shape, slab) for slab in bands]
+        tables = np.concatenate([_offset_tables(kernels[level], ux, uy) for _, _, ux, uy in parts])  # (O, S, C)
+        out.append((np.cumsum([0] + [len(p[0]) for p in parts]).astype(np.int64),
+                    np.concatenate([p[0] for p in parts]).astype(np.int64),
+                    np.concatenate([p[1] for p in parts]).astype(np.int64),
+                    np.array([float(filt.reach[level]) / slab for slab in bands], np.float32),
+                    np.ascontiguousarray(tables, dtype=np.float32)))
     return out
 
 
 def apply_grid(filt, values, bands, iterations=None, tables=None, rerank=False, band_of=None):
-    """:func:`filter_grid` without gradients, numpy in, numpy out: the fast path for making masks.
+    """``filter_grid`` (:mod:`e2e_apps.training.grid`) without gradients, numpy in, numpy out: the
+    fast path for making masks.
 
-    ``values`` ``(H, W)``; returns float64 ``(H, W)``, equal to :func:`filter_grid` to float32
+    ``values`` ``(H, W)``; returns float64 ``(H, W)``, equal to ``filter_grid`` to float32
     rounding (float32 throughout). One compiled pass over the pixels per iteration
     (numba, threads over rows; the result does not depend on their number): each pixel scans its
     band's stencil and evaluates only the neighbours inside its value window ``|d| < reach/b``.
@@ -302,10 +193,7 @@ def apply_grid(filt, values, bands, iterations=None, tables=None, rerank=False, 
     arr = np.asarray(values)
     _check_grid(filt, arr, 2)
     if not _tabulated(filt):  # other families: the torch path
-        with torch.no_grad():
-            out = filter_grid(filt, torch.as_tensor(arr, dtype=torch.float32)[None], bands, iterations, rerank=rerank,
-                              band_of=band_of)
-        return out[0].double().numpy()
+        return resolve(TORCH_PATHS["apply_grid"])(filt, arr, bands, iterations, rerank, band_of)
     tables = grid_tables(filt, arr.shape, bands) if tables is None else tables
     v = np.ascontiguousarray(arr, dtype=np.float32).ravel()
     for level in range(filt.iterations if iterations is None else int(iterations)):
@@ -315,20 +203,6 @@ def apply_grid(filt, values, bands, iterations=None, tables=None, rerank=False, 
         _grid_iteration(v, arr.shape, _bands_of(v, bands, band_of), *tables[level], out)
         v = out
     return v.reshape(arr.shape).astype(np.float64)
-
-
-
-# ----------------------------------------------------------------------------- losses
-
-def uniformity_loss(values):
-    """``12 ×`` the mean squared difference between the sorted values of each image and the uniform
-    quantiles ``(i + 1/2)/N``: 0 for an exactly uniform histogram, 1 for a constant image of 1/2."""
-    bsz = values.shape[0]
-    flat = values.reshape(bsz, -1)
-    n = flat.shape[1]
-    q = (torch.arange(n, dtype=values.dtype, device=values.device) + 0.5) / n
-    return 12.0 * ((torch.sort(flat, dim=1).values - q) ** 2).mean()
-
 
 
 def refine(filt, values, bands, passes=1, rerank=False, band_of=None):

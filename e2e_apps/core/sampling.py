@@ -3,7 +3,7 @@ import os
 
 from ..errors import InputError, check_count
 from .apply import apply_filter
-from .files import load_record
+from .files import load_filter
 from .memory import BYTES_PER_POINT, check_memory
 from .points import initial_points
 
@@ -36,7 +36,7 @@ def sample(n, filter="blue-d2", seed=0, device="cpu"):
     (1024, 2)
     """
     n = check_count("n", n)
-    filt = load_record(filter)
+    filt = load_filter(filter)
     if filt.fixed:
         name = repr(str(filter)) if isinstance(filter, (str, os.PathLike)) else "the given filter"
         raise InputError(f"filter {name} has gridded axes {list(filt.fixed)} (a dither-mask filter); sample() "

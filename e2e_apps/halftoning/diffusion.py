@@ -31,20 +31,11 @@ let error pile up into smears across whole regions of a colour ramp.
 import numba
 import numpy as np
 
+from ..names import DIFFUSION_KERNELS
+
 __all__ = ["KERNELS", "kernel_names", "kernel_weights", "diffuse_levels", "diffuse_palette"]
 
-#: name -> (divisor, rows); each row lists weights for dx = -2..2 ("*" at row 0, dx 0)
-_TABLE = {
-    "floyd-steinberg": (16, [[0, 0, 0, 7, 0], [0, 3, 5, 1, 0]]),
-    "jarvis-judice-ninke": (48, [[0, 0, 0, 7, 5], [3, 5, 7, 5, 3], [1, 3, 5, 3, 1]]),
-    "stucki": (42, [[0, 0, 0, 8, 4], [2, 4, 8, 4, 2], [1, 2, 4, 2, 1]]),
-    "atkinson": (8, [[0, 0, 0, 1, 1], [0, 1, 1, 1, 0], [0, 0, 1, 0, 0]]),
-    "burkes": (32, [[0, 0, 0, 8, 4], [2, 4, 8, 4, 2]]),
-    "sierra": (32, [[0, 0, 0, 5, 3], [2, 4, 5, 4, 2], [0, 2, 3, 2, 0]]),
-    "sierra-two-row": (16, [[0, 0, 0, 4, 3], [1, 2, 3, 2, 1]]),
-    "sierra-lite": (4, [[0, 0, 0, 2, 0], [0, 1, 1, 0, 0]]),
-}
-KERNELS = tuple(_TABLE)
+KERNELS = tuple(DIFFUSION_KERNELS)
 
 
 def kernel_names():
@@ -55,9 +46,9 @@ def kernel_weights(name):
     """``(dy, dx, weight)`` arrays of kernel ``name`` (weights as fractions of the error)."""
     from ..errors import InputError
 
-    if name not in _TABLE:
+    if name not in DIFFUSION_KERNELS:
         raise InputError(f"unknown error-diffusion kernel {name!r}; known: {', '.join(KERNELS)}")
-    div, rows = _TABLE[name]
+    div, rows = DIFFUSION_KERNELS[name]
     dy, dx, w = [], [], []
     for r, row in enumerate(rows):
         for i, v in enumerate(row):

@@ -30,11 +30,12 @@ import numpy as np
 
 from ..errors import InputError
 from ..io.images import BatchWriter, check_output_path
+from ..names import MASK_EXPORTS
 from .levels import check_mask
 
 __all__ = ["export_mask", "imagemagick_thresholds", "EXPORT_EXTENSIONS"]
 
-EXPORT_EXTENSIONS = (".png", ".tif", ".tiff", ".exr", ".npy", ".xml")
+EXPORT_EXTENSIONS = MASK_EXPORTS
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.-]*$")
 
 

@@ -27,9 +27,10 @@ _SHIPPED = {}
 def shipped_filter():
     """The newest shipped mask filter (loaded once, hash-checked)."""
     if "filter" not in _SHIPPED:
-        from ..core.files import known_filters, load_filter
+        from ..core.files import load_filter
+        from ..names import shipped
 
-        if not any(i.rsplit(".v", 1)[0] == FILTER_ID for i in known_filters()):
+        if FILTER_ID not in shipped():
             raise NotImplementedError(f"learned mask: the filter {FILTER_ID!r} is not shipped in this build "
                                       f"(run python scripts/train.py bluemask-d3)")
         _SHIPPED["filter"] = load_filter(FILTER_ID)

@@ -34,13 +34,12 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ImageError, InputError
+from ..names import DEFAULT_MASK, DEFAULT_MASK_SIZE, MASKS, mask_name, resolve
 from .levels import _check_seed, parse_size, rank_normalise
 from .vac import void_and_cluster
 
 __all__ = ["bayer_matrix", "bayer", "white_noise", "void_and_cluster", "shipped_mask", "SHIPPED_SIZES",
-           "load_mask_file", "load_mask", "mask_names", "DEFAULT_MASK_SIZE"]
-
-DEFAULT_MASK_SIZE = 128  #: tile size used when none is given: 16384 levels, repeats every 128 px
+           "load_mask_file", "load_mask", "mask_names", "DEFAULT_MASK", "DEFAULT_MASK_SIZE"]
 
 
 # --------------------------------------------------------------------------------------------
@@ -158,31 +157,42 @@ def load_mask_file(path, max_pixels=None):
     return rank_normalise(img)
 
 
-# The default mask source: void-and-cluster, until a learned mask scores at least as well (see
-# docs/halftoning.md: the learned mask trained on the closed-form viewer's error is below it).
-DEFAULT_MASK = "void-and-cluster"
-
-_ALIASES = {"vac": "void-and-cluster", "void_and_cluster": "void-and-cluster", "blue": "learned",
-            "white-noise": "white", "random": "white"}
-
-
-def mask_names():
-    """Names :func:`load_mask` knows (besides files)."""
-    return ("learned", "void-and-cluster", "bayer", "white")
-
-
 _CACHE = {}
 _CACHE_MAX = 8
 
 
-def _learned(hw, seed):
+def mask_names():
+    """Names :func:`load_mask` knows (besides files): :data:`e2e_apps.names.MASKS`."""
+    return tuple(MASKS)
+
+
+# The generators of e2e_apps.names.MASKS: f(shape (H, W), seed, **params) -> (H, W) mask
+
+def generate_bayer(hw, seed=0, order=8):
+    """Bayer (``seed`` unused)."""
+    return bayer(hw, order=order)
+
+
+def generate_white(hw, seed=0):
+    return white_noise(hw, seed)
+
+
+def generate_learned(hw, seed=0):
+    """The learned mask (:mod:`.learned`), rank-normalised."""
     from . import learned
 
-    m = learned.learned_mask(hw, seed)
-    m = np.asarray(m, dtype=np.float64)
-    if m.shape != hw:
-        raise InputError(f"learned_mask returned shape {m.shape}, expected {hw}")
-    return rank_normalise(m)
+    return rank_normalise(np.asarray(learned.learned_mask(hw, seed), dtype=np.float64))
+
+
+def generate_vac(hw, seed=0, sigma=SHIPPED_SIGMA, blur=None):
+    """Void-and-cluster: the shipped mask where one is (seed 0, sigma 1.5), the mask matched to
+    ``blur`` if given, else :func:`void_and_cluster`."""
+    if blur is not None:
+        from .viewer import matched_mask
+
+        return matched_mask(hw, blur, seed=seed)
+    m = shipped_mask(hw) if seed == 0 and sigma == SHIPPED_SIGMA else None
+    return m if m is not None else void_and_cluster(hw, seed=seed, sigma=sigma)
 
 
 def load_mask(name_or_path, size=None, seed=0, **params):
@@ -212,47 +222,30 @@ def load_mask(name_or_path, size=None, seed=0, **params):
         raise InputError(f"mask must be a name or a file path, got {name_or_path!r} "
                          f"(e.g. mask='void-and-cluster')")
     seed = _check_seed(seed)
-    key = name_or_path.strip().lower()
-    key = _ALIASES.get(key, key)
-    order = None
-    if key.startswith("bayer") and key[5:].isdigit():
-        order = int(key[5:])
-        key = "bayer"
-    if key in mask_names():
+    key, order = mask_name(name_or_path)
+    if key is not None:
         hw = parse_size(DEFAULT_MASK_SIZE if size is None else size)
-        allowed = {"void-and-cluster": {"sigma", "blur"}, "bayer": {"order"}}.get(key, set())
-        unknown = set(params) - allowed
+        factory, allowed = MASKS[key]
+        unknown = set(params) - set(allowed)
         if unknown:
             raise InputError(f"mask {key!r} takes no parameter(s) {', '.join(sorted(unknown))}"
                              f"{'; it takes ' + ', '.join(sorted(allowed)) if allowed else ''}")
-        if key == "bayer":
-            if order is not None and "order" in params and params["order"] != order:
+        if order is not None:
+            if "order" in params and params["order"] != order:
                 raise InputError(f"mask {name_or_path!r} conflicts with order={params['order']!r}")
-            return bayer(hw, order=params.get("order", order or 8))
-        if key == "white":
-            return white_noise(hw, seed)
-        if key == "void-and-cluster" and "sigma" in params and "blur" in params:
+            params = {**params, "order": order}
+        if "sigma" in params and "blur" in params:
             raise InputError("give sigma or blur, not both (blur makes the mask matched to that blur)")
-        if key == "void-and-cluster" and params.get("blur") is not None and not isinstance(params["blur"], str):
+        if params.get("blur") is not None and not isinstance(params["blur"], str):
             blur = np.asarray(params["blur"], dtype=np.float64)  # an array: cache by its bytes
             params = {"blur": blur}
             cache_key = (key, hw, seed, "blur", blur.shape, blur.tobytes())
         else:
             cache_key = (key, hw, seed, tuple(sorted(params.items())))
-        if key == "void-and-cluster" and seed == 0 and params.get("sigma", SHIPPED_SIGMA) == SHIPPED_SIGMA \
-                and params.get("blur") is None:
-            m = shipped_mask(hw)
-            if m is not None:
-                return m
         if cache_key not in _CACHE:
-            if key == "void-and-cluster" and params.get("blur") is not None:
-                from .viewer import matched_mask
-
-                m = matched_mask(hw, params["blur"], seed=seed)
-            elif key == "void-and-cluster":
-                m = void_and_cluster(hw, seed=seed, **params)
-            else:
-                m = _learned(hw, seed)
+            m = np.asarray(resolve(factory)(hw, seed, **params), dtype=np.float64)
+            if m.shape != hw:
+                raise InputError(f"mask {key!r} came out with shape {m.shape}, expected {hw}")
             if len(_CACHE) >= _CACHE_MAX:
                 _CACHE.pop(next(iter(_CACHE)))
             _CACHE[cache_key] = m

@@ -22,33 +22,11 @@ import re
 import numpy as np
 
 from ..errors import InputError, quote
+from ..names import PALETTES
 
-__all__ = ["Palette", "load_palette", "palette_names", "BUILTIN_PALETTES", "PALETTE_EXTENSIONS"]
+__all__ = ["Palette", "load_palette", "palette_names", "PALETTE_EXTENSIONS"]
 
 PALETTE_EXTENSIONS = (".gpl", ".hex", ".act")
-
-
-def _levels(*values):
-    v = [f"{x:02x}" for x in values]
-    return [a + b + c for a in v for b in v for c in v]
-
-
-#: name -> (description, colours as RRGGBB)
-BUILTIN_PALETTES = {
-    "bw": ("black and white", ["000000", "ffffff"]),
-    "gameboy": ("Game Boy (DMG) greens", ["0f380f", "306230", "8bac0f", "9bbc0f"]),
-    "cga4": ("CGA mode 4, palette 1 high intensity", ["000000", "55ffff", "ff55ff", "ffffff"]),
-    "cga": ("CGA 16-colour RGBI", ["000000", "0000aa", "00aa00", "00aaaa", "aa0000", "aa00aa", "aa5500", "aaaaaa",
-                                   "555555", "5555ff", "55ff55", "55ffff", "ff5555", "ff55ff", "ffff55", "ffffff"]),
-    "ega": ("EGA 64 colours (2 bits per channel)", _levels(0x00, 0x55, 0xAA, 0xFF)),
-    "pico8": ("PICO-8 fantasy console", ["000000", "1d2b53", "7e2553", "008751", "ab5236", "5f574f", "c2c3c7",
-                                         "fff1e8", "ff004d", "ffa300", "ffec27", "00e436", "29adff", "83769c",
-                                         "ff77a8", "ffccaa"]),
-    "websafe": ("web-safe 216 (6 levels per channel)", _levels(0x00, 0x33, 0x66, 0x99, 0xCC, 0xFF)),
-    "epaper-bwr": ("e-paper black/white/red (nominal)", ["000000", "ffffff", "ff0000"]),
-    "epaper-7": ("7-colour ACeP e-paper (nominal)", ["000000", "ffffff", "00ff00", "0000ff", "ff0000", "ffff00",
-                                                     "ff8000"]),
-}
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -77,7 +55,7 @@ class Palette:
 
 def palette_names():
     """The built-in palette names."""
-    return tuple(BUILTIN_PALETTES)
+    return tuple(PALETTES)
 
 
 def _finish(rows, name, where):
@@ -165,8 +143,8 @@ def load_palette(spec):
         spec = os.fspath(spec)
     if isinstance(spec, str):
         s = spec.strip()
-        if s.lower() in BUILTIN_PALETTES:
-            return _finish([_parse_hex(h, s) for h in BUILTIN_PALETTES[s.lower()][1]], s.lower(), f"palette {s}")
+        if s.lower() in PALETTES:
+            return _finish([_parse_hex(h, s) for h in PALETTES[s.lower()][1]], s.lower(), f"palette {s}")
         ext = os.path.splitext(s)[1].lower()
         if ext in PALETTE_EXTENSIONS or os.path.sep in s or os.path.isfile(s):
             if not os.path.isfile(s):
@@ -177,7 +155,7 @@ def load_palette(spec):
             return _finish(reader(s), os.path.basename(s), f"palette file {s}")
         tokens = [t for t in re.split(r"[,\s]+", s) if t]
         if len(tokens) == 1 and not tokens[0].startswith("#"):
-            raise InputError(f"unknown palette {quote(s)}; use a built-in ({', '.join(BUILTIN_PALETTES)}), a hex list "
+            raise InputError(f"unknown palette {quote(s)}; use a built-in ({', '.join(PALETTES)}), a hex list "
                              f"('#000000,#ffffff') or a .gpl/.hex/.act file")
         return _finish([_parse_hex(t, f"palette {quote(s)}") for t in tokens], "custom", f"palette {quote(s)}")
     if isinstance(spec, np.ndarray) and np.issubdtype(spec.dtype, np.number):

@@ -31,13 +31,9 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
-from ..core.files import known_filters
 from ..core.sampling import sample
 from ..errors import InputError, check_count
-
-#: noise colour -> shipped filter id (None: uniform random points)
-NOISES = {"white": None, "blue": "blue-d2", "green": "green-d2", "pink": "pink-d2", "red": "red-d2",
-          "violet": "violet-d2"}
+from ..names import NOISES, shipped
 OVERSAMPLE = 1.10  # torus tile points per point needed in the rectangle
 THIN_MARGIN = 1.05  # extra points drawn before thinning to a density / mask
 MAX_POINTS = 1 << 21  # largest point set drawn before thinning (about a minute of filtering)
@@ -51,18 +47,16 @@ def check_noise(noise):
     if name not in NOISES:
         raise InputError(f"noise must be one of {', '.join(NOISES)}, got {noise!r} (e.g. noise='pink')")
     fid = NOISES[name]
-    if fid is not None and fid not in {k.rsplit(".v", 1)[0] for k in known_filters()}:
-        shipped = ", ".join(c for c, f in NOISES.items() if f is None or f in
-                            {k.rsplit(".v", 1)[0] for k in known_filters()})
+    if fid is not None and fid not in shipped():
         raise InputError(f"noise {name!r} needs the filter {fid}, which this install does not ship; "
-                         f"available colours: {shipped}")
+                         f"available colours: {', '.join(available_noises())}")
     return name
 
 
 def available_noises():
     """Colours whose filter is shipped (always including white)."""
-    shipped = {k.rsplit(".v", 1)[0] for k in known_filters()}
-    return [c for c, f in NOISES.items() if f is None or f in shipped]
+    ids = shipped()
+    return [c for c, f in NOISES.items() if f is None or f in ids]
 
 
 def torus_points(n, noise, seed=0, device="cpu"):

@@ -19,36 +19,17 @@ loss is the squared-RMSE ratio to white noise that ``scripts/bench_task.py`` rep
 
 Families
 --------
-* :class:`~e2e_apps.tasks.envmap.EnvmapFamily` (``"envmap:PATH|DIR"``): irradiance of
+* :class:`~.envmap.EnvmapFamily` (``"envmap:PATH|DIR"``): irradiance of
   equirectangular environment maps for random normals (concentric map + Malley's method, 64
   samples per estimate in the shipped filter).
-* :class:`~e2e_apps.tasks.font.GlyphFamily` (``"font[:NAME|FILE]"``): coverage of pixels on
+* :class:`~.font.GlyphFamily` (``"font[:NAME|FILE]"``): coverage of pixels on
   glyph edges (16 samples per pixel in the shipped filter).
 
-Importing this package registers both with the sample-program language, so that
-``task(s, family="envmap:assets/envmaps")`` parses (:func:`e2e_apps.core.program.register_task`);
-``family(spec)`` builds a family from the same spec string.
+The sample-program language finds both through :data:`e2e_apps.names.TASK_FAMILIES` (nothing is
+registered on import); ``family(spec)`` builds a family from the same spec string, e.g.
+``task(s, family="envmap:assets/envmaps")``.
 """
-from ..core.program import register_task, task_family as family
-from ..errors import InputError
+from ..program import task_family as family
 from .base import Integrands, TaskFamily, bilinear, pad_image
 
 __all__ = ["Integrands", "TaskFamily", "family", "pad_image", "bilinear"]
-
-
-def _envmap(arg):
-    from .envmap import EnvmapFamily
-
-    if not arg:
-        raise InputError("task 'envmap' needs a file or folder, e.g. 'envmap:assets/envmaps'")
-    return EnvmapFamily.from_path(arg)
-
-
-def _font(arg):
-    from .font import DEFAULT_FONT, GlyphFamily
-
-    return GlyphFamily(arg or DEFAULT_FONT)
-
-
-register_task("envmap", _envmap)
-register_task("font", _font)

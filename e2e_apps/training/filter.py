@@ -47,16 +47,18 @@ dither mask). Adaptive density: pass ``density`` (a function of positions) and t
 becomes ``h_i = (N ρ(x_i))^(-1/D)`` with the symmetric radius ``r_ij = reach (h_i + h_j) / 2``.
 """
 
+import math
+
 import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import nn
 
+from ..core.neighbours import pairs_adaptive, pairs_within
+from ..core.points import hammersley, wrap
+from ..core.record import KERNELS, MAX_DIM, TABLE_SIZE, FilterRecord, check_config  # noqa: F401
+from ..core.spectral import BELOW_ONE
 from ..errors import InputError
-from .neighbours import pairs_adaptive, pairs_within
-from .points import hammersley, wrap
-from .record import KERNELS, MAX_DIM, TABLE_SIZE, FilterRecord, check_config  # noqa: F401
-from .spectral import global_step_torch
 
 SKIN = 0.3  # Verlet-list margin, as a fraction of the reach
 CHUNK = 1 << 18  # neighbour pairs per chunk of an iteration
@@ -349,3 +351,61 @@ class Filter(nn.Module):
             new = [c if nm is None else c + nm / den for c, nm in zip(cols, num)]
             x = wrap(torch.stack(new, -1)).reshape(bsz, n, dim)
         return x
+
+
+# ----------------------------------------------------------------------------- the global stage, differentiable
+
+def global_step_torch(x, modes, step, target=None, periodic=True):
+    """Differentiable :func:`e2e_apps.core.spectral.global_step` for batches: ``x`` ``(B, N, D)``
+    tensor, ``modes`` ``(M, D)`` integers, ``step`` a tensor broadcastable to ``(B, M)`` (a scalar,
+    or one factor per mode, e.g. per shell; learnable), ``target`` ``(M,)`` or ``(B, M)`` complex ``T_k`` or None.
+
+    Returns ``wrap(x + δ)`` ``(B, N, D)`` (not ``periodic``: clamped to ``[0, 1)``), differentiable in
+    ``x`` and ``step``. Memory O(B N M)."""
+    bsz, n, dim = x.shape
+    k = torch.as_tensor(np.asarray(modes), dtype=x.dtype, device=x.device)  # (M, D)
+    phase = (-2.0 * math.pi) * (x @ k.T)  # (B, N, M): e = cos + i sin = exp(-2πi k·x)
+    c, s = torch.cos(phase), torch.sin(phase)
+    Sr, Si = c.sum(1), s.sum(1)  # (B, M)
+    if target is not None:
+        T = torch.as_tensor(np.asarray(target) if not torch.is_tensor(target) else target, device=x.device)
+        T = T.to(torch.complex128 if x.dtype == torch.float64 else torch.complex64)
+        Sr, Si = Sr - T.real.to(x.dtype), Si - T.imag.to(x.dtype)
+    scale = step / (2.0 * math.pi * n * (k * k).sum(1))  # (M,) · step
+    ar, ai = scale * Si, -scale * Sr  # a = s (S - T) / (2πi N |k|²)
+    t = 2.0 * (ar[:, None, :] * c + ai[:, None, :] * s)  # 2 Re(a conj(e)), (B, N, M)
+    y = x + t @ k
+    return wrap(y) if periodic else y.clamp(0.0, BELOW_ONE)
+
+
+# ----------------------------------------------------------------------------- applying with torch
+
+def apply_torch(filt, x, spacing=None, density=None, device="cpu", local_only=False):
+    """The torch forward of filter ``filt`` (record or module) on a copy of points ``x`` ``(N, D)`` in
+    ``[0, 1)``, no gradients: float64 on the CPU (``rbf`` with ``D > 3``, which has no compiled path),
+    float32 on an accelerator. ``density``: numpy ``(N, D) -> (N,)``; ``local_only`` skips the global
+    stage. Returns float64 ``(N, D)`` in ``[0, 1)``, fixed axes exactly the input's."""
+    dtype = torch.float64 if str(device) == "cpu" else torch.float32
+    module = Filter.from_record(filt.to_record()).to(device=device, dtype=dtype)
+    if local_only:
+        module.global_steps = 0
+
+    def dens(t):
+        values = np.asarray(density(t[0].detach().cpu().double().numpy()), dtype=np.float64)
+        return torch.as_tensor(values, dtype=t.dtype, device=t.device)[None]
+
+    with torch.no_grad():
+        out = module(torch.as_tensor(x[None], dtype=dtype, device=device), spacing=spacing,
+                     density=None if density is None else dens)[0]
+    res = np.asarray(wrap(out.cpu().double().numpy()))
+    res[:, list(filt.fixed)] = x[:, list(filt.fixed)]
+    return res
+
+
+def numpy_density(torch_density):
+    """Adapt a forward-style density (torch ``(B, N, D)`` → ``(B, N)``) to the numpy callable
+    ``(N, D)`` → ``(N,)`` that :func:`e2e_apps.core.apply.apply_filter` takes."""
+    def density(points):
+        with torch.no_grad():
+            return torch_density(torch.from_numpy(points)[None])[0].double().cpu().numpy()
+    return density

@@ -10,11 +10,11 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
+from ..core.memory import check_memory
+from ..core.points import initial_points, parse_init
 from ..errors import FilterFileError, InputError, check_count
 from ..io.outputs import atomic_write
 from .filter import MAX_DIM, Filter
-from .memory import check_memory
-from .points import initial_points, parse_init
 from .program import Program
 
 
@@ -78,7 +78,7 @@ def train(program, *, checkpoint=None, device="cpu", progress=True, log=None, re
     Parameters
     ----------
     program : str
-        A sample program, e.g. ``"bn(s)"`` (see :mod:`e2e_apps.core.program`).
+        A sample program, e.g. ``"bn(s)"`` (see :mod:`e2e_apps.training.program`).
     checkpoint : path or None
         Written every 25 steps (weights, optimiser, step, config); an existing checkpoint with the
         same config is resumed.
@@ -118,9 +118,9 @@ def train(program, *, checkpoint=None, device="cpu", progress=True, log=None, re
     dtype = getattr(torch, cfg.dtype)
     filt = make_filter(cfg, loss_fn.fixed)
     if cfg.start:
-        from .files import load_filter
+        from ..core.files import load_filter
 
-        begin = load_filter(cfg.start)
+        begin = Filter.from_record(load_filter(cfg.start).to_record())
         local = lambda c: {k: v for k, v in c.items() if k not in ("global_steps", "global_K")}  # noqa: E731
         if local(begin.config()) != local(filt.config()):  # a global stage may be added or dropped
             raise InputError(f"start filter {cfg.start!r} has another configuration: "

@@ -146,7 +146,7 @@ def pair_correlation(x, rmax=2.5, bins=128, sigma=None):
     and smoothed with a Gaussian of width ``sigma`` (default two bins) reflected at ``r = 0``, so
     white noise gives ``g = 1`` at every radius. Returns ``(r, g)``: ``r`` numpy ``(bins,)`` in
     ``(0, rmax)``, ``g`` tensor ``(bins,)``, batch-averaged."""
-    from .neighbours import pairs_within
+    from ..core.neighbours import pairs_within
 
     bsz, n, dim = x.shape
     h = n ** (-1.0 / dim)
@@ -180,7 +180,7 @@ def separation(x, radius=0.8):
     (``d_max`` = spacing of the densest packing, :func:`packing_distance`). Zero for patterns whose
     relative radius ``ρ_min`` is at least ``radius``; it sees the rare close pairs that spectra and
     PCF averages miss."""
-    from .neighbours import pairs_within
+    from ..core.neighbours import pairs_within
 
     bsz, n, dim = x.shape
     R = radius * packing_distance(n, dim)
@@ -228,7 +228,7 @@ def targets_dir():
 
 def spectra_dir():
     """Folder of the radial-mean target tables: ``$E2E_TARGETS/spectra`` when set, else the copy
-    shipped in the package (``e2e_apps/core/targets``, BSD-3, see its README)."""
+    shipped in the package (``e2e_apps/training/targets``, BSD-3, see its README)."""
     env = os.environ.get("E2E_TARGETS")
     return Path(env) / "spectra" if env else Path(__file__).resolve().parent / "targets"
 

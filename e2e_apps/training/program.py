@@ -21,16 +21,15 @@ Grammar
   (a dither mask: x, y pixel centres in raster order, the free axis the value; 32 fresh levels per
   evaluation, half of them in the shadows and highlights, or the fraction given as
   ``threshold(grid(s, xy), 0.25)`` — 0.25 weights the levels about as the benchmark does), for ``bn`` /
-  ``spectrum`` (the blue-noise slice loss of :func:`e2e_apps.halftoning.gridded.threshold_loss`,
-  ``target="step"`` by default; ``fmax`` and ``norm`` do not apply) and ``discrepancy`` (the
-  Gaussian low-pass power of the slices, :func:`e2e_apps.halftoning.gridded.lowpass_loss`; ``sigma_min`` /
-  ``sigma_max`` in pixels, default 1 and 3).
+  ``spectrum`` (the blue-noise slice loss of :func:`.slices.threshold_loss`, ``target="step"`` by
+  default; ``fmax`` and ``norm`` do not apply) and ``discrepancy`` (the Gaussian low-pass power of
+  the slices, :func:`.slices.lowpass_loss`; ``sigma_min`` / ``sigma_max`` in pixels, default 1 and 3).
 * ``task(s, family="envmap:assets/envmaps", integrands=32)`` is the task discrepancy: the mean
   squared Monte Carlo error of ``s`` over a family of integrands, each estimate with a fresh random
-  toroidal shift, relative to white noise (white noise scores 1). Families are built by factories
-  registered with :func:`register_task`; ``e2e_apps.tasks`` registers ``envmap`` and ``font``.
+  toroidal shift, relative to white noise (white noise scores 1). The families (``envmap``, ``font``;
+  :mod:`.tasks`) are named in :data:`e2e_apps.names.TASK_FAMILIES`.
 * ``uniform(s)`` is 0 when every free (non-gridded) coordinate has an exactly uniform histogram
-  (:func:`e2e_apps.core.grid.uniformity_loss`).
+  (:func:`.grid.uniformity_loss`).
 * An operator may also wrap a loss: ``proj(bn(s))`` means ``bn(proj(s))``.
 * ``+ - * /`` with numbers combine losses: ``bn(s) + 0.1*anisotropy(s)``.
 
@@ -43,8 +42,9 @@ import math
 import numpy as np
 import torch
 
+from .. import names
 from ..errors import ProgramError, quote
-from . import grid, losses
+from . import grid, losses, slices
 
 AXES = "xyzwv"
 LOSS_KEYWORDS = {
@@ -60,8 +60,6 @@ LOSS_KEYWORDS = {
 }
 MAX_LENGTH = 2000  # characters of a program
 MAX_DEPTH = 100  # nesting the parser is sure to handle
-TASK_FAMILIES = {}  # kind -> factory(arg) -> family with .loss(x, seed, integrands); see register_task
-SLICE_LOSS_FUNCTIONS = {}  # the dither mask's slice losses behind threshold(); see register_slice_losses
 OPERATORS = ("proj", "prog", "grid", "radial", "threshold")
 SLICE_LOSSES = ("bn", "spectrum", "discrepancy")  # the losses defined on threshold slices
 KNOWN = sorted(set(LOSS_KEYWORDS) | set(OPERATORS) | {"s"})
@@ -101,27 +99,16 @@ def concentric_disk(x):
 
 # ----------------------------------------------------------------------------- task families
 
-def register_task(kind, factory):
-    """Let ``task(s, family="KIND:ARG")`` use the family ``factory(ARG)``: an object with
-    ``loss(x (B, N, D), seed, integrands) -> scalar tensor`` (e.g. :mod:`e2e_apps.tasks`)."""
-    TASK_FAMILIES[kind] = factory
-
-
-def register_slice_losses(**functions):
-    """Give ``threshold()`` its slice losses: ``slice_levels``, ``threshold_loss``, ``lowpass_loss``
-    and ``quantile_levels`` (:mod:`e2e_apps.halftoning.gridded` registers them on import)."""
-    SLICE_LOSS_FUNCTIONS.update(functions)
-
-
 def task_family(spec):
-    """The family named by ``spec`` (``"KIND"`` or ``"KIND:ARG"``), built by its registered factory."""
+    """The family named by ``spec`` (``"KIND"`` or ``"KIND:ARG"``), built by its factory
+    (:data:`e2e_apps.names.TASK_FAMILIES`): an object with ``loss(x (B, N, D), seed, integrands)``."""
     if not isinstance(spec, str) or not spec.strip():
         raise ProgramError(f"task family must be a string such as 'envmap:assets/envmaps', got {spec!r}")
     kind, _, arg = spec.strip().partition(":")
-    if kind not in TASK_FAMILIES:
-        known = ", ".join(sorted(TASK_FAMILIES)) or "none registered (import e2e_apps.tasks)"
+    if kind not in names.TASK_FAMILIES:
+        known = ", ".join(sorted(names.TASK_FAMILIES))
         raise ProgramError(f"unknown task family {kind!r} in {spec!r}; known: {known} (e.g. 'envmap:assets/envmaps')")
-    return TASK_FAMILIES[kind](arg)
+    return names.resolve(names.TASK_FAMILIES[kind])(arg)
 
 
 # ----------------------------------------------------------------------------- parser
@@ -321,13 +308,13 @@ class Program:
             return fam.loss(p, [20191, self.calls], int(count))
         return loss
 
-    def _slice_loss(self, target, slices, sigmas=None):
+    def _slice_loss(self, target, slicing, sigmas=None):
         """Loss on the soft threshold slices of gridded patterns: each set ``(B, H·W, D)`` in raster
         order (two gridded axes, one free value axis) becomes value images ``(B, H, W)``; 32 levels
         are drawn fresh on every call (stratified, the operator's fraction of them in the shadows
         and highlights, t <= 1/8 or >= 7/8) from a generator seeded by the call count, so training is
         reproducible."""
-        sets, extremes = slices
+        sets, extremes = slicing
 
         def loss(x):
             self.calls += 1
@@ -344,17 +331,13 @@ class Program:
                 w = int(round(0.5 / float(xs[0])))
                 if w < 1 or n % w or (n > 1 and abs(float(xs[-1] - xs[0]) * w - (1 if w > 1 else 0)) > 1e-6):
                     raise ProgramError(f"program {quote(self.text)}: threshold() needs the pixel grid in raster order "
-                                       f"(e2e_apps.core.grid.grid_points)")
-                f = SLICE_LOSS_FUNCTIONS
-                if not f:
-                    raise ProgramError(f"program {quote(self.text)}: threshold() needs the dither mask's slice losses; "
-                                       f"import e2e_apps.halftoning first")
+                                       f"(e2e_apps.training.grid.grid_points)")
                 values = p[..., free[0]].reshape(p.shape[0], n // w, w)
-                levels = f["slice_levels"](32, rng, extremes)
+                levels = slices.slice_levels(32, rng, extremes)
                 if sigmas is None:
-                    out.append(f["threshold_loss"](values, levels, 8.0 / n, target=target))
+                    out.append(slices.threshold_loss(values, levels, 8.0 / n, target=target))
                 else:
-                    out.append(f["lowpass_loss"](values, f["quantile_levels"](values, levels), 8.0 / n, sigmas))
+                    out.append(slices.lowpass_loss(values, slices.quantile_levels(values, levels), 8.0 / n, sigmas))
             return torch.stack(out).mean()
         return loss
 

@@ -26,6 +26,8 @@ from e2e_apps import analysis
 from e2e_apps.core import spectral as sp
 from e2e_apps.core.points import initial_points
 
+import global_stage as gs  # beside this script
+
 SIGMA = 0.08
 SEED = 100
 FILTER = e2e_apps.load_filter("blue-d2")
@@ -78,7 +80,7 @@ def blue(n, seeds):
 
 def timed_stage(sets, **kw):
     t = time.perf_counter()
-    out = np.stack([sp.global_stage(x, **kw) for x in sets])
+    out = np.stack([gs.global_stage(x, **kw) for x in sets])
     return out, (time.perf_counter() - t) / len(sets)
 
 
@@ -88,7 +90,7 @@ def row(*cells):
 
 def main_table(ns, quick):
     print("\n== 1. blue-d2 ± global stage (K_max 7, 2 steps, step 1, diag); stage time at 2 threads ==")
-    sp.global_stage(initial_points(512, 2, "jitter", seed=0))  # load the compiled kernel before timing
+    gs.global_stage(initial_points(512, 2, "jitter", seed=0))  # load the compiled kernel before timing
     row("N", "variant", "P(2-6)", "rho_min", "hi dP", "at f/√N", "mse/jit", "mc/jit", "stage s")
     cache = {}
     for n in ns:
@@ -114,7 +116,7 @@ def kmax_table(cache):
     row("N", "K_max", "K used", "P(2-6)", "P(7-8)", "mse/jit", "rho_min")
     for n, base in cache.items():
         for kmax in (3, 4, 5, 6, 7, 8, 10):
-            after = np.stack([sp.global_stage(x, K_max=kmax) for x in base])
+            after = np.stack([gs.global_stage(x, K_max=kmax) for x in base])
             P = analysis.radial_spectrum(after, 8)[1]
             row(n, kmax, sp.default_K(n, 2, kmax), float(P[1:6].mean()), float(P[6:8].mean()),
                 mse_exact(after) / jitter_mse(n), analysis.relative_radius(after)[0])
@@ -126,7 +128,7 @@ def steps_table(cache):
     for n in (min(cache), max(cache)):
         base = cache[n]
         for steps, step in ((1, 1.0), (2, 1.0), (4, 1.0), (4, 0.7)):
-            out = [sp.global_stage(x, steps=steps, step=step, return_energy=True) for x in base]
+            out = [gs.global_stage(x, steps=steps, step=step, return_energy=True) for x in base]
             ratio = float(np.mean([e[-1] / e[0] for _, e in out]))
             pts = np.stack([p for p, _ in out])
             row(n, steps, step, ratio, band_power(pts), mse_exact(pts) / jitter_mse(n))
@@ -138,8 +140,8 @@ def mse_sweep(quick):
     for e in range(8, 17):
         n = 2**e
         base = blue(n, range(SEED, SEED + realisations(n, quick)))
-        after = np.stack([sp.global_stage(x) for x in base])
-        after10 = np.stack([sp.global_stage(x, K_max=10) for x in base])
+        after = np.stack([gs.global_stage(x) for x in base])
+        after10 = np.stack([gs.global_stage(x, K_max=10) for x in base])
         jit = jitter_mse(n)
         row(n, sp.default_K(n, 2), mse_exact(base) / jit, mse_exact(after) / jit, mse_exact(after10) / jit, jit,
             analysis.relative_radius(base)[0], analysis.relative_radius(after)[0])
@@ -157,7 +159,7 @@ def timing():
                 best = math.inf
                 for _ in range(3):
                     t = time.perf_counter()
-                    sp.global_stage(pts, steps=steps, solve=solve)
+                    gs.global_stage(pts, steps=steps, solve=solve)
                     best = min(best, time.perf_counter() - t)
                 row(n, name, solve, steps, best)
     finally:
@@ -174,7 +176,7 @@ def residual_band(x, density, K=7):
     k = sp.low_modes(2, K)
     r = np.linalg.norm(k, axis=1)
     use = (r > 1.5) & (r < 6.5)
-    return float(np.mean(np.abs(sp.measure(x, k) - sp.mode_target(k, len(x), density))[use] ** 2) / len(x))
+    return float(np.mean(np.abs(sp.measure(x, k) - gs.mode_target(k, len(x), density))[use] ** 2) / len(x))
 
 
 def adaptive(quick):
@@ -191,7 +193,7 @@ def adaptive(quick):
     spacing = 1 / math.sqrt(n)
     for name, x, density in (("torus white", white, rho), ("torus blue-d2", filtered, rho)):
         for solve in ("diag", "gram"):
-            y = sp.global_stage(x, density=density, solve=solve, steps=4)
+            y = gs.global_stage(x, density=density, solve=solve, steps=4)
             d = y - x
             row(name, solve, residual_band(x, density), residual_band(y, density),
                 float(np.abs(d - np.round(d)).max() / spacing), int(np.sum(np.abs(d) > 0.5)))
@@ -202,11 +204,11 @@ def adaptive(quick):
     pts = e2e_apps.adaptive_sample(img, n, seed=SEED) / [W, H]  # x = column, y = row, in [0, 1)
     spacing = math.sqrt(1 / n)
     for solve, periodic in (("diag", True), ("gram", True), ("gram", False)):
-        y = sp.global_stage(pts, density=img, solve=solve, steps=4, periodic=periodic)
+        y = gs.global_stage(pts, density=img, solve=solve, steps=4, periodic=periodic)
         d = y - pts
         row("image" if periodic else "image clamp", solve, residual_band(pts, img), residual_band(y, img),
             float(np.abs(d - np.round(d)).max() / spacing), int(np.sum(np.abs(d) > 0.5)))
-    y = sp.global_stage(pts, density=img, steps=4, periodic=False)
+    y = gs.global_stage(pts, density=img, steps=4, periodic=False)
     edge = lambda p: np.minimum.reduce([p[:, 0], 1 - p[:, 0], p[:, 1], 1 - p[:, 1]])
     strip = 0.25 * spacing
     print(f"  image: points within {strip:.4f} (1/4 spacing) of the border: before {int(np.sum(edge(pts) < strip))}, "
@@ -223,7 +225,7 @@ def projections(quick):
     jit = jitter_mse(n)
     for name, axes_list in (("none", None), ("2-D pairs", pairs), ("pairs+3-D", pairs + [(0, 1, 2)])):
         t = time.perf_counter()
-        sets = base if axes_list is None else np.stack([sp.global_stage(x, axes_list=axes_list) for x in base])
+        sets = base if axes_list is None else np.stack([gs.global_stage(x, axes_list=axes_list) for x in base])
         t = (time.perf_counter() - t) / len(base) if axes_list else 0.0
         p2 = float(analysis.projection_spectra(sets, 2, 8)[1][:, 1:6].mean())
         p1 = float(analysis.projection_spectra(sets, 1, 8)[1][:, 1:6].mean())

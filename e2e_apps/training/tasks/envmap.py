@@ -29,9 +29,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from ..core.program import concentric_disk
-from ..errors import ImageError, InputError, check_count
-from ..io.images import read_image, write_image
+from ..program import concentric_disk
+from ...errors import ImageError, InputError, check_count
+from ...io.images import read_image, write_image
 from .base import Integrands, TaskFamily, bilinear, pad_image
 
 __all__ = ["EnvmapFamily", "envmap_luminance", "read_envmap", "hemisphere_directions", "equirect_coords",
@@ -132,6 +132,13 @@ class EnvmapFamily(TaskFamily):
         self.padded = {torch.float64: [pad_image(m[None], wrap_x=True, wrap_y=False) for m in self.maps]}
         self.quadrature = check_count("quadrature", quadrature, example=256)
         self.spec = "envmap:" + ",".join(names)
+
+    @classmethod
+    def from_spec(cls, arg):
+        """The family of the spec ``"envmap:ARG"`` (ARG a file or folder, :meth:`from_path`)."""
+        if not arg:
+            raise InputError("task 'envmap' needs a file or folder, e.g. 'envmap:assets/envmaps'")
+        return cls.from_path(arg)
 
     @classmethod
     def from_path(cls, path, **kwargs):

@@ -1,13 +1,13 @@
 """The pieces every task family shares: padded images, bilinear fetches, integrand batches and
-the family base class with the task loss (see :mod:`e2e_apps.tasks`)."""
+the family base class with the task loss (see :mod:`e2e_apps.training.tasks`)."""
 from dataclasses import dataclass
 
 import numpy as np
 import torch
 import torch.nn.functional as F
 
-from ..core.points import wrap
-from ..errors import InputError
+from ...core.points import wrap
+from ...errors import InputError
 
 __all__ = ["Integrands", "TaskFamily", "pad_image", "bilinear"]
 

@@ -22,7 +22,7 @@ import os
 import numpy as np
 import torch
 
-from ..errors import InputError, check_count
+from ...errors import InputError, check_count
 from .base import Integrands, TaskFamily, bilinear, pad_image
 
 __all__ = ["GlyphFamily", "find_font", "glyph_raster", "BUNDLED_FONTS", "DEFAULT_FONT", "TRAIN_CHARS",
@@ -93,6 +93,11 @@ class GlyphFamily(TaskFamily):
     per_glyph : int
         At most this many edge pixels are taken from one rendered glyph.
     """
+
+    @classmethod
+    def from_spec(cls, arg):
+        """The family of the spec ``"font[:NAME|FILE]"`` (default :data:`DEFAULT_FONT`)."""
+        return cls(arg or DEFAULT_FONT)
 
     def __init__(self, font=DEFAULT_FONT, chars=TRAIN_CHARS, sizes=(10.0, 24.0), texels=32, per_glyph=8):
         self.font_path = find_font(font)
