@@ -57,8 +57,8 @@ def test_grid_path_is_differentiable_like_the_generic_one(kernel):
     sp = (2.0 / 12, 2.0 / 10, 0.5 / 4.0)
     target = torch.linspace(0, 1, 120, dtype=torch.float64).reshape(1, 10, 12)
     g1 = torch.autograd.grad((tgrid.filter_grid(f, v, (4.0,)) * target).sum(), f.weights)[0]
-    g2 = torch.autograd.grad((f(tgrid.grid_points(0.5 * v), spacing=sp)[..., 2].reshape(1, 10, 12) * target).sum() / 0.5,
-                             f.weights)[0]
+    out = f(tgrid.grid_points(0.5 * v), spacing=sp)[..., 2].reshape(1, 10, 12)
+    g2 = torch.autograd.grad((out * target).sum() / 0.5, f.weights)[0]
     assert torch.allclose(g1, g2, atol=1e-8, rtol=1e-6)
 
 

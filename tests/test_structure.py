@@ -72,17 +72,41 @@ USE_PATH = {  # applying filters and masks: numpy and compiled kernels only
     "place": "e2e_apps.place(40, noise='pink')",
     "halftone": "e2e_apps.halftone(np.random.default_rng(0).random((16, 16)))",
     "dither_mask": "e2e_apps.dither_mask(16)",
+    "learned_mask": "e2e_apps.dither_mask(16, method='learned')",
+    "analysis": "e2e_apps.analysis.report(np.random.default_rng(0).random((256, 2)))",
+}
+COMMANDS = {  # the commands of the README's start-up table, small
+    "sample": ["sample", "-n", "200", "-o", "{tmp}/s.npy"],
+    "halftone": ["halftone", "{assets}/astronaut.png", "-o", "{tmp}/h.png"],
+    "palette": ["halftone", "{assets}/astronaut_colour.png", "--palette", "pico8", "-o", "{tmp}/p.png"],
+    "stipple": ["stipple", "{assets}/astronaut.png", "-n", "300", "-o", "{tmp}/st.svg"],
+    "place": ["place", "--noise", "pink", "-n", "50", "-o", "{tmp}/scene.glb"],
+    "mask": ["mask", "16", "-o", "{tmp}/m.npy", "--blur", "box:3"],
+    "analyze": ["analyze", "{tmp}/s.npy", "-o", "{tmp}/sheet.png"],
 }
 
 
-def test_the_use_path_imports_no_torch():
+def _torch_after(code):
     import subprocess
     import sys
 
-    code = ["import sys", "import numpy as np", "import e2e_apps", *USE_PATH.values(),
-            "print(sorted({'torch'} & set(sys.modules)))"]
+    code = [*code, "print(sorted({'torch'} & set(sys.modules)))"]
     res = subprocess.run([sys.executable, "-c", "\n".join(code)], capture_output=True, text=True)
-    assert res.returncode == 0 and res.stdout.strip().splitlines()[-1] == "[]", (res.stdout, res.stderr[-2000:])
+    assert res.returncode == 0, res.stderr[-2000:]
+    return res.stdout.strip().splitlines()[-1]
+
+
+def test_the_use_path_imports_no_torch():
+    for name, call in USE_PATH.items():
+        assert _torch_after(["import sys", "import numpy as np", "import e2e_apps", call]) == "[]", name
+
+
+def test_the_commands_import_no_torch(tmp_path):
+    assets = PACKAGE.parent / "assets"
+    for name, argv in COMMANDS.items():
+        args = [a.format(tmp=tmp_path, assets=assets) for a in argv]
+        code = ["import sys", f"from e2e_apps.cli.{args[0]} import main", f"main({args[1:]!r} + ['-q'])"]
+        assert _torch_after(code) == "[]", name
 
 
 def test_the_core_imports_no_torch_and_stays_small():

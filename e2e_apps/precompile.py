@@ -1,0 +1,90 @@
+"""Compile the package's numba kernels into numba's on-disk cache, ahead of their first use.
+
+``python -m e2e_apps.precompile [a|b] [-v]`` compiles the signatures of ``kernel_signatures.json``
+(recorded by ``scripts/record_kernel_signatures.py``), all of them or one of two groups of about
+equal compile time, which the build backend (``_build/backend.py``) runs side by side at install.
+The cache lands beside each module (``__pycache__/*.nbi``, ``*.nbc``) and loads in milliseconds
+later on. Numba does not lock its index files, so a group holds whole modules, and modules whose
+kernels call each other's (core.fastpath and core.cells) share one. A kernel that fails to compile
+is reported and skipped (it compiles on first use instead); the exit status is then 1.
+"""
+import argparse
+import functools
+import importlib
+import json
+import sys
+import time
+from pathlib import Path
+
+SIGNATURES = Path(__file__).with_name("kernel_signatures.json")
+# about half the compile time (cells + fastpath 37 s, vac + viewer + levels 16 s; b: spectral 27 s, mixing +
+# diffusion 27 s, grid 2 s, on one thread); group "b" is every other module
+GROUP_A = ("e2e_apps.core.cells", "e2e_apps.core.fastpath", "e2e_apps.halftoning.vac",
+           "e2e_apps.halftoning.viewer", "e2e_apps.halftoning.levels")
+GROUPS = ("a", "b")
+
+
+def kernels(group=None):
+    """The entries of ``kernel_signatures.json`` (``module``, ``qualname``, ``signatures``), those
+    of ``group`` (``"a"`` or ``"b"``) only when given."""
+    entries = json.loads(SIGNATURES.read_text())
+    return [k for k in entries if group is None or (k["module"] in GROUP_A) == (group == "a")]
+
+
+def signature(text):
+    """A signature string of the JSON (``"(float64, Array(int64, 1, 'C', False, aligned=True))"``,
+    the ``repr`` of the argument types) as the tuple of numba types it names."""
+    from numba.core import types
+
+    return eval(text, {"__builtins__": {}, **vars(types), "omitted": lambda default: types.Omitted(default)})
+
+
+def precompile(group=None, verbose=False, out=sys.stderr):
+    """Compile (or load from the cache) every signature of ``group``; failures are reported on
+    ``out`` and skipped. Returns the number of failures."""
+    failed, modules, start = 0, {}, time.perf_counter()
+    entries = kernels(group)
+    for k in entries:
+        name = f"{k['module']}.{k['qualname']}"
+        if k["module"] not in modules:
+            try:
+                modules[k["module"]] = importlib.import_module(k["module"])
+            except Exception as e:
+                modules[k["module"]] = None
+                failed += 1
+                print(f"precompile: cannot import {k['module']}: {type(e).__name__}: {e}", file=out)
+        if modules[k["module"]] is None:
+            continue
+        try:
+            dispatcher = functools.reduce(getattr, k["qualname"].split("."), modules[k["module"]])
+        except AttributeError:
+            failed += 1
+            print(f"precompile: {name}: no such kernel", file=out)
+            continue
+        for text in k["signatures"]:
+            t = time.perf_counter()
+            try:
+                dispatcher.compile(signature(text))
+            except Exception as e:
+                failed += 1
+                message = (str(e).strip().splitlines() or [""])[0]
+                print(f"precompile: {name}{text}: {type(e).__name__}: {message}", file=out)
+            else:
+                if verbose:
+                    print(f"{time.perf_counter() - t:7.2f}s {name}", file=out)
+    signatures = sum(len(k["signatures"]) for k in entries)
+    print(f"precompile{' ' + group if group else ''}: {signatures} signatures of {len(entries)} kernels, "
+          f"{failed} failed, {time.perf_counter() - start:.1f}s", file=out)
+    return failed
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(prog="python -m e2e_apps.precompile", description=__doc__.splitlines()[0])
+    p.add_argument("group", nargs="?", choices=GROUPS, help="compile only this half (default: all)")
+    p.add_argument("-v", "--verbose", action="store_true", help="print each kernel's compile time")
+    a = p.parse_args(argv)
+    return 1 if precompile(a.group, a.verbose) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
