@@ -2,15 +2,17 @@
 
 Numpy in, numpy out. Every function takes one pattern ``(N, D)`` or ``R`` realisations of it
 ``(R, N, D)`` (spectral quantities are then averaged over the realisations, as is usual for
-periodograms), with coordinates in ``[0, 1)^D`` on the torus. The periodogram and the PCF are
-the core's (:mod:`e2e_apps.training.losses`), evaluated in float64 without gradients, so what is
-measured here is exactly what the training losses see.
+periodograms), with coordinates in ``[0, 1)^D`` on the torus. The periodogram and the PCF
+(:mod:`.measures`, numpy, float64) are the same definitions the training losses use
+(:mod:`e2e_apps.training.losses`, which is checked against them by a test), so what is measured
+here is what the training losses see.
 
 Frequencies ``f`` are integer radial frequencies on the unit torus (shell ``|k|`` in
 ``[f - 1/2, f + 1/2)``); divide by ``N^(1/D)`` for the normalised frequency used in the literature.
 ``P = 1`` for white noise. Radii of the PCF are in mean spacings ``h = N^(-1/D)``.
 
-Modules: :mod:`.spectra` (radial and 2D spectra, anisotropy, projections), :mod:`.spatial` (PCF,
+Modules: :mod:`.measures` (the periodogram, radial mean, PCF and packing distance on ``(B, N, D)``
+arrays), :mod:`.spectra` (radial and 2D spectra, anisotropy, projections), :mod:`.spatial` (PCF,
 spacing, discrepancy), :mod:`.integration` (integrand families, integration error) and
 :mod:`.plots` (figures, JSON); :func:`report` gathers their scalar metrics. Everything is
 re-exported here.
@@ -26,9 +28,9 @@ True
 """
 import numpy as np
 
-from ..training import losses
 from ..errors import InputError, check_count
 from .integration import INTEGRANDS, IntegrandFamily, integration_error
+from .measures import default_fmax
 from .plots import plot_sheet, save_compact_figure, save_figure, write_json
 from .spatial import (CENTRE_DENSITY, l2_star_discrepancy, nearest_neighbour_distances, packing_distance, pcf,
                       relative_radius)
@@ -60,7 +62,7 @@ def report(points, seed=0, integrands=None):
     """
     arr, _ = _check_points(points)
     r, n, dim = arr.shape
-    fmax = _auto_fmax(n, dim, losses.default_fmax(n, dim))
+    fmax = _auto_fmax(n, dim, default_fmax(n, dim))
     f, P = radial_spectrum(arr, fmax)
     low = max(1, int(0.5 * n ** (1.0 / dim)))
     out = {"n": int(n), "dim": int(dim), "realisations": int(r), "fmax": int(fmax),

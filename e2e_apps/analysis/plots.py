@@ -6,10 +6,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..training import losses
 from ..errors import InputError, check_count
 from ..io.outputs import atomic_write
 from ._validate import _check_points
+from .measures import default_fmax
 from .spatial import CENTRE_DENSITY, pcf, relative_radius
 from .spectra import _auto_fmax, _fits, anisotropy_db, radial_spectrum, spectrum_2d
 
@@ -41,7 +41,7 @@ def plot_sheet(points, path, title=None, seed=0):
         raise InputError(f"plot path must end in .png, got {str(path)!r} (e.g. report.png)")
     r, n, dim = arr.shape
     scale = n ** (1.0 / dim)
-    fmax = _auto_fmax(n, dim, losses.default_fmax(n, dim))
+    fmax = _auto_fmax(n, dim, default_fmax(n, dim))
     f, P = radial_spectrum(arr, fmax)
 
     fig = Figure(figsize=(11, 9.5), dpi=110)
@@ -69,7 +69,7 @@ def plot_sheet(points, path, title=None, seed=0):
     ax = axes[0, 1]
     if dim >= 2:
         proj = arr[..., :2]
-        half = losses.default_fmax(n, 2)
+        half = default_fmax(n, 2)
         while half > 4 and not _fits(n, 2, int(math.ceil(half * math.sqrt(2.0))) + 1):
             half = int(half * 0.9)
         img = spectrum_2d(proj, half)

@@ -2,18 +2,17 @@
 radius and L2-star discrepancy (conventions: :mod:`e2e_apps.analysis`)."""
 
 import numpy as np
-import torch
 from scipy.spatial import cKDTree
 
-from ..training import losses
 from ..errors import InputError, check_count
+from . import measures
 from ._validate import _check_points
 
 #: The PCF of patterns with more points is estimated on an independent random thinning to this
 #: many points (independent thinning leaves ``g(r)`` unchanged, in absolute distance).
 PCF_MAX_POINTS = 16384
 
-CENTRE_DENSITY = losses.CENTRE_DENSITY
+CENTRE_DENSITY = measures.CENTRE_DENSITY
 
 
 def pcf(points, rmax=2.5, bins=128, seed=0):
@@ -47,15 +46,14 @@ def pcf(points, rmax=2.5, bins=128, seed=0):
         rmax_thin = rmax * (PCF_MAX_POINTS / n) ** (1.0 / dim)  # same absolute radius
     else:
         rmax_thin = rmax
-    with torch.no_grad():
-        _, g = losses.pair_correlation(torch.as_tensor(arr), rmax_thin, bins)
+    _, g = measures.pair_correlation(arr, rmax_thin, bins)
     r = (np.arange(bins) + 0.5) * rmax / bins
-    return r, g.numpy().astype(np.float64)
+    return r, g
 
 
 def packing_distance(n, dim):
-    """``d_max`` of ``n`` points in ``dim`` dimensions: :func:`e2e_apps.training.losses.packing_distance`."""
-    return losses.packing_distance(check_count("n", n), dim)
+    """``d_max`` of ``n`` points in ``dim`` dimensions: :func:`.measures.packing_distance`."""
+    return measures.packing_distance(check_count("n", n), dim)
 
 
 def nearest_neighbour_distances(points):

@@ -5,11 +5,10 @@ import itertools
 import math
 
 import numpy as np
-import torch
 
-from ..training import losses
 from ..errors import InputError, check_count
 from ._validate import _check_points
+from .measures import default_fmax, frequencies, power, radial_mean
 
 #: Bytes the periodogram may use at once; realisations are processed in chunks that fit it.
 MEMORY_BUDGET = 2 << 30
@@ -17,16 +16,21 @@ MEMORY_BUDGET = 2 << 30
 
 def _check_fmax(fmax, n, dim):
     if fmax is None:
-        return losses.default_fmax(n, dim)
-    return check_count("fmax", fmax, example=losses.default_fmax(n, dim))
+        return default_fmax(n, dim)
+    return check_count("fmax", fmax, example=default_fmax(n, dim))
 
 
 def _power_bytes(n, dim, fmax):
-    """Rough peak bytes of :func:`losses.power` for one pattern
-    (measured: ~22 B per matrix entry in 2D, ~16 B above)."""
+    """Peak bytes of :func:`.measures.power` for one pattern. Measured with tracemalloc for
+    N = 1024..10^6, per entry of its ``(rows, N)`` phasor tables: 1D 16.5-17.0 B with ``fmax + 1``
+    rows; 2D 48.6-51.4 B with ``fmax + 1`` rows (complex, then cosine/sine tables of both axes);
+    above, 16.5-17.5 B with ``D (2 fmax + 1) + fmax + 1`` rows (the per-axis tables, the one being
+    built and two blocks of :data:`.measures.BLOCK_BYTES`)."""
+    if dim == 1:
+        return 18 * n * (fmax + 1)
     if dim == 2:
-        return 24 * n * (3 * fmax + 2)
-    return 20 * n * len(losses.frequencies(dim, fmax)[0])
+        return 52 * n * (fmax + 1)
+    return 18 * n * (dim * (2 * fmax + 1) + fmax + 1)
 
 
 def _fits(n, dim, fmax):
@@ -44,7 +48,7 @@ _POWER_CACHE = {}  # (shape, fmax, digest) -> mean power; the last few, so repor
 
 
 def _mean_power(arr, fmax):
-    """Batch-averaged periodogram ``(M,)`` at :func:`losses.frequencies` ``(dim, fmax)``,
+    """Batch-averaged periodogram ``(M,)`` at :func:`.measures.frequencies` ``(dim, fmax)``,
     computed in chunks of realisations that fit :data:`MEMORY_BUDGET`. The last few results are
     cached by content, so :func:`report` and :func:`plot_sheet` compute each spectrum once."""
     r, n, dim = arr.shape
@@ -58,11 +62,9 @@ def _mean_power(arr, fmax):
                          f"use fmax <= {best} (e.g. fmax={best})")
     chunk = max(1, int(MEMORY_BUDGET // per))
     total = 0.0
-    with torch.no_grad():
-        for s in range(0, r, chunk):
-            x = torch.as_tensor(arr[s:s + chunk], dtype=torch.float64)
-            total = total + losses.power(x, fmax).sum(0)
-    P = (total / r).numpy()
+    for s in range(0, r, chunk):
+        total = total + power(arr[s:s + chunk], fmax).sum(0)
+    P = total / r
     while len(_POWER_CACHE) >= 4:
         _POWER_CACHE.pop(next(iter(_POWER_CACHE)))
     _POWER_CACHE[key] = P
@@ -77,7 +79,7 @@ def radial_spectrum(points, fmax=None):
     points : array ``(N, D)`` or ``(R, N, D)`` in ``[0, 1)``
         One pattern or ``R`` realisations (the periodogram is averaged over them).
     fmax : int, optional
-        Highest radial frequency; default ``2 N^(1/D)`` (:func:`losses.default_fmax`).
+        Highest radial frequency; default ``2 N^(1/D)`` (:func:`.measures.default_fmax`).
 
     Returns
     -------
@@ -91,9 +93,7 @@ def radial_spectrum(points, fmax=None):
     _, n, dim = arr.shape
     fmax = _check_fmax(fmax, n, dim)
     P = _mean_power(arr, fmax)
-    with torch.no_grad():
-        radial = losses.radial_mean(torch.as_tensor(P[None]), dim, fmax)[0].numpy()
-    return np.arange(1, fmax + 1), radial
+    return np.arange(1, fmax + 1), radial_mean(P[None], dim, fmax)[0]
 
 
 def spectrum_2d(points, fmax=None):
@@ -118,7 +118,7 @@ def spectrum_2d(points, fmax=None):
     fmax = _check_fmax(fmax, n, dim)
     full = int(math.ceil(fmax * math.sqrt(2.0))) + 1  # every k of the square lies in a shell <= full
     P = _mean_power(arr, full)
-    K, _ = losses.frequencies(2, full)
+    K, _ = frequencies(2, full)
     keep = (np.abs(K[:, 0]) <= fmax) & (np.abs(K[:, 1]) <= fmax)
     kx, ky, p = K[keep, 0], K[keep, 1], P[keep]
     image = np.zeros((2 * fmax + 1, 2 * fmax + 1))
@@ -151,7 +151,7 @@ def anisotropy_db(points, fmax=None, band=(0.5, 2.0)):
         Anisotropy per shell in dB (NaN for shells with fewer than two frequencies).
     mean_db : float
         ``10 log10`` of the mean of ``var/mean²`` over the shells in ``band`` — the dB value of
-        :func:`e2e_apps.training.losses.anisotropy` (the training loss).
+        the training loss ``anisotropy`` (:mod:`e2e_apps.training.losses`).
     """
     arr, _ = _check_points(points)
     _, n, dim = arr.shape
@@ -164,7 +164,7 @@ def anisotropy_db(points, fmax=None, band=(0.5, 2.0)):
     if not (0 <= lo < hi):
         raise InputError(f"band must satisfy 0 <= low < high, got {band!r} (e.g. band=(0.5, 2.0))")
     P = _mean_power(arr, fmax)
-    _, shell = losses.frequencies(dim, fmax)
+    _, shell = frequencies(dim, fmax)
     counts = np.bincount(shell, minlength=fmax + 1)[1:].astype(np.float64)
     mean = np.bincount(shell, weights=P, minlength=fmax + 1)[1:] / np.maximum(counts, 1)
     msq = np.bincount(shell, weights=P * P, minlength=fmax + 1)[1:] / np.maximum(counts, 1)

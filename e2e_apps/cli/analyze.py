@@ -10,8 +10,9 @@ import sys
 
 from .common import add_common, count, entry, parser
 
-#: The analysis's peak memory per point, bytes (measured: 10^6 points 2.1 GB, 10^5 2.3 GB: the
-#: spectra's frequency grid dominates until N is large), and the default --max-points.
+#: The analysis's peak memory per point, bytes (measured, peak RSS of the numpy analysis: 10^6
+#: points 2.1 GB, 10^5 2.0 GB: one periodogram's tables, held under the spectra's 2 GiB budget,
+#: dominate until N is large), and the default --max-points.
 BYTES_PER_POINT, ANALYZE_MAX_POINTS = 2500, 4_000_000
 
 
@@ -65,7 +66,7 @@ def main(argv):
     if not args.quiet:
         import json
 
-        from ..training.losses import default_fmax
+        from ..analysis.measures import default_fmax
 
         full = default_fmax(points.shape[1], points.shape[2])
         if metrics["fmax"] < full:

@@ -4,51 +4,18 @@ Spectra are exact on the torus: ``P(k) = |Σ_j exp(-2πi k·x_j)|² / N`` at int
 excluded, ``P = 1`` for white noise), batch-averaged. Radial shell ``f`` holds the ``k`` with
 ``|k|`` in ``[f - 1/2, f + 1/2)``. In 2D every integer ``k`` with ``|k| <= fmax`` is used (a
 separable matmul); from 3D on, each shell is sampled along 48 fixed directions, as the 2019 code does.
+The frequencies, shells, ``default_fmax`` and the packing distance are the analysis' own
+(:mod:`e2e_apps.analysis.measures`, which evaluates the same periodogram and PCF in numpy).
 """
 import math
 import os
-from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 import torch
 
+from ..analysis.measures import CENTRE_DENSITY, default_fmax, frequencies, packing_distance, shell_matrix  # noqa: F401
 from ..errors import InputError
-
-DIRECTIONS = 48
-
-
-def default_fmax(n, dim):
-    """Highest radial frequency the losses look at: ``2 N^(1/D)`` (twice the Nyquist-like scale)."""
-    return max(4, int(round(2 * n ** (1.0 / dim))))
-
-
-@lru_cache(maxsize=64)
-def frequencies(dim, fmax):
-    """Integer frequency vectors and their shells.
-
-    Returns ``(K, shell)``: ``K`` int64 ``(M, D)`` (half-space: one of each ``±k`` pair), ``shell``
-    int64 ``(M,)`` in ``1..fmax``.
-    """
-    if dim <= 2:
-        axes = [np.arange(-fmax, fmax + 1)] * (dim - 1) + [np.arange(0, fmax + 1)]
-        K = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, dim)
-        first = K[np.arange(len(K)), (K != 0).argmax(1)]
-        K = K[(first > 0) & ((K != 0).any(1))] if dim == 1 else K[((K[:, -1] > 0) | ((K[:, -1] == 0) & (K[:, 0] > 0)))]
-        shell = np.floor(np.linalg.norm(K, axis=1) + 0.5).astype(np.int64)
-        keep = shell <= fmax
-        return K[keep], shell[keep]
-    rng = np.random.default_rng(12345)
-    dirs = rng.normal(size=(DIRECTIONS, dim))
-    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
-    dirs[:, 0] = np.abs(dirs[:, 0])
-    ks, shells = [], []
-    for f in range(1, fmax + 1):
-        k = np.unique(np.round(f * dirs).astype(np.int64), axis=0)
-        k = k[np.floor(np.linalg.norm(k, axis=1) + 0.5) == f]
-        ks.append(k)
-        shells.append(np.full(len(k), f))
-    return np.concatenate(ks), np.concatenate(shells)
 
 
 def power(x, fmax):
@@ -72,18 +39,9 @@ def power(x, fmax):
     return P / n
 
 
-@lru_cache(maxsize=64)
-def _shell_matrix(dim, fmax):
-    _, shell = frequencies(dim, fmax)
-    W = np.zeros((len(shell), fmax))
-    W[np.arange(len(shell)), shell - 1] = 1.0
-    counts = W.sum(0)
-    return W / np.maximum(counts, 1.0), counts
-
-
 def radial_mean(P, dim, fmax):
     """Radial average ``(B, M)`` → ``(B, fmax)``: column ``f - 1`` is shell ``f`` (empty shells: 0)."""
-    W, _ = _shell_matrix(dim, fmax)
+    W, _ = shell_matrix(dim, fmax)
     return P @ torch.as_tensor(W, dtype=P.dtype, device=P.device)
 
 
@@ -99,7 +57,7 @@ def anisotropy(x, fmax=None, band=(0.5, 2.0)):
     bsz, n, dim = x.shape
     fmax = fmax or default_fmax(n, dim)
     P = power(x, fmax).mean(0, keepdim=True)
-    W, counts = _shell_matrix(dim, fmax)
+    W, counts = shell_matrix(dim, fmax)
     Wt = torch.as_tensor(W, dtype=P.dtype, device=P.device)
     mean = (P @ Wt)[0]
     var = ((P**2) @ Wt)[0] - mean**2
@@ -192,23 +150,6 @@ def separation(x, radius=0.8):
             dist = torch.sqrt(((d - torch.round(d)) ** 2).sum(-1) + 1e-20)
             total = total + 2.0 * ((1.0 - dist / R) ** 2).sum() / n  # each pair counts for both points
     return total / bsz
-
-
-# Centre densities δ of the densest known lattice packings (Conway & Sloane, SPLAG, Table 1.2):
-# Z, A2 (hexagonal), A3 = D3 (fcc), D4, D5, E6, E7, E8, Λ9, Λ10.
-CENTRE_DENSITY = {1: 1 / 2, 2: 1 / (2 * math.sqrt(3)), 3: 1 / (4 * math.sqrt(2)), 4: 1 / 8,
-                  5: 1 / (8 * math.sqrt(2)), 6: 1 / (8 * math.sqrt(3)), 7: 1 / 16, 8: 1 / 16,
-                  9: 1 / (16 * math.sqrt(2)), 10: 1 / (16 * math.sqrt(3))}
-
-
-def packing_distance(n, dim):
-    """``d_max``: nearest-neighbour distance of ``n`` points in the densest lattice packing of the
-    unit torus, ``2 (δ_D / n)^(1/D)`` with ``δ_D`` the centre density of the densest known lattice
-    (hexagonal in 2D, giving ``sqrt(2 / (sqrt(3) n))``; fcc in 3D; D4, D5, E6–E8, Λ9, Λ10).
-    Defined for ``D <= 10``."""
-    if dim not in CENTRE_DENSITY:
-        raise InputError(f"relative radius is defined for 1 <= D <= 10 (known densest lattices), got D={dim}")
-    return 2.0 * (CENTRE_DENSITY[dim] / n) ** (1.0 / dim)
 
 
 def pcf_loss(x, target_g, rmax=2.5, bins=128):
