@@ -10,21 +10,34 @@
 
     python scripts/make_assets.py
 """
-import sys
+import argparse
 from pathlib import Path
 
 import numpy as np
 from skimage import color, data, transform
 
+from e2e_apps.io.images import write_image
+from e2e_apps.placement import write_assets as write_placement_assets
+from e2e_apps.training.tasks.envmap import procedural_sky
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-from e2e_apps.io.images import write_image  # noqa: E402
-from e2e_apps.placement import write_assets as write_placement_assets  # noqa: E402
-from e2e_apps.training.tasks.envmap import write_procedural_maps  # noqa: E402
 
 
-def main():
+def write_procedural_maps(folder, seeds=(0, 1, 2, 3), width=256):
+    """Write ``procedural_sky(width, seed)`` as ``folder/sky-{seed}.exr`` (half float) for each seed;
+    returns the paths."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for seed in seeds:
+        path = folder / f"sky-{seed}.exr"
+        write_image(path, procedural_sky(width, seed), bits="half", linear=True)
+        paths.append(path)
+    return paths
+
+
+def main(argv=None):
+    argparse.ArgumentParser(description=__doc__.split("\n\n")[0]).parse_args(argv)  # no options; --help
     assets = ROOT / "assets"
     assets.mkdir(exist_ok=True)
     write_image(assets / "astronaut.png", color.rgb2gray(data.astronaut()).astype(np.float32), bits=8)

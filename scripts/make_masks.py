@@ -8,26 +8,25 @@ exactly what :func:`e2e_apps.halftoning.vac.void_and_cluster` makes for seed 0, 
 and a freshly made one are the same array. The manifest's ``masks`` list records the file's
 sha256 (checked on load), how it was made and its mask measures.
 """
+import argparse
 import json
-import os
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from e2e_apps import __version__
+from e2e_apps.core.files import sha256
+from e2e_apps.halftoning.masks import SHIPPED_FILE, SHIPPED_SIGMA, SHIPPED_SIZES
+from e2e_apps.halftoning.metrics import mask_metrics
+from e2e_apps.halftoning.vac import void_and_cluster
+from e2e_apps.halftoning.viewer import viewer_psnr
+from e2e_apps.io.outputs import atomic_write
+from e2e_apps.names import filters_dir
 
-from e2e_apps import __version__  # noqa: E402
-from e2e_apps.core.files import filters_dir, sha256  # noqa: E402
-from e2e_apps.halftoning.masks import SHIPPED_FILE, SHIPPED_SIGMA, SHIPPED_SIZES  # noqa: E402
-from e2e_apps.halftoning.metrics import mask_metrics  # noqa: E402
-from e2e_apps.halftoning.vac import void_and_cluster  # noqa: E402
-from e2e_apps.halftoning.viewer import viewer_psnr  # noqa: E402
-from e2e_apps.io.outputs import atomic_write  # noqa: E402
 
-
-def main():
+def main(argv=None):
+    argparse.ArgumentParser(description=__doc__.split("\n\n")[0]).parse_args(argv)  # no options; --help
     arrays, info = {}, {}
     void_and_cluster(16)  # compile
     for size in SHIPPED_SIZES:

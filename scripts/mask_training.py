@@ -22,7 +22,6 @@ import argparse
 import copy
 import json
 import os
-import sys
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -31,16 +30,15 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-
-from e2e_apps import __version__  # noqa: E402
-from e2e_apps.core import grid  # noqa: E402
-from e2e_apps.training import grid as tgrid  # noqa: E402
-from e2e_apps.core.files import filters_dir, save_filter, sha256  # noqa: E402
-from e2e_apps.training.filter import Filter  # noqa: E402
-from e2e_apps.halftoning import gridded, viewer  # noqa: E402
-from e2e_apps.halftoning.learned import make_learned  # noqa: E402
-from e2e_apps.halftoning.vac import void_and_cluster  # noqa: E402
+from e2e_apps import __version__
+from e2e_apps.core import grid
+from e2e_apps.core.files import save_filter, sha256
+from e2e_apps.halftoning import gridded, viewer
+from e2e_apps.halftoning.learned import make_learned
+from e2e_apps.halftoning.vac import void_and_cluster
+from e2e_apps.names import filters_dir
+from e2e_apps.training import grid as tgrid
+from e2e_apps.training.filter import Filter
 
 FILTER_ID = "bluemask-d3.v7"
 

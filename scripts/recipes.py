@@ -3,28 +3,36 @@ data; ``scripts/train.py`` is the command) and holds the held-out metrics the re
 
 Each recipe trains, evaluates on held-out realisations (seeds never used in training) and writes
 the filter plus its manifest entry into ``filters/``; the entry names its recipe. Rerunning
-resumes from the checkpoints in ``runs/``.
+resumes from the checkpoints in ``runs/``. A ``task`` recipe is evaluated by the task benchmark,
+``scripts/bench/bench_task.py``, run on the trained filter (:func:`task_evaluation`).
 """
 import json
+import os
 import platform
+import subprocess
 import sys
+import tempfile
 import tomllib
 from pathlib import Path
 
 import numpy as np
 import torch
 
-ROOT = Path(__file__).resolve().parents[1]
-RECIPES = ROOT / "scripts" / "recipes.toml"
-sys.path.insert(0, str(ROOT))
+import e2e_apps
+from e2e_apps import analysis
+from e2e_apps.core.apply import apply_filter
+from e2e_apps.core.files import read_filter, save_filter
+from e2e_apps.core.points import initial_points
+from e2e_apps.core.record import FilterRecord
+from e2e_apps.io.outputs import atomic_write
+from e2e_apps.names import filters_dir, manifest, short_id
+from e2e_apps.training import losses
+from e2e_apps.training.train import train
 
-from e2e_apps.core.apply import apply_filter  # noqa: E402
-import e2e_apps  # noqa: E402
-from e2e_apps import analysis  # noqa: E402
-from e2e_apps.training import losses  # noqa: E402
-from e2e_apps.core.files import read_filter, register_filter, save_filter  # noqa: E402
-from e2e_apps.core.points import initial_points  # noqa: E402
-from e2e_apps.training.train import train  # noqa: E402
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+RECIPES = HERE / "recipes.toml"
+BENCH_TASK = HERE / "bench" / "bench_task.py"  # run (never imported) by task_evaluation
 
 BNOT_SOURCE = ("BNOT radial mean power spectrum (N=1024) from the public code release of 'Deep Point "
                "Correlation Design' (Leimkühler et al., SIGGRAPH Asia 2019), BSD-3-Clause; read at "
@@ -41,6 +49,21 @@ def colour_source(colour):
                 f"time from ../shared/targets/spectra/{colour}-powspec-radialmean-d2-n1024.txt, not redistributed "
                 f"(the analytic '{colour}' target of e2e_apps.training.losses is fitted to it)")
     return f"analytic '{colour}' target (colours of noise), defined in e2e_apps.training.losses; no external data"
+
+
+def register_filter(filt, filter_id, entry, folder=None):
+    """Write ``filt`` as ``{folder}/{filter_id}.npz`` (default ``filters/``) and add or replace its
+    manifest entry. ``entry`` holds program, training record, metrics, …"""
+    folder = Path(folder or filters_dir())
+    file = f"{filter_id}.npz"
+    digest = save_filter(filt, folder / file)
+    data = manifest(folder)
+    data["filters"] = [e for e in data["filters"] if e["id"] != filter_id]
+    data["filters"].append({"id": filter_id, "file": file, "sha256": digest, **filt.config(), **entry})
+    data["filters"].sort(key=lambda e: e["id"])
+    text = json.dumps(data, indent=2) + "\n"
+    atomic_write(folder / "manifest.json", lambda tmp: Path(tmp).write_text(text))
+    return folder / file
 
 
 def fit_thomas(target, n=1024, fmax=8):
@@ -166,7 +189,8 @@ def train_stages(filter_id, stages, device="cpu", runs=None, version=1):
     """Train ``stages`` (:func:`train` option dicts, each with ``program``) one after another: stage
     ``k > 0`` fine-tunes stage ``k - 1``; stage 0 starts from its own ``start`` (default: fresh).
     Finished stages are kept in ``runs/ID-stageK.npz`` (+ ``.json`` report) and skipped when rerun;
-    an interrupted stage resumes from its checkpoint. Returns ``(filter, reports)``."""
+    an interrupted stage resumes from its checkpoint. Returns ``(filter, reports)``, the filter as
+    read back from its file (a :class:`~e2e_apps.core.record.FilterRecord`)."""
     runs = Path(runs) if runs else ROOT / "runs"
     runs.mkdir(exist_ok=True)
     reports, start = [], stages[0].get("start", "")
@@ -238,8 +262,6 @@ def run(name, recipe, device="cpu", dry_run=False):
     if recipe["kind"] == "stage":
         return add_stage(name, recipe, dry_run)
     if recipe["kind"] == "task":
-        from bench_task import ship_task_filter
-
         return ship_task_filter(name, recipe, stages_of(recipe)[0], device, dry_run)
     if recipe["kind"] == "mask":
         import mask_training
@@ -275,6 +297,52 @@ def run(name, recipe, device="cpu", dry_run=False):
     return filt, entry
 
 
+def task_evaluation(family, filter_path):
+    """The held-out evaluation of a task-trained filter file: ``scripts/bench/bench_task.py`` run
+    on it (``--task-filter FAMILY FILE``; it prints its table). Returns its JSON: ``family``
+    (``"envmap"``, ``"font"``), ``spec`` (the held-out integrands), ``n``, ``integrands``, ``sets`` and
+    ``rows`` (``{sampler: metrics}``, the filter as ``"task-trained"``)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "evaluation.json"
+        subprocess.run([sys.executable, str(BENCH_TASK), "--task-filter", family, str(filter_path), "--json",
+                        str(out)], check=True, cwd=ROOT)
+        return json.loads(out.read_text())
+
+
+def ship_task_filter(name, recipe, options, device="cpu", dry_run=False):
+    """Train the ``task`` recipe ``name`` (``options``: its :func:`train` options with ``program``),
+    evaluate it on the held-out family ``recipe["family"]`` (:func:`task_evaluation`) and, unless
+    ``dry_run``, register it with its manifest entry. The trained filter is kept as
+    ``runs/ID-stage0.npz`` (rerunning skips training; see :func:`train_stages`)."""
+    os.chdir(ROOT)  # task families name their data relative to the repository root
+    runs = ROOT / "runs"
+    filt, (report,) = train_stages(short_id(recipe["id"]), [options], device, runs=runs)
+    held = task_evaluation(recipe["family"], runs / f"{short_id(recipe['id'])}-stage0.npz")
+    cfg = report["config"]
+    entry = {
+        "program": options["program"],
+        "target": "none (the task loss has no spectral target)",
+        "target_provenance": "integrands generated by this package: " + held["spec"].split(":")[0] + " family of "
+                             "e2e_apps.training.tasks, training spec " + options["program"],
+        "licence": "BSD-3-Clause (this package)",
+        "N_train": cfg["n"],
+        "dimensions": {"free": [0, 1], "fixed": []},
+        "training": {"seconds": report["seconds"], "steps": cfg["steps"],
+                     "stages": [{**cfg, "seconds": report["seconds"]}],
+                     "device": device, "machine": f"{platform.machine()}, {torch.get_num_threads()} torch threads",
+                     **recipe_record(name)},
+        "evaluation": {"held_out_family": held["spec"], "n": held["n"], "integrands": held["integrands"],
+                       "sets": held["sets"], "seeds": "integrands and shifts 20000, point sets 20000 (held out)",
+                       "metric": "RMSE of the estimates; ratios to jittered and Owen-scrambled Sobol",
+                       "rows": held["rows"]},
+        "package_version": e2e_apps.__version__,
+    }
+    if not dry_run:
+        path = register_filter(filt, recipe["id"], entry)
+        print(f"wrote {path} (training {report['seconds']:.0f} s)")
+    return filt, entry
+
+
 def recipe_record(name):
     """The manifest's pointer to a recipe: ``{"script", "recipe"}``."""
     return {"script": "scripts/train.py", "recipe": name}
@@ -285,14 +353,11 @@ def add_stage(name, recipe, dry_run=False):
     ``global_*`` options of :class:`~e2e_apps.training.filter.Filter`; it has no weights) placed before
     the last ``before_last`` iterations; evaluated like :func:`run`. No training step is taken; the
     manifest says so."""
-    from e2e_apps.training.filter import Filter
-
     start = recipe["start"]
     base = e2e_apps.load_filter(start)
     stage = dict(recipe["stage"], global_at=base.iterations - recipe.get("before_last", 0))
-    filt = Filter(**{**base.config(), **stage})
-    filt.load_state_dict(base.state_dict())
-    base_entry = next(e for e in e2e_apps.core.files.manifest()["filters"] if e["id"] == start)
+    filt = FilterRecord(base.weights, base.settings, **{**base.config(), **stage})
+    base_entry = next(e for e in manifest()["filters"] if e["id"] == start)
     extra = extra_metrics(recipe)
     metrics = {**held_out_metrics(filt, base_entry["target"]), **(extra(filt) if extra else {})}
     print(json.dumps(metrics, indent=2))

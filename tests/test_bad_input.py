@@ -86,7 +86,7 @@ def _with_icc(fmt, payload):
 def corpus(tmp_path_factory):
     from PIL import ImageCms
 
-    from e2e_apps.core.files import filters_dir
+    from e2e_apps.names import filters_dir
     from e2e_apps.io.images import write_image
 
     d = tmp_path_factory.mktemp("campaign2")
@@ -268,14 +268,16 @@ def test_object_specs(text):
 @GENERATED
 @given(data=st.data())
 def test_filter_files(tmp_path_factory, data):
-    from e2e_apps.core.files import filters_dir, read_filter
+    from e2e_apps.core.files import read_filter
+    from e2e_apps.names import filters_dir
 
     arrays = dict(np.load(filters_dir() / "step-d2.v1.npz"))
     change = data.draw(st.sampled_from(["weights", "config", "bytes", "drop"]))
     if change == "weights":
         w = arrays["weights"].copy()
         w.flat[data.draw(st.integers(0, w.size - 1))] = data.draw(st.floats(allow_nan=True, allow_infinity=True))
-        arrays["weights"] = w * data.draw(st.sampled_from([1.0, 1e3, 1e30, -1.0]))
+        with np.errstate(over="ignore"):  # a huge drawn weight times 1e30 is inf: refused like any other
+            arrays["weights"] = w * data.draw(st.sampled_from([1.0, 1e3, 1e30, -1.0]))
     elif change == "config":
         text = str(arrays["config"])
         i = data.draw(st.integers(0, len(text)))

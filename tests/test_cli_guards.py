@@ -98,7 +98,8 @@ def _tree(folder):
 
 @pytest.fixture(scope="module")
 def corpus(tmp_path_factory, request):
-    from e2e_apps.core.files import filters_dir, load_filter, save_filter
+    from e2e_apps.core.files import load_filter, save_filter
+    from e2e_apps.names import filters_dir
     from e2e_apps.io.images import write_image
 
     d = tmp_path_factory.mktemp("corpus")

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 import torch
 
+from e2e_apps import names
 from e2e_apps.core import files
 from e2e_apps.training.filter import Filter
 from e2e_apps.training.train import train
@@ -84,10 +85,10 @@ def test_unknown_id_lists_known_ones():
 
 
 def test_shipped_filters_pass_their_hash():
-    entries = files.manifest()["filters"]
+    entries = names.manifest()["filters"]
     assert {"blue-d2.v1", "step-d2.v1"} <= {e["id"] for e in entries}
     for e in entries:
-        assert files.sha256(files.filters_dir() / e["file"]) == e["sha256"]
+        assert files.sha256(names.filters_dir() / e["file"]) == e["sha256"]
         for key in ("program", "training", "evaluation", "target_provenance", "N_train"):
             assert key in e
 

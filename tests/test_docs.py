@@ -1,4 +1,4 @@
-"""The measured tables of docs/*.md are the benchmarks' JSON, rendered by scripts/docpages.py."""
+"""The measured tables of docs/*.md are the benchmarks' JSON, rendered by scripts/bench/docpages.py."""
 import importlib.util
 import json
 import shutil
@@ -12,7 +12,7 @@ DOCS = ROOT / "docs"
 
 @pytest.fixture(scope="module")
 def docpages():
-    spec = importlib.util.spec_from_file_location("docpages", ROOT / "scripts" / "docpages.py")
+    spec = importlib.util.spec_from_file_location("docpages", ROOT / "scripts" / "bench" / "docpages.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
@@ -36,7 +36,7 @@ def test_every_block_has_its_json_and_a_renderer(docpages):
 
 def test_docs_pages_match_their_json(docpages):
     stale = docpages.refresh(DOCS, check=True)
-    assert not stale, f"pages differ from their JSON, run python scripts/docpages.py: {stale}"
+    assert not stale, f"pages differ from their JSON, run python scripts/bench/docpages.py: {stale}"
 
 
 def test_a_new_measurement_rewrites_its_table(docpages, tmp_path):

@@ -156,12 +156,13 @@ def test_bad_widths():
 # ----------------------------------------------------------------------------- scripts (pure parts)
 
 def _script(name):
-    """A script of `scripts/` as a module; its sibling imports (e.g. `docpages`) resolve as when it runs."""
+    """A script of `scripts/bench/` as a module; its sibling imports (e.g. `docpages`) resolve as when it runs
+    (its own folder on the path)."""
     import importlib.util
     import sys
     from pathlib import Path
 
-    path = Path(__file__).resolve().parents[1] / "scripts" / f"{name}.py"
+    path = Path(__file__).resolve().parents[1] / "scripts" / "bench" / f"{name}.py"
     if str(path.parent) not in sys.path:
         sys.path.append(str(path.parent))
     spec = importlib.util.spec_from_file_location(f"script_{name}", path)

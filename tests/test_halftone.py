@@ -271,7 +271,7 @@ def test_halftone_inputs(vac32):
 
 
 def test_halftone_4096_keeps_shape_codes_and_tone():
-    """A 4096² image (its speed is measured by scripts/bench_palette.py): two codes, the tone of
+    """A 4096² image (its speed is measured by scripts/bench/bench_palette.py): two codes, the tone of
     every 256² block kept to within the mask's quantisation."""
     m = white_noise(64, seed=0)
     img = np.random.default_rng(0).random((4096, 4096), dtype=np.float32)

@@ -13,6 +13,7 @@ from e2e_apps import analysis
 from e2e_apps.errors import InputError
 from e2e_apps.io.images import read_image, write_image
 from e2e_apps.placement import ObjectType, assets, available_noises, gltf, place
+from glb import accessor_array, read_glb
 from e2e_apps.placement.points import packing_distance, rectangle_points
 from e2e_apps.placement.terrain import Heightfield
 
@@ -192,7 +193,7 @@ def test_glb_nodes_instance_one_mesh_per_type():
     p = place(120, "blue", region=(3, 2), objects=["tree", "rock"], seed=0)
     data = p.to_gltf()
     validate_glb(data)
-    doc, _ = gltf.read_glb(data)
+    doc, _ = read_glb(data)
     assert [m["name"] for m in doc["meshes"]] == ["tree", "rock"]
     scene = trimesh.load(io.BytesIO(data), file_type="glb")
     nodes = scene.graph.nodes_geometry
@@ -210,7 +211,7 @@ def test_glb_gpu_instancing_accessors_hold_every_instance():
     p = place(200, "white", region=(2, 2), objects=["flower", "tree"], seed=1)
     data = p.to_gltf(gpu_instancing=True)
     validate_glb(data)
-    doc, binary = gltf.read_glb(data)
+    doc, binary = read_glb(data)
     assert doc["extensionsRequired"] == ["EXT_mesh_gpu_instancing"]
     nodes = [n for n in doc["nodes"] if "extensions" in n]
     assert len(nodes) == 2
@@ -218,12 +219,12 @@ def test_glb_gpu_instancing_accessors_hold_every_instance():
     for node in nodes:
         k = [o.name for o in p.objects].index(node["name"])
         attrs = node["extensions"]["EXT_mesh_gpu_instancing"]["attributes"]
-        t = gltf.accessor_array(doc, binary, attrs["TRANSLATION"])
-        s = gltf.accessor_array(doc, binary, attrs["SCALE"])
+        t = accessor_array(doc, binary, attrs["TRANSLATION"])
+        s = accessor_array(doc, binary, attrs["SCALE"])
         assert np.array_equal(t, t_all[p.object_ids == k])
         assert np.allclose(s[:, 0], p.scales[p.object_ids == k], rtol=1e-6)
     mesh = doc["meshes"][0]["primitives"][0]
-    pos = gltf.accessor_array(doc, binary, mesh["attributes"]["POSITION"])
+    pos = accessor_array(doc, binary, mesh["attributes"]["POSITION"])
     assert pos[:, 1].min() >= -1e-6 and np.ptp(pos[:, 0]) == pytest.approx(1.0, abs=1e-6)  # asset frame
 
 
@@ -289,7 +290,7 @@ def test_mesh_and_sprite_files_as_objects(tmp_path):
     assert np.allclose([hi[0] - lo[0], hi[2] - lo[2], lo[1]], [1.0, 0.75, 0.0])
     data = p.to_gltf()
     validate_glb(data)
-    doc, binary = gltf.read_glb(data)
+    doc, binary = read_glb(data)
     assert [m["name"] for m in doc["meshes"]] == ["crate", "dot"]
     assert len(doc["nodes"]) == 61 and all("mesh" in n for n in doc["nodes"][1:])  # no empty nodes
     scene = trimesh.load(io.BytesIO(data), file_type="glb")  # a mixed scene: every instance loads
@@ -305,7 +306,7 @@ def test_a_sprite_is_a_flat_textured_quad_in_gltf():
     p = place(30, "blue", region=(2, 1), objects=[ObjectType("arrow", sprite=arrow)], seed=0)
     data = p.to_gltf()
     report = validate_glb(data)
-    doc, binary = gltf.read_glb(data)
+    doc, binary = read_glb(data)
     assert report is None or not any(m["code"] == "NODE_EMPTY" for m in report["messages"])
     (prim,) = doc["meshes"][0]["primitives"]
     material = doc["materials"][prim["material"]]
@@ -317,8 +318,8 @@ def test_a_sprite_is_a_flat_textured_quad_in_gltf():
     png = np.asarray(Image.open(io.BytesIO(binary[view["byteOffset"]:view["byteOffset"] + view["byteLength"]])))
     assert png.shape == (20, 40, 4) and (png[:10, :, 3] == 255).all() and (png[10:, :, 3] == 0).all()
     assert abs(int(png[0, 0, 0]) - 188) <= 1  # linear 0.5 stored as sRGB 188
-    pos = gltf.accessor_array(doc, binary, prim["attributes"]["POSITION"])
-    uv = gltf.accessor_array(doc, binary, prim["attributes"]["TEXCOORD_0"])
+    pos = accessor_array(doc, binary, prim["attributes"]["POSITION"])
+    uv = accessor_array(doc, binary, prim["attributes"]["TEXCOORD_0"])
     assert np.allclose(np.ptp(pos, 0), [1.0, 0.0, 0.5]) and np.allclose(pos[:, 1], gltf.SPRITE_LIFT)
     assert np.allclose(uv[:, 1], (pos[:, 2] + 0.25) / 0.5)  # v = 0 (image row 0) at -z, the far edge
     scene = trimesh.load(io.BytesIO(data), file_type="glb")

@@ -10,7 +10,7 @@ from clitools import assert_clean_failure, validate_glb
 
 from e2e_apps.cli.place import main
 from e2e_apps.io.images import read_image, write_image
-from e2e_apps.placement import gltf
+from glb import read_glb
 
 
 def run(argv, capsys):
@@ -26,7 +26,7 @@ def test_all_outputs_in_one_run(tmp_path, capsys):
     assert out["csv"].read_text().splitlines()[0] == "x,y,z,rotation,scale,object"
     assert len(out["csv"].read_text().splitlines()) == 301
     validate_glb(out["glb"])
-    doc, _ = gltf.read_glb(out["glb"].read_bytes())
+    doc, _ = read_glb(out["glb"].read_bytes())
     assert len(doc["meshes"]) == 2 and len(doc["nodes"]) == 301  # root + one per instance
     img, _ = read_image(tmp_path / "preview.png")
     assert img.shape[:2] == (200, 300)
@@ -52,7 +52,7 @@ def test_existing_output_needs_force(tmp_path, capsys):
 def test_gpu_instancing_flag(tmp_path, capsys):
     assert run(["--noise", "blue", "-n", 50, "-o", tmp_path / "s.glb", "--gpu-instancing", "-q"], capsys)[0] == 0
     validate_glb(tmp_path / "s.glb")
-    doc, _ = gltf.read_glb((tmp_path / "s.glb").read_bytes())
+    doc, _ = read_glb((tmp_path / "s.glb").read_bytes())
     assert "EXT_mesh_gpu_instancing" in doc["extensionsUsed"]
 
 

@@ -7,6 +7,7 @@ import pytest
 import torch
 
 import e2e_apps
+from e2e_apps import names
 from e2e_apps.core.apply import apply_filter
 from e2e_apps.cli import train as train_cli
 from e2e_apps.core.points import initial_points
@@ -248,7 +249,7 @@ def test_train_cli_trains_for_a_task(tmp_path):
 
 @pytest.mark.parametrize("fid, n", [("task-envmap-d2", 64), ("task-font-d2", 16)])
 def test_shipped_task_filters(fid, n):
-    entry = next(e for e in e2e_apps.core.files.manifest()["filters"] if e["id"] == f"{fid}.v1")
+    entry = next(e for e in names.manifest()["filters"] if e["id"] == f"{fid}.v1")
     assert "task(s, family=" in str(entry["program"]) and entry["training"]["seconds"] > 0
     pts = e2e_apps.sample(n, fid, seed=3)
     assert pts.shape == (n, 2) and np.all((pts >= 0) & (pts < 1))

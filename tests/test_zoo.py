@@ -8,7 +8,8 @@ from scipy.optimize import minimize
 import e2e_apps
 from e2e_apps import analysis
 from e2e_apps.training import losses
-from e2e_apps.core.files import load_filter, manifest
+from e2e_apps.core.files import load_filter
+from e2e_apps.names import manifest
 from e2e_apps.core.points import initial_points
 from e2e_apps.training.program import prefixes, projections
 from e2e_apps.errors import InputError

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..errors import FilterFileError, InputError
 from ..io.outputs import atomic_write
-from ..names import filters_dir, find_filter, manifest, shipped
+from ..names import find_filter, shipped
 from .record import FilterRecord
 
 FORMAT = 1
@@ -132,18 +132,3 @@ def unknown_filter_message(name):
     else:
         reason = ""
     return f"unknown filter {name!r}{reason}; known filters: {', '.join(ids) or 'none shipped'} (or pass a .npz file)"
-
-
-def register_filter(filt, filter_id, entry, folder=None):
-    """Write ``filt`` as ``{folder}/{filter_id}.npz`` and add or replace its manifest entry (for the
-    training scripts in ``scripts/``). ``entry`` holds program, training record, metrics, …"""
-    folder = Path(folder or filters_dir())
-    file = f"{filter_id}.npz"
-    digest = save_filter(filt, folder / file)
-    data = manifest(folder)
-    data["filters"] = [e for e in data["filters"] if e["id"] != filter_id]
-    data["filters"].append({"id": filter_id, "file": file, "sha256": digest, **filt.config(), **entry})
-    data["filters"].sort(key=lambda e: e["id"])
-    text = json.dumps(data, indent=2) + "\n"
-    atomic_write(folder / "manifest.json", lambda tmp: Path(tmp).write_text(text))
-    return folder / file

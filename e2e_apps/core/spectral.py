@@ -26,11 +26,11 @@ points with the loop over points innermost, so that it vectorises. It threads ov
 points whose partial sums are added in a fixed order, so the result does not depend on the number
 of threads. :func:`descend` skips the last step's re-measurement (no one reads it).
 
-Measured on ``blue-d2`` output (``scripts/proto_global_stage.py``): the defaults (``K = min(7,
+Measured on ``blue-d2`` output (``scripts/studies/proto_global_stage.py``): the defaults (``K = min(7,
 0.25 √N)``, 2 diagonal steps, ``s = 1``) take the mean power over 1.5 < |k| < 6.5 from ~5e-3 to
 <= 1e-9 for N = 1024…65536 and the smooth-Gaussian (σ = 0.08) integration MSE to <= 1e-4 of jittered
 sampling's; moves stay below 0.1 mean spacings. ``descend`` with 2 steps (74 modes) at 10^6 points:
-about 0.25 CPU s on one thread (``scripts/bench_speed.py``).
+about 0.25 CPU s on one thread (``scripts/bench/bench_speed.py``).
 """
 import math
 from functools import lru_cache

@@ -1,4 +1,4 @@
-"""Quality measures for dither masks and halftones (used by ``scripts/bench_halftone.py`` and tests).
+"""Quality measures for dither masks and halftones (used by ``scripts/bench/bench_halftone.py`` and tests).
 
 Mask measures work on the threshold slices ``B_t = (rank_normalise(mask) < t)`` at the 63 levels
 ``t = k/64``. For a slice with dot fraction ``g`` the normalised periodogram is
@@ -32,8 +32,8 @@ import numpy as np
 from ..errors import InputError
 from .levels import rank_normalise
 
-__all__ = ["LEVELS", "slice_periodogram", "mask_metrics", "blurred_psnr_ssim", "blurred_psnr", "seam_ratio",
-           "ramp_drift", "radial_power", "benchmark_images"]
+__all__ = ["LEVELS", "slice_periodogram", "mask_metrics", "blurred_psnr_ssim", "blurred_psnr",
+           "ramp_drift", "benchmark_images"]
 
 LEVELS = tuple(k / 64 for k in range(1, 64))
 EULER_GAMMA = 0.5772156649015329
@@ -66,24 +66,6 @@ def _ring_index(shape):
     idx[fr > 0.5] = -1
     idx[0, 0] = -1
     return idx
-
-
-def radial_power(mask, t=None):
-    """Radially averaged normalised periodogram ``(f, P(f))`` of a slice (``t``) or averaged over
-    :data:`LEVELS` (``t=None``); rings of width ``1/min(H, W)`` up to Nyquist."""
-    m = rank_normalise(mask)
-    idx = _ring_index(m.shape)
-    levels = LEVELS if t is None else (t,)
-    acc = np.zeros(m.shape)
-    for level in levels:
-        acc += slice_periodogram(m, level)[0]
-    acc /= len(levels)
-    ok = idx >= 0
-    counts = np.bincount(idx[ok])
-    sums = np.bincount(idx[ok], weights=acc[ok])
-    keep = counts > 0
-    f = np.arange(counts.size) / min(m.shape)
-    return f[keep], sums[keep] / counts[keep]
 
 
 def mask_metrics(mask, levels=LEVELS):
@@ -164,25 +146,6 @@ def blurred_psnr(halftone, image, blur="gaussian:1.5"):
 
     mse = float(np.mean((apply_blur(halftone, blur) - apply_blur(image, blur)) ** 2))
     return float("inf") if mse == 0 else float(10 * np.log10(1.0 / mse))
-
-
-def seam_ratio(mask, blur="gaussian:1.5", width=3):
-    """How a mask behaves across its tile edge: the mean closed-form pair term ``Σ_j A(i−j)|m_i − m_j|``
-    (:mod:`.viewer`; larger is better) of the pixels within ``width`` px of the tile's edges,
-    relative to that of all pixels. About 1 for a mask that tiles seamlessly; a mask cut from a
-    larger one, or with a seam, scores below (its pairs across the edge are arbitrary)."""
-    from .viewer import viewer_window
-
-    m = rank_normalise(mask)
-    h, w = m.shape
-    oy, ox, a = viewer_window(blur, m.shape)
-    term = np.zeros(m.shape)
-    for dy, dx, wt in zip(oy, ox, a):
-        term += wt * np.abs(m - np.roll(m, (int(dy), int(dx)), (0, 1)))
-    edge = np.zeros(m.shape, bool)
-    edge[:width] = edge[-width:] = True
-    edge[:, :width] = edge[:, -width:] = True
-    return float(term[edge].mean() / term.mean())
 
 
 def ramp_drift(dither, width=1024, height=128, sigma=1.5):

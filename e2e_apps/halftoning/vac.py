@@ -11,7 +11,7 @@ top of the tree. A step costs O(window + log N) instead of a full argmax (about 
 scans per rank), and a mask of N pixels O(N·window).
 
 :func:`void_and_cluster_numpy` is the implementation the package had before (a full argmax per
-rank, O(N²)); it stays as the reference the tests and ``scripts/bench_halftone.py`` compare with.
+rank, O(N²)); it stays as the reference the tests and ``scripts/bench/bench_halftone.py`` compare with.
 Both return exact uniform levels ``(rank + 1/2)/N`` as float64 ``(H, W)``; toroidal (tileable).
 
 >>> m = void_and_cluster(16, seed=1)

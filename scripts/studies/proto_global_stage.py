@@ -11,7 +11,7 @@ Held-out seeds 100, 101, … . Metrics (all exact on the torus, no histogram FFT
   (direct sums up to |k| <= 12; the weight at 12 is 1e-16); ``mc``: :func:`analysis.integration_error`
   with 256 random integrands (same σ), a noisy cross-check. Jittered: ``initial_points(n, 2, "jitter")``.
 
-Usage: ``python scripts/proto_global_stage.py [--quick]``.
+Usage: ``python scripts/studies/proto_global_stage.py [--quick]``.
 """
 import argparse
 import math

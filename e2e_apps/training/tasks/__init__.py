@@ -15,7 +15,7 @@ For points ``x_j``, ``j = 1..N``, each estimate of ``f_t`` uses a fresh random t
 Every pattern of a batch estimates every integrand of the step with its own shift. The loss is
 the mean squared error over integrands and patterns, divided by white noise's expected mean
 squared error on the same integrands, ``mean_t(Var f_t) / N``: white noise scores 1, and the
-loss is the squared-RMSE ratio to white noise that ``scripts/bench_task.py`` reports.
+loss is the squared-RMSE ratio to white noise that ``scripts/bench/bench_task.py`` reports.
 
 Families
 --------

@@ -20,7 +20,7 @@ Definitions
 * **Training draws** a map uniformly and a normal uniformly on the sphere for each integrand.
 
 :func:`procedural_sky` makes the bundled maps (sky gradient, sun disc and glow, ground, a few
-bright windows); :func:`write_procedural_maps` writes them as small EXR files.
+bright windows); `scripts/make_assets.py` writes them as small EXR files.
 """
 import math
 import os
@@ -31,11 +31,11 @@ import torch
 
 from ..program import concentric_disk
 from ...errors import ImageError, InputError, check_count
-from ...io.images import read_image, write_image
+from ...io.images import read_image
 from .base import Integrands, TaskFamily, bilinear, pad_image
 
 __all__ = ["EnvmapFamily", "envmap_luminance", "read_envmap", "hemisphere_directions", "equirect_coords",
-           "procedural_sky", "write_procedural_maps", "LUMINANCE", "FIREFLY_PERCENTILE"]
+           "procedural_sky", "LUMINANCE", "FIREFLY_PERCENTILE"]
 
 LUMINANCE = (0.2126, 0.7152, 0.0722)  #: Rec. 709 luminance weights
 FIREFLY_PERCENTILE = 99.9  #: luminance percentile at which map values are clamped
@@ -239,16 +239,3 @@ def procedural_sky(width=256, seed=0):
         inside = (np.abs(np.angle(np.exp(1j * (az - centre)))) < half) & (elev > low) & (elev < high)
         image = np.where(inside[..., None], rng.uniform(10, 40) * np.array([1.0, 0.97, 0.9]), image)
     return image.astype(np.float32)
-
-
-def write_procedural_maps(folder, seeds=(0, 1, 2, 3), width=256):
-    """Write ``procedural_sky(width, seed)`` as ``folder/sky-{seed}.exr`` (half float) for each seed;
-    returns the paths."""
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for seed in seeds:
-        path = folder / f"sky-{seed}.exr"
-        write_image(path, procedural_sky(width, seed), bits="half", linear=True)
-        paths.append(path)
-    return paths

@@ -3,7 +3,7 @@
 closed-form viewer loss with no void-and-cluster and no filter, to see how far local moves get.
 
 Three stages, each scored (flat greys, probe field, the six photos and the held-out photos of
-``bench_halftone.py``) against void-and-cluster:
+``scripts/bench/bench_halftone.py``) against void-and-cluster:
 
 1. **Coarse-to-fine Bayer recursion chosen by the loss**: an 8² randomised Bayer array; at each
    doubling the fine rank is ``digit · N_coarse + coarse rank``, and the permutation of the four
@@ -13,24 +13,29 @@ Three stages, each scored (flat greys, probe field, the six photos and the held-
    ``3 / sqrt(min(v, 1 − v))`` px and within ``min(v, 1 − v)`` in value; a swap is kept if the exact
    loss improves.
 
-    python scripts/proto_mask_construction.py [--size 256] [--seeds 0 1 2]    # about a minute per seed
+    python scripts/studies/proto_mask_construction.py [--size 256] [--seeds 0 1 2]   # about a minute per seed
 """
 import argparse
 import itertools
-import sys
 import time
-from pathlib import Path
 
 import numba
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from e2e_apps.halftoning import gridded, halftone, viewer
+from e2e_apps.halftoning.metrics import benchmark_images, blurred_psnr
+from e2e_apps.halftoning.vac import void_and_cluster
 
-from bench_halftone import HELD_OUT, IMAGES, photo_psnr  # noqa: E402
-from e2e_apps.halftoning import gridded, viewer  # noqa: E402
-from e2e_apps.halftoning.metrics import benchmark_images  # noqa: E402
-from e2e_apps.halftoning.vac import void_and_cluster  # noqa: E402
+# The photos and the photo metric of scripts/bench/bench_halftone.py, the same definitions
+# (tests/test_scripts.py checks they agree): a study imports nothing from the benchmarks' folder.
+IMAGES = ("camera", "astronaut", "coffee", "moon", "chelsea", "brick")
+HELD_OUT = ("rocket", "coins", "grass", "gravel", "clock", "immunohistochemistry")
+
+
+def photo_psnr(mask, images, blur="gaussian:1.5"):
+    """Mean PSNR (dB) over ``images`` of the ``blur``-blurred halftones (``linear=False``)."""
+    return float(np.mean([blurred_psnr(halftone(img, mask=mask, linear=False), img, blur) for img in images.values()]))
+
 
 BLUR = "gaussian:1.5"
 PERMS = np.array(list(itertools.permutations(range(4))), np.int64)

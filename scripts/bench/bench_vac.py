@@ -1,27 +1,23 @@
 #!/usr/bin/env python
 """Time the compiled void-and-cluster against the numpy reference, and its quality gap over many seeds.
 
-    OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1 python scripts/bench_vac.py               # speed, 256² and 1024²
-    OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1 python scripts/bench_vac.py --gap 64 16   # + the gap at 64², 16 seeds
+    OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1 python scripts/bench/bench_vac.py               # speed, 256² and 1024²
+    OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1 python scripts/bench/bench_vac.py --gap 64 16   # + the gap at 64², 16 seeds
 
 Speed: the best of ``--repeats`` runs (wall and CPU seconds; compilation excluded, it is cached) of
 :func:`e2e_apps.halftoning.vac.void_and_cluster` at 256² (seeds 0, 1, 2 in turn) and 1024², and of
 :func:`~e2e_apps.halftoning.vac.void_and_cluster_numpy` at 256² in the same run, with the ratio and
 ``/proc/loadavg`` before and after (the machine may be shared). Gap: the ``default_mask`` metric of
-``scripts/bench_halftone.py`` (mean Gaussian-1.5 blurred PSNR over its six photos, held-out photos
+``scripts/bench/bench_halftone.py`` (mean Gaussian-1.5 blurred PSNR over its six photos, held-out photos
 beside; mean leakage) per seed, fast minus reference: mean, per-seed sd and standard error.
 """
 import argparse
 import os
-import sys
 import time
 
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-
-from e2e_apps.halftoning.vac import void_and_cluster, void_and_cluster_numpy  # noqa: E402
+from e2e_apps.halftoning.vac import void_and_cluster, void_and_cluster_numpy
 
 
 def loadavg():

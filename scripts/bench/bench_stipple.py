@@ -1,9 +1,9 @@
 #!/usr/bin/env python
 """Benchmark stippling side by side: ours (blue-d2 + refinement) vs weighted Voronoi (Lloyd) and white noise.
 
-    python scripts/bench_stipple.py                  # camera, astronaut, coffee + held-out chelsea; n = 5k, 20k
-    python scripts/bench_stipple.py --jobs 8         # Lloyd baselines in 8 processes (a many-core machine)
-    python scripts/bench_stipple.py --images camera --held-out "" --sizes 5000 --lloyd-iterations 10 --out /tmp/b
+    python scripts/bench/bench_stipple.py                  # camera, astronaut, coffee + held-out chelsea; n = 5k, 20k
+    python scripts/bench/bench_stipple.py --jobs 8         # Lloyd baselines in 8 processes (a many-core machine)
+    python scripts/bench/bench_stipple.py --images camera --held-out "" --sizes 5000 --lloyd-iterations 10 --out /tmp/b
 
 Methods, all following the same density (the darkness of the image, gamma 1):
 
@@ -51,13 +51,10 @@ import time
 
 import numpy as np
 
-import docpages  # scripts/docpages.py: rewrites the docs tables from this benchmark's JSON
-
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-
-from e2e_apps import analysis  # noqa: E402
-from e2e_apps.halftoning.metrics import benchmark_images, blurred_psnr_ssim  # noqa: E402
-from e2e_apps.stippling import darkness, render_dots, stipple, tone_radii  # noqa: E402
+import docpages  # scripts/bench/docpages.py: rewrites the docs tables from this benchmark's JSON
+from e2e_apps import analysis
+from e2e_apps.halftoning.metrics import benchmark_images, blurred_psnr_ssim
+from e2e_apps.stippling import darkness, render_dots, stipple, tone_radii
 
 IMAGES = ("camera", "astronaut", "coffee")
 HELD_OUT = ("chelsea",)

@@ -1,9 +1,9 @@
 #!/usr/bin/env python
 """Benchmark the dither masks side by side: the default mask, blur-matched masks, the learned mask, speed.
 
-    python scripts/bench_halftone.py                 # everything; writes docs/bench_halftone.json and figures
-    python scripts/bench_halftone.py --quick         # 2 seeds, no 1024² learned/V&C photo runs (a smoke test)
-    python scripts/bench_halftone.py --palette ARGS  # the palette benchmark instead: scripts/bench_palette.py ARGS
+    python scripts/bench/bench_halftone.py                 # everything; writes docs/bench_halftone.json, figures
+    python scripts/bench/bench_halftone.py --quick         # 2 seeds, no 1024² learned/V&C photo runs (smoke test)
+    python scripts/bench/bench_halftone.py --palette ARGS  # the palette benchmark instead: bench_palette.py ARGS
 
 One run, one machine, every alternative measured beside the others:
 
@@ -31,24 +31,20 @@ import argparse
 import json
 import os
 import platform
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-import docpages  # scripts/docpages.py: rewrites the docs tables from this benchmark's JSON
-
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-
-from e2e_apps.halftoning import floyd_steinberg, halftone, load_mask  # noqa: E402
-from e2e_apps.halftoning.levels import rank_normalise  # noqa: E402
-from e2e_apps.halftoning.masks import bayer, shipped_mask, white_noise  # noqa: E402
-from e2e_apps.halftoning.metrics import (LEVELS, benchmark_images, blurred_psnr, blurred_psnr_ssim,  # noqa: E402
-                                         mask_metrics, radial_power, seam_ratio, slice_periodogram)
-from e2e_apps.halftoning.vac import void_and_cluster, void_and_cluster_numpy  # noqa: E402
-from e2e_apps.halftoning.viewer import matched_mask, viewer_psnr  # noqa: E402
-from e2e_apps.io.outputs import atomic_write  # noqa: E402
+import docpages  # scripts/bench/docpages.py: rewrites the docs tables from this benchmark's JSON
+from e2e_apps.halftoning import floyd_steinberg, halftone, load_mask
+from e2e_apps.halftoning.levels import rank_normalise
+from e2e_apps.halftoning.masks import bayer, shipped_mask, white_noise
+from e2e_apps.halftoning.metrics import (LEVELS, _ring_index, benchmark_images, blurred_psnr, blurred_psnr_ssim,
+                                         mask_metrics, slice_periodogram)
+from e2e_apps.halftoning.vac import void_and_cluster, void_and_cluster_numpy
+from e2e_apps.halftoning.viewer import matched_mask, viewer_psnr, viewer_window
+from e2e_apps.io.outputs import atomic_write
 
 IMAGES = ("camera", "astronaut", "coffee", "moon", "chelsea", "brick")
 HELD_OUT = ("rocket", "coins", "grass", "gravel", "clock", "immunohistochemistry")
@@ -79,6 +75,40 @@ def paired_se(a, b):
 def photo_psnr(mask, images, blur="gaussian:1.5"):
     """Mean PSNR (dB) over ``images`` of the ``blur``-blurred halftones (``linear=False``)."""
     return float(np.mean([blurred_psnr(halftone(img, mask=mask, linear=False), img, blur) for img in images.values()]))
+
+
+def radial_power(mask, t=None):
+    """Radially averaged normalised periodogram ``(f, P(f))`` of a slice (``t``) or averaged over
+    :data:`~e2e_apps.halftoning.metrics.LEVELS` (``t=None``); rings of width ``1/min(H, W)`` up to Nyquist."""
+    m = rank_normalise(mask)
+    idx = _ring_index(m.shape)
+    levels = LEVELS if t is None else (t,)
+    acc = np.zeros(m.shape)
+    for level in levels:
+        acc += slice_periodogram(m, level)[0]
+    acc /= len(levels)
+    ok = idx >= 0
+    counts = np.bincount(idx[ok])
+    sums = np.bincount(idx[ok], weights=acc[ok])
+    keep = counts > 0
+    f = np.arange(counts.size) / min(m.shape)
+    return f[keep], sums[keep] / counts[keep]
+
+
+def seam_ratio(mask, blur="gaussian:1.5", width=3):
+    """How a mask behaves across its tile edge: the mean closed-form pair term ``Σ_j A(i−j)|m_i − m_j|``
+    (:mod:`e2e_apps.halftoning.viewer`; larger is better) of the pixels within ``width`` px of the
+    tile's edges, relative to that of all pixels. About 1 for a mask that tiles seamlessly; a mask
+    cut from a larger one, or with a seam, scores below (its pairs across the edge are arbitrary)."""
+    m = rank_normalise(mask)
+    oy, ox, a = viewer_window(blur, m.shape)
+    term = np.zeros(m.shape)
+    for dy, dx, wt in zip(oy, ox, a):
+        term += wt * np.abs(m - np.roll(m, (int(dy), int(dx)), (0, 1)))
+    edge = np.zeros(m.shape, bool)
+    edge[:width] = edge[-width:] = True
+    edge[:, :width] = edge[:, -width:] = True
+    return float(term[edge].mean() / term.mean())
 
 
 def mark(ok):
@@ -357,11 +387,8 @@ def figures(out_dir, size=256):
 
 
 def palette(args):
-    """Run the palette benchmark, ``scripts/bench_palette.py``, with its arguments ``args``."""
-    here = str(Path(__file__).resolve().parent)
-    if here not in sys.path:
-        sys.path.insert(0, here)
-    import bench_palette
+    """Run the palette benchmark, ``scripts/bench/bench_palette.py``, with its arguments ``args``."""
+    import bench_palette  # beside this script
 
     bench_palette.main(list(args))
     return 0
@@ -377,8 +404,8 @@ def main(argv=None):
     ap.add_argument("--figures", default=os.path.join("docs", "halftone"), help="folder for the figures")
     ap.add_argument("--no-plots", action="store_true")
     ap.add_argument("--palette", nargs=argparse.REMAINDER, metavar="ARG",
-                    help="run the palette benchmark (scripts/bench_palette.py) instead, with the arguments that "
-                    "follow; --palette --help lists them")
+                    help="run the palette benchmark (scripts/bench/bench_palette.py) instead, with the arguments "
+                    "that follow; --palette --help lists them")
     args = ap.parse_args(argv)
     if args.palette is not None:
         return palette(args.palette)

@@ -8,7 +8,7 @@ never partial), the temporary files left behind, and whether the next run cleans
 writers race for one output, without and with ``--force``. Last, where this machine lets it mount
 a small tmpfs (root on Linux), every CLI writes into a full disk, in each output format.
 
-    python scripts/fault_drill.py [--json out/fault_drill.json]
+    python scripts/bench/fault_drill.py [--json out/fault_drill.json]
 
 A row passes when: SIGINT exits 130 with one line and no traceback; the output is absent or
 complete; after SIGKILL the next run leaves no temporary file; of two racing writers without
@@ -29,10 +29,9 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from e2e_apps.io.images import read_image, write_image
 
-from e2e_apps.io.images import read_image, write_image  # noqa: E402
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def sha(path):
@@ -171,7 +170,7 @@ def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--json", default=str(ROOT / "out" / "fault_drill.json"))
     args = p.parse_args()
-    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""), OMP_NUM_THREADS="1")
+    env = dict(os.environ, OMP_NUM_THREADS="1")  # the children run the installed package (pip install -e .)
     work = Path(tempfile.mkdtemp(prefix="fault_drill_"))
     try:
         img, _ = read_image(ROOT / "assets" / "astronaut.png")

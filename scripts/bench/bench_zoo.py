@@ -23,11 +23,10 @@ All methods are measured in the same run at N = 1024 on held-out seeds (10000 + 
 Filters that are not shipped yet are reported as MISSING. Writes ``--out``/bench_zoo.json and
 bench_zoo.png (colour spectra against their targets).
 
-    python scripts/bench_zoo.py [--out docs/] [--only colours,pcf,projective,progressive]
+    python scripts/bench/bench_zoo.py [--out docs/] [--only colours,pcf,projective,progressive]
 """
 import argparse
 import math
-import sys
 import time
 import warnings
 from pathlib import Path
@@ -35,20 +34,15 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import qmc
 
-import docpages  # scripts/docpages.py: rewrites the docs tables from this benchmark's JSON
+import docpages  # scripts/bench/docpages.py: rewrites the docs tables from this benchmark's JSON
+import e2e_apps
+from e2e_apps import analysis
+from e2e_apps.core.points import initial_points
+from e2e_apps.names import shipped as shipped_ids
+from e2e_apps.training import losses
+from e2e_apps.training.program import prefixes, projections
 
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import e2e_apps  # noqa: E402
-from e2e_apps import analysis  # noqa: E402
-from e2e_apps.training import losses  # noqa: E402
-from e2e_apps.core.files import known_filters  # noqa: E402
-from e2e_apps.core.points import initial_points  # noqa: E402
-from e2e_apps.training.program import prefixes, projections  # noqa: E402
-from recipes import low_power, pcf_error  # noqa: E402
+ROOT = Path(__file__).resolve().parents[2]
 
 N = 1024
 SEED = 10_000
@@ -73,7 +67,24 @@ def table(title, header, rows):
 
 
 def shipped(filter_id):
-    return filter_id in {i.rsplit(".v", 1)[0] for i in known_filters()}
+    return filter_id in shipped_ids()
+
+
+# The two held-out measures that scripts/recipes.py records in the manifest, the same definitions
+# (tests/test_scripts.py checks they agree): a benchmark imports nothing from the training folder.
+
+def low_power(points):
+    """Mean radial power over ``f = 1 .. floor(0.5 sqrt(n))`` of 2D sets ``(R, n, 2)`` (white = 1)."""
+    n = points.shape[1]
+    _, P = analysis.radial_spectrum(points, max(1, int(0.5 * np.sqrt(n))))
+    return float(P.mean())
+
+
+def pcf_error(points, target_g):
+    """RMS difference over the bins of :func:`e2e_apps.analysis.pcf` (r < 2.5 mean spacings) between
+    the PCF of ``points`` ``(R, n, 2)`` and ``target_g``."""
+    _, g = analysis.pcf(points)
+    return float(np.sqrt(np.mean((g - target_g) ** 2)))
 
 
 def ours(filter_id, n, realisations, seed=SEED):

@@ -10,8 +10,8 @@ as the install left it (files written into its ``__pycache__`` folders since, nu
 included, and matplotlib's font cache are removed), so every first run is a first run. The
 environment's ``PYTHONDONTWRITEBYTECODE`` and ``PYTHONPATH`` are dropped, as on a user's machine.
 
-    python scripts/bench_startup.py [--repo .] [--repeat 3] [--json docs/bench_startup.json]
-                                    [--baseline old.json] [--keep]
+    python scripts/bench/bench_startup.py [--repo .] [--repeat 3] [--json docs/bench_startup.json]
+                                          [--baseline old.json] [--keep]
 
 Prints a markdown table with the bars (first run <= 3 s, goal 1.5 s; second runs as in BARS) and
 pass/fail marks; ``--baseline`` (an earlier JSON) adds the install time's growth (<= 60 s).
@@ -93,7 +93,7 @@ def table(result, baseline):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--repo", type=Path, default=Path(__file__).resolve().parents[1], help="repository to clone")
+    ap.add_argument("--repo", type=Path, default=Path(__file__).resolve().parents[2], help="repository to clone")
     ap.add_argument("--repeat", type=int, default=3, help="second runs per command (the minimum counts)")
     ap.add_argument("--json", type=Path, default=None, help="result file (default: REPO/docs/bench_startup.json)")
     ap.add_argument("--baseline", type=Path, help="an earlier result file: the install time's growth is checked")

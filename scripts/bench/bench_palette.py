@@ -1,8 +1,8 @@
 #!/usr/bin/env python
 """Benchmark colour halftoning to fixed palettes, side by side in one run.
 
-    python scripts/bench_palette.py                 # everything (about 10 minutes on 2 busy cores)
-    python scripts/bench_palette.py --quick         # smaller speed image, one seed, no figures
+    python scripts/bench/bench_palette.py                 # everything (about 10 minutes on 2 busy cores)
+    python scripts/bench/bench_palette.py --quick         # smaller speed image, one seed, no figures
 
 Quality: mean CIEDE2000 between the Gaussian-blurred (σ 1.5 px, in linear light) halftone and the
 blurred image (:func:`e2e_apps.halftoning.colour.blurred_ciede2000`) for ``pico8``, ``epaper-7``
@@ -34,22 +34,20 @@ import argparse
 import json
 import os
 import platform
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-import docpages  # scripts/docpages.py: rewrites the docs tables from this benchmark's JSON
+import docpages  # scripts/bench/docpages.py: rewrites the docs tables from this benchmark's JSON
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from e2e_apps.halftoning import DEFAULT_MASK, load_mask, palette_indices
+from e2e_apps.halftoning.colour import blurred_ciede2000
+from e2e_apps.halftoning.diffusion import KERNELS
+from e2e_apps.io.outputs import atomic_write
 
-from e2e_apps.halftoning import DEFAULT_MASK, load_mask, palette_indices  # noqa: E402
-from e2e_apps.halftoning.colour import blurred_ciede2000  # noqa: E402
-from e2e_apps.halftoning.diffusion import KERNELS  # noqa: E402
-from e2e_apps.io.outputs import atomic_write  # noqa: E402
+ROOT = Path(__file__).resolve().parents[2]
 
 IMAGES = ("camera", "astronaut", "coffee", "moon", "chelsea", "brick")
 HELD_OUT = ("rocket", "immunohistochemistry")

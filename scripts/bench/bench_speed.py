@@ -17,7 +17,8 @@ kernels are loaded by a warm-up call first (numba caches them on disk; a fresh b
 compiles once, outside the timings). Bars: 10^6 points in <= 6 s with peak RSS <= 1.5 GB,
 10^7 in <= 90 s and <= 12 GB, 10^5 >= 60x faster than PoissonDisk. Run it on a quiet machine:
 
-    python scripts/bench_speed.py [--filter blue-d2] [--no-10m] [--baseline 41a3719] [--json docs/bench_speed.json]
+    python scripts/bench/bench_speed.py [--filter blue-d2] [--no-10m] [--baseline 41a3719]
+                                        [--json docs/bench_speed.json]
 """
 import argparse
 import json
@@ -31,16 +32,15 @@ from pathlib import Path
 
 import numpy as np
 
-import docpages  # scripts/docpages.py: rewrites the docs tables from this benchmark's JSON
+import docpages  # scripts/bench/docpages.py: rewrites the docs tables from this benchmark's JSON
 from scipy.stats import qmc
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 BARS = {"1e6": (6.0, 1.5), "1e7": (90.0, 12.0)}  # seconds, GB
 SPEEDUP_BAR = 60.0
 
 CHILD = """
 import json, resource, sys, time
-sys.path.insert(0, {root!r})
 import numba, torch
 numba.set_num_threads(1); torch.set_num_threads(1)
 import e2e_apps
@@ -78,8 +78,10 @@ def timed(fn):
 
 
 def child(n, filt, root):
+    """Time ``n`` points of ``filt`` in a fresh process that imports the package of the tree ``root``
+    (it runs in ``root``: ``python -c`` puts its working directory first on its path)."""
     env = dict(os.environ, OMP_NUM_THREADS="1", NUMBA_NUM_THREADS="1")
-    out = subprocess.run([sys.executable, "-c", CHILD.format(root=str(root), n=n, filt=filt)], env=env,
+    out = subprocess.run([sys.executable, "-c", CHILD.format(n=n, filt=filt)], env=env, cwd=root,
                          capture_output=True, text=True)
     if out.returncode:
         raise SystemExit(f"bench_speed: the {n}-point child failed:\n{out.stderr[-2000:]}")
@@ -105,9 +107,8 @@ def main():
     import numba
     import torch
 
-    sys.path.insert(0, str(ROOT))
     import e2e_apps
-    from e2e_apps.core.files import manifest
+    from e2e_apps.names import find_filter, manifest
 
     numba.set_num_threads(1)
     torch.set_num_threads(1)
@@ -134,9 +135,7 @@ def main():
     if args.baseline:
         rows["baseline"]["revision"] = args.baseline
     rows["load_after"] = round(os.getloadavg()[0], 2)
-    entry = max((e for e in manifest()["filters"]
-                 if e["id"].rsplit(".v", 1)[0] == args.filter or e["id"] == args.filter),
-                key=lambda e: int(e["id"].rsplit(".v", 1)[1]), default=None)
+    entry = find_filter(args.filter)
     rows["filter"] = entry["id"] if entry else args.filter
     trained = entry
     while trained and trained["training"].get("weights_from"):  # a stage added to another filter's weights

@@ -14,7 +14,7 @@ Times are wall and CPU seconds of the timed call (compiled code is loaded by a w
 points first); RSS is the child's peak resident set, imports included (``import`` row: the
 baseline of the imports and the input points alone).
 
-    python scripts/bench_apply.py [--sizes 100000 1000000] [--json out.json]
+    python scripts/bench/bench_apply.py [--sizes 100000 1000000] [--json out.json]
 """
 import argparse
 import json
@@ -23,18 +23,15 @@ import subprocess
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-
 CHILD = r"""
 import json, resource, sys, time
-sys.path.insert(0, {root!r})
 import numba, numpy as np, torch
 numba.set_num_threads(1)
 torch.set_num_threads(1)
 import e2e_apps
 from e2e_apps.core.cells import pairs_within_cells
 from e2e_apps.core.fastpath import apply_fast
-from e2e_apps.training.filter import SKIN
+from e2e_apps.training.filter import SKIN, Filter
 from e2e_apps.core.neighbours import pairs_within
 from e2e_apps.core.points import initial_points
 
@@ -42,7 +39,7 @@ def torch_apply(filt, x):
     # the torch path: coarse spatial sort, forward in float32 without gradients, back to input order
     c = np.floor(np.clip(x, 0, 1 - 1e-12) * 64).astype(np.int64)
     order = np.argsort(c[:, 0] * 64 + c[:, 1], kind="stable")
-    module = filt.exact_copy().float()
+    module = Filter.from_record(filt.to_record()).float()
     module.global_steps = 0
     with torch.no_grad():
         out = module(torch.as_tensor(x[order], dtype=torch.float32)[None])[0].double().numpy()
@@ -81,7 +78,7 @@ print(json.dumps(info))
 
 def run(case, n):
     env = dict(os.environ, OMP_NUM_THREADS="1", MKL_NUM_THREADS="1", NUMBA_NUM_THREADS="1")
-    proc = subprocess.run([sys.executable, "-c", CHILD.format(root=str(ROOT), case=case, n=n)], env=env,
+    proc = subprocess.run([sys.executable, "-c", CHILD.format(case=case, n=n)], env=env,
                           capture_output=True, text=True, check=True)
     return json.loads(proc.stdout.strip().splitlines()[-1])
 

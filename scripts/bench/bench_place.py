@@ -21,14 +21,13 @@
 
 Writes ``<out>/bench_place.json`` and ``<out>/bench_place.png`` (the radial spectra).
 
-    python scripts/bench_place.py                 # about a minute on one core; writes into docs/
-    python scripts/bench_place.py --realisations 4 --out out/
+    python scripts/bench/bench_place.py                 # about a minute on one core; writes into docs/
+    python scripts/bench/bench_place.py --realisations 4 --out out/
 """
 import argparse
 import json
 import math
 import platform
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -36,17 +35,15 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import qmc
 
-import docpages  # scripts/docpages.py: rewrites the docs tables from this benchmark's JSON
+import docpages  # scripts/bench/docpages.py: rewrites the docs tables from this benchmark's JSON
 
-ROOT = Path(__file__).resolve().parents[1]
+from e2e_apps import analysis
+from e2e_apps.io.outputs import atomic_write
+from e2e_apps.placement import available_noises, gltf, place
+from e2e_apps.placement.points import torus_points
+
+ROOT = Path(__file__).resolve().parents[2]
 DOCS = ROOT / "docs"
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
-
-from e2e_apps import analysis  # noqa: E402
-from e2e_apps.io.outputs import atomic_write  # noqa: E402
-from e2e_apps.placement import available_noises, gltf, place  # noqa: E402
-from e2e_apps.placement.points import torus_points  # noqa: E402
 
 N_SPECTRUM, N_BORDER, N_SPEED = 1024, 4096, 10000
 REGION = (2.0, 1.0)

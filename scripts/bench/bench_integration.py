@@ -46,10 +46,10 @@ the direct evaluation at N = 1024. ``exact`` is the same MSE averaged over all s
 
 Usage::
 
-    python scripts/bench_integration.py --out docs
-    python scripts/bench_integration.py --realisations 8 --integrands 64 --out out   # quicker
-    python scripts/bench_integration.py --quick --out out     # smoke run: few sets, bar up to N = 16384
-    python scripts/bench_integration.py --ns --out out        # only the Core v2 bar
+    python scripts/bench/bench_integration.py --out docs
+    python scripts/bench/bench_integration.py --realisations 8 --integrands 64 --out out   # quicker
+    python scripts/bench/bench_integration.py --quick --out out     # smoke run: few sets, bar up to N = 16384
+    python scripts/bench/bench_integration.py --ns --out out        # only the Core v2 bar
 """
 import math
 import sys
@@ -57,20 +57,16 @@ from pathlib import Path
 
 import numpy as np
 
-import docpages  # scripts/docpages.py: rewrites the docs tables from this benchmark's JSON
+import docpages  # scripts/bench/docpages.py: rewrites the docs tables from this benchmark's JSON
 from tqdm import tqdm
 
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
-
-import e2e_apps  # noqa: E402
-from e2e_apps import analysis  # noqa: E402
-from e2e_apps.cli.common import entry, parser  # noqa: E402
-from e2e_apps.core import files  # noqa: E402
-from e2e_apps.training import losses  # noqa: E402
-from e2e_apps.core.points import initial_points  # noqa: E402
-from e2e_apps.errors import InputError  # noqa: E402
+import e2e_apps
+from e2e_apps import analysis
+from e2e_apps.cli.common import entry, parser
+from e2e_apps.training import losses
+from e2e_apps.core.points import initial_points
+from e2e_apps.errors import InputError
+from e2e_apps.names import find_filter
 
 #: (key, label, kind, periodic, widths)
 FAMILIES = [
@@ -202,8 +198,8 @@ def bar_report(rows, labels, seeds, white_mse):
 
 def full_id(name):
     """The shipped id a filter name resolves to (``blue-d2`` -> ``blue-d2.v2``); a file: its stem."""
-    ids = [e["id"] for e in files.manifest()["filters"] if str(name) in (e["id"], e["id"].rsplit(".v", 1)[0])]
-    return max(ids, key=lambda i: int(i.rsplit(".v", 1)[1])) if ids else Path(str(name)).stem
+    entry = find_filter(name)
+    return entry["id"] if entry else Path(str(name)).stem
 
 
 def bnot_sets():

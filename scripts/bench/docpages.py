@@ -2,16 +2,16 @@
 
 A page marks each table it takes from a benchmark::
 
-    <!-- generated: speed (scripts/docpages.py, from bench_speed.json) -->
+    <!-- generated: speed (scripts/bench/docpages.py, from bench_speed.json) -->
     ...
     <!-- end generated -->
 
 Each benchmark calls `refresh()` after writing its JSON into `docs/`, so its page follows its numbers;
-`python scripts/docpages.py` rewrites every block from the JSON that is there, and `--check` exits 1
+`python scripts/bench/docpages.py` rewrites every block from the JSON that is there, and `--check` exits 1
 naming each block that differs from its JSON (the test suite runs it, so no page drifts from its data).
 Prose around a block says what the numbers mean; it does not repeat them.
 
-    python scripts/docpages.py [--check] [--docs docs]
+    python scripts/bench/docpages.py [--check] [--docs docs]
 """
 from __future__ import annotations
 
@@ -21,8 +21,8 @@ import re
 import sys
 from pathlib import Path
 
-DOCS = Path(__file__).resolve().parents[1] / "docs"
-BLOCK = re.compile(r"(<!-- generated: (?P<name>[\w-]+) \(scripts/docpages\.py, from (?P<src>[\w./-]+)\) -->\n)"
+DOCS = Path(__file__).resolve().parents[2] / "docs"
+BLOCK = re.compile(r"(<!-- generated: (?P<name>[\w-]+) \(scripts/bench/docpages\.py, from (?P<src>[\w./-]+)\) -->\n)"
                    r"(?P<body>.*?)(<!-- end generated -->)", re.S)
 RENDERERS = {}
 

@@ -15,8 +15,8 @@ For every entry of ``filters/manifest.json`` (whatever is shipped when it runs):
 
 Usage::
 
-    python scripts/gallery.py --out docs                  # every shipped filter
-    python scripts/gallery.py --out docs --only pink-d2   # redraw one sheet (filters.md lists all)
+    python scripts/bench/gallery.py --out docs                  # every shipped filter
+    python scripts/bench/gallery.py --out docs --only pink-d2   # redraw one sheet (filters.md lists all)
 """
 import math
 import sys
@@ -25,19 +25,16 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+from e2e_apps.core.apply import apply_filter
+import e2e_apps
+from e2e_apps import analysis
+from e2e_apps.cli.common import entry, parser
+from e2e_apps.training import losses
+from e2e_apps.io.outputs import atomic_write
+from e2e_apps.core.points import initial_points
+from e2e_apps.errors import E2EError, InputError
+from e2e_apps.names import manifest, short_id
 
-from e2e_apps.core.apply import apply_filter  # noqa: E402
-import e2e_apps  # noqa: E402
-from e2e_apps import analysis  # noqa: E402
-from e2e_apps.cli.common import entry, parser  # noqa: E402
-from e2e_apps.training import losses  # noqa: E402
-from e2e_apps.core.files import manifest  # noqa: E402
-from e2e_apps.io.outputs import atomic_write  # noqa: E402
-from e2e_apps.core.points import initial_points  # noqa: E402
-from e2e_apps.errors import E2EError, InputError  # noqa: E402
 
 #: Short meanings of the evaluation keys written by the training recipes (others are listed as they are).
 METRICS = {
@@ -71,7 +68,7 @@ def meaning(key):
 
 
 def base_id(fid):
-    return fid.rsplit(".v", 1)[0]
+    return short_id(fid)
 
 
 def parse_training(entry):
@@ -278,8 +275,8 @@ def count_of(steps):
 
 def filters_markdown(entries, sheets, errors):
     lines = ["# Shipped filters", "",
-             "Written by `python scripts/gallery.py --out docs` from `filters/manifest.json`; rerun it after "
-             "training a filter. Each sheet shows the pattern (held-out seeds, N = 1024), its periodogram, "
+             "Written by `python scripts/bench/gallery.py --out docs` from `filters/manifest.json`; rerun it "
+             "after training a filter. Each sheet shows the pattern (held-out seeds, N = 1024), its periodogram, "
              "its radial spectrum against the training target, and its pair correlation. Metrics are measured "
              "by the training script on held-out realisations (`evaluation` in the manifest).", "",
              "| id | D | program | target | training | sheet |", "|---|---:|---|---|---|---|"]

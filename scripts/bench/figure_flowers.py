@@ -5,8 +5,8 @@ spectrum as an inset (the 2D periodogram, averaged over 10 realisations, and its
 Each panel is ``e2e_apps.place(N, colour, periodic=True, seed=0)`` rendered with flower sprites in
 the panel's colour; the insets are measured with :mod:`e2e_apps.analysis` on seeds 0..9.
 
-    python scripts/figure_flowers.py                        # -> docs/place_flowers.png
-    python scripts/figure_flowers.py --colours blue pink white -o out/flowers.png
+    python scripts/bench/figure_flowers.py                        # -> docs/place_flowers.png
+    python scripts/bench/figure_flowers.py --colours blue pink white -o out/flowers.png
 """
 import argparse
 import io
@@ -16,14 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+from e2e_apps import analysis
+from e2e_apps.io.outputs import atomic_write
+from e2e_apps.io.colour import linear_to_srgb
+from e2e_apps.placement import ObjectType, assets, available_noises, place
 
-from e2e_apps import analysis  # noqa: E402
-from e2e_apps.io.outputs import atomic_write  # noqa: E402
-from e2e_apps.io.colour import linear_to_srgb  # noqa: E402
-from e2e_apps.placement import ObjectType, assets, available_noises, place  # noqa: E402
+ROOT = Path(__file__).resolve().parents[2]
 
 PETALS = {"blue": (84, 128, 230), "green": (120, 200, 90), "pink": (236, 112, 170), "white": (240, 240, 235),
           "red": (220, 60, 50), "violet": (150, 90, 210)}

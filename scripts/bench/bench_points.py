@@ -46,9 +46,9 @@ A summary lists every bar with PASS/FAIL. Writes ``--json`` (default ``<out>/ben
 
 Usage::
 
-    python scripts/bench_points.py --out docs            # blue-d2 (v2) beside blue-d2.v1
-    python scripts/bench_points.py --quick --out out     # fewer sets and N: a smoke run (~1 min)
-    python scripts/bench_points.py --filter my.npz --compare '' --projective --out out/
+    python scripts/bench/bench_points.py --out docs            # blue-d2 (v2) beside blue-d2.v1
+    python scripts/bench/bench_points.py --quick --out out     # fewer sets and N: a smoke run (~1 min)
+    python scripts/bench/bench_points.py --filter my.npz --compare '' --projective --out out/
 """
 import argparse
 import math
@@ -60,19 +60,15 @@ from pathlib import Path
 
 import numpy as np
 
-import docpages  # scripts/docpages.py: rewrites the docs tables from this benchmark's JSON
+import docpages  # scripts/bench/docpages.py: rewrites the docs tables from this benchmark's JSON
 from scipy.stats import qmc
 
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
-
-import e2e_apps  # noqa: E402
-from e2e_apps import analysis  # noqa: E402
-from e2e_apps.core import files  # noqa: E402
-from e2e_apps.training import losses  # noqa: E402
-from e2e_apps.core.points import initial_points  # noqa: E402
-from e2e_apps.errors import E2EError  # noqa: E402
+import e2e_apps
+from e2e_apps import analysis
+from e2e_apps.training import losses
+from e2e_apps.core.points import initial_points
+from e2e_apps.errors import E2EError
+from e2e_apps.names import find_filter, short_id, version
 
 L1_FMAX = 63
 BARS = {  # N = 1024 (core v2): key -> (comparison, bar, goal)
@@ -95,8 +91,8 @@ def scaling_rho_bar(n):
 
 def full_id(name):
     """The shipped id a filter name resolves to (``blue-d2`` -> ``blue-d2.v2``); a file: its stem."""
-    ids = [e["id"] for e in files.manifest()["filters"] if str(name) in (e["id"], e["id"].rsplit(".v", 1)[0])]
-    return max(ids, key=lambda i: int(i.rsplit(".v", 1)[1])) if ids else Path(str(name)).stem
+    entry = find_filter(name)
+    return entry["id"] if entry else Path(str(name)).stem
 
 
 def gen_simple(method, dim=2):
@@ -417,8 +413,8 @@ def projective(args, checks, log):
           f"projection (same seeds); full-dimensional ρ_min >= {PROJ_RHO_MIN}")
     for base in args.projective:
         ids = [full_id(base)]
-        if ids[0].rsplit(".v", 1)[-1] != "1":
-            ids.append(ids[0].rsplit(".v", 1)[0] + ".v1")  # the version before, beside it
+        if version(ids[0]) != 1:
+            ids.append(short_id(ids[0]) + ".v1")  # the version before, beside it
         filt = {i: e2e_apps.load_filter(i) for i in ids}
         dim = filt[ids[0]].dim
         log(f"projective: {base} ({dim}D) ...")

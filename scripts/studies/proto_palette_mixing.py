@@ -3,7 +3,7 @@
 palette, scored side by side with the shipped mixing and Floyd–Steinberg, and the flat-tone table
 that shows the mask's own share of the gap.
 
-Variants (ordered / F–S, the ratio of set means of :func:`bench_palette.blurred_ciede2000`):
+Variants (ordered / F–S, the ratio of set means of :func:`e2e_apps.halftoning.colour.blurred_ciede2000`):
 
 - ``shipped``: :func:`e2e_apps.halftoning.palette_indices` (barycentric mixing of the 3×3
   binomial pre-filter of the light);
@@ -26,14 +26,15 @@ Viewing distances: ``shipped`` and ``own-colour`` against Floyd–Steinberg with
 σ = 0.5 … 2.5 px, on the dev and benchmark sets: does the pre-filter cost detail that a closer
 viewer would see?
 
-    python scripts/proto_palette_mixing.py                       # dev set, 2 seeds (about 8 minutes)
-    python scripts/proto_palette_mixing.py --sets dev,held_out   # also the held-out pair (no choice made on it)
+    python scripts/studies/proto_palette_mixing.py                      # dev set, 2 seeds (about 8 minutes)
+    python scripts/studies/proto_palette_mixing.py --sets dev,held_out  # also the held-out pair (no choice on it)
 
 Writes ``docs/palette/proto_palette_mixing.json``.
 """
 import argparse
 import json
 import os
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -41,22 +42,62 @@ from pathlib import Path
 import numba
 import numpy as np
 
-import bench_palette as bp  # scripts/bench_palette.py: the image sets, the renderers and the measure
-import docpages  # scripts/docpages.py: rewrites the docs tables from this study's JSON
+from e2e_apps.halftoning import DEFAULT_MASK, load_mask, palette_indices
+from e2e_apps.halftoning.colour import blurred_ciede2000, opponent_matrix
+from e2e_apps.halftoning.dither import _decode_table, _mixer, tile_mask
+from e2e_apps.halftoning.mixing import _bary, _search, _walk
+from e2e_apps.halftoning.palettes import load_palette
+from e2e_apps.io.colour import linear_to_srgb, srgb_to_linear
+from e2e_apps.io.outputs import atomic_write
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+ROOT = Path(__file__).resolve().parents[2]
+DOCPAGES = ROOT / "scripts" / "bench" / "docpages.py"  # run after writing into docs/ (never imported)
 
-from e2e_apps.halftoning import DEFAULT_MASK, load_mask  # noqa: E402
-from e2e_apps.halftoning.colour import blurred_ciede2000, opponent_matrix  # noqa: E402
-from e2e_apps.halftoning.dither import _decode_table, _mixer, tile_mask  # noqa: E402
-from e2e_apps.halftoning.mixing import _bary, _search, _walk  # noqa: E402
-from e2e_apps.halftoning.palettes import load_palette  # noqa: E402
-from e2e_apps.io.colour import linear_to_srgb, srgb_to_linear  # noqa: E402
-from e2e_apps.io.outputs import atomic_write  # noqa: E402
+# The image sets, the loader and the renderer of scripts/bench/bench_palette.py, the same definitions
+# (tests/test_scripts.py checks they agree): a study imports nothing from the benchmarks' folder.
+IMAGES = ("camera", "astronaut", "coffee", "moon", "chelsea", "brick")
+HELD_OUT = ("rocket", "immunohistochemistry")
+DEV = ("retina", "hubble_deep_field", "colorwheel", "motorcycle", "colour_field")
+PALETTES = ("pico8", "epaper-7", "bw")
+PREFILTER = True
+
+
+def colour_image(name):
+    from skimage import data
+
+    if name == "colour_field":  # smooth random colour (Gaussian-filtered noise per channel), seed 0
+        from scipy.ndimage import gaussian_filter
+
+        rng = np.random.default_rng(0)
+        f = np.stack([gaussian_filter(rng.standard_normal((384, 384)), 24, mode="wrap") for _ in range(3)], -1)
+        return np.clip((f - f.mean()) / f.std() * 0.28 + 0.5, 0, 1).astype(np.float32)
+    if name == "motorcycle":
+        a = data.stereo_motorcycle()[0]
+    else:
+        a = getattr(data, name)()
+    a = a.astype(np.float32) / 255
+    if name == "retina":  # 1411² -> 706², area-filtered, to keep the run short
+        from skimage.transform import resize
+
+        a = resize(a, (706, 706), anti_aliasing=True).astype(np.float32)
+    return np.repeat(a[..., None], 3, axis=-1) if a.ndim == 2 else a[..., :3]
+
+
+def render(img, pal, method, mask=None, prefilter=None):
+    """``img`` dithered to ``pal`` by ``method``, as palette colours; ``prefilter`` (ordered only):
+    the mixing's 3x3 pre-filter, default :data:`PREFILTER`."""
+    if method == "ordered" and not (PREFILTER if prefilter is None else prefilter):
+        from e2e_apps.halftoning.dither import _decode_table, _mixer
+        from e2e_apps.halftoning.palettes import load_palette
+
+        p = load_palette(pal)
+        return p.rgb[_mixer(p, True)[0].dither(img, mask, _decode_table(True), prefilter=False)]
+    ind, p = palette_indices(img, pal, method, mask=mask)
+    return p.rgb[ind]
+
 
 Y = np.array([0.2126, 0.7152, 0.0722])
-SETS = {"dev": bp.DEV, "benchmark": bp.IMAGES, "held_out": bp.HELD_OUT}
+SETS = {"dev": DEV, "benchmark": IMAGES, "held_out": HELD_OUT}
 SIGMAS = (0.5, 0.75, 1.0, 1.5, 2.5)  # px: the measure's blur, a closer to a farther viewer
 TONES = (0.05, 0.1, 0.2, 0.3, 0.4, 0.6, 0.7, 0.8, 0.9)  # linear light; 0.5 is F–S's exact checkerboard
 
@@ -181,27 +222,27 @@ def knoll(img, pal, mask, ncand):
 
 
 def own_colour(img, pal, mask):
-    return bp.render(img, pal, "ordered", mask, prefilter=False)
+    return render(img, pal, "ordered", mask, prefilter=False)
 
 
 def feedback(img, pal, mask, sigma=1.0):
     from scipy.ndimage import gaussian_filter
 
     lin = srgb_to_linear(img.astype(np.float64))
-    first = bp.render(img, pal, "ordered", mask)
+    first = render(img, pal, "ordered", mask)
     err = lin - srgb_to_linear(np.asarray(first, np.float64))
     corr = np.stack([gaussian_filter(err[..., c], sigma, mode="reflect") for c in range(3)], -1)
-    return bp.render(linear_to_srgb(np.clip(lin + corr, 0, 1)).astype(np.float32), pal, "ordered", mask)
+    return render(linear_to_srgb(np.clip(lin + corr, 0, 1)).astype(np.float32), pal, "ordered", mask)
 
 
 def variants(seeds):
     masks = {s: load_mask(DEFAULT_MASK, seed=s) for s in seeds}
     matched = {s: load_mask(DEFAULT_MASK, seed=s, blur="gaussian:1.5") for s in seeds}
     return {
-        "shipped": lambda img, pal, s: bp.render(img, pal, "ordered", masks[s]),
+        "shipped": lambda img, pal, s: render(img, pal, "ordered", masks[s]),
         "own-colour": lambda img, pal, s: own_colour(img, pal, masks[s]),
         "chroma-only": lambda img, pal, s: filtered_mix(img, pal, masks[s], chroma_only=True),
-        "matched-mask": lambda img, pal, s: bp.render(img, pal, "ordered", matched[s]),
+        "matched-mask": lambda img, pal, s: render(img, pal, "ordered", matched[s]),
         "luminance-shift": lambda img, pal, s: filtered_mix(img, pal, masks[s], shift_luminance=True),
         "feedback": lambda img, pal, s: feedback(img, pal, masks[s]),
         "knoll-16": lambda img, pal, s: knoll(img, pal, masks[s], 16),
@@ -216,16 +257,16 @@ def image_sets(set_names, seeds):
     res = {}
     for set_name in set_names:
         names = SETS[set_name]
-        images = {n: bp.colour_image(n) for n in names}
+        images = {n: colour_image(n) for n in names}
         per = {}
-        for name, pal in tqdm([(n, p) for n in names for p in bp.PALETTES], desc=set_name, unit="image"):
+        for name, pal in tqdm([(n, p) for n in names for p in PALETTES], desc=set_name, unit="image"):
             img = images[name]
-            r = {"floyd-steinberg": blurred_ciede2000(bp.render(img, pal, "floyd-steinberg"), img)}
+            r = {"floyd-steinberg": blurred_ciede2000(render(img, pal, "floyd-steinberg"), img)}
             for v, fn in fns.items():
                 r[v] = float(np.mean([blurred_ciede2000(fn(img, pal, s), img) for s in seeds]))
             per[f"{name}/{pal}"] = r
         summary = {}
-        for pal in bp.PALETTES:
+        for pal in PALETTES:
             rows = [per[f"{n}/{pal}"] for n in names]
             fs = np.mean([r["floyd-steinberg"] for r in rows])
             summary[pal] = {v: float(np.mean([r[v] for r in rows]) / fs) for v in fns}
@@ -240,9 +281,9 @@ def flat_tones(seeds, size=192):
     res = {}
     for lin in TONES:
         img = np.full((size, size, 3), float(linear_to_srgb(np.float64(lin))), np.float32)
-        fs = blurred_ciede2000(bp.render(img, "bw", "floyd-steinberg"), img)
+        fs = blurred_ciede2000(render(img, "bw", "floyd-steinberg"), img)
         res[f"{lin:g}"] = {"floyd-steinberg": fs, **{
-            k: float(np.mean([blurred_ciede2000(bp.render(img, "bw", "ordered", m), img) for m in ms])) / fs
+            k: float(np.mean([blurred_ciede2000(render(img, "bw", "ordered", m), img) for m in ms])) / fs
             for k, ms in masks.items()}}
     return res
 
@@ -251,13 +292,13 @@ def viewing_distances(seeds, sigmas=SIGMAS):
     from tqdm import tqdm
 
     masks = [load_mask(DEFAULT_MASK, seed=s) for s in seeds]
-    names = bp.DEV + bp.IMAGES
-    images = {n: bp.colour_image(n) for n in names}
+    names = DEV + IMAGES
+    images = {n: colour_image(n) for n in names}
     errors = {}  # (palette, method, sigma) -> [per image]
-    for name, pal in tqdm([(n, p) for n in names for p in bp.PALETTES], desc="viewing distances", unit="image"):
+    for name, pal in tqdm([(n, p) for n in names for p in PALETTES], desc="viewing distances", unit="image"):
         img = images[name]
-        outs = {"floyd-steinberg": [bp.render(img, pal, "floyd-steinberg")],
-                "shipped": [bp.render(img, pal, "ordered", m) for m in masks],
+        outs = {"floyd-steinberg": [render(img, pal, "floyd-steinberg")],
+                "shipped": [render(img, pal, "ordered", m) for m in masks],
                 "own-colour": [own_colour(img, pal, m) for m in masks]}
         for method, os_ in outs.items():
             for sigma in sigmas:
@@ -267,7 +308,7 @@ def viewing_distances(seeds, sigmas=SIGMAS):
     def ratio(pal, method, sigma):
         return float(np.mean(errors[(pal, method, sigma)]) / np.mean(errors[(pal, "floyd-steinberg", sigma)]))
     return {pal: {f"{sg:g}": {m: ratio(pal, m, sg) for m in ("shipped", "own-colour")} for sg in sigmas}
-            for pal in bp.PALETTES}
+            for pal in PALETTES}
 
 
 def main(argv=None):
@@ -284,9 +325,9 @@ def main(argv=None):
     res = {"sets": image_sets(set_names, seeds), "flat_bw": flat_tones(seeds), "viewing": viewing_distances(seeds)}
     for set_name, r in res["sets"].items():
         print(f"\n{set_name}: ordered / F–S (ratio of set means), seeds {seeds}")
-        print(f"{'variant':16s} " + " ".join(f"{p:>9s}" for p in bp.PALETTES))
+        print(f"{'variant':16s} " + " ".join(f"{p:>9s}" for p in PALETTES))
         for v in next(iter(r["ordered_vs_fs"].values())):
-            print(f"{v:16s} " + " ".join(f"{r['ordered_vs_fs'][p][v]:9.3f}" for p in bp.PALETTES))
+            print(f"{v:16s} " + " ".join(f"{r['ordered_vs_fs'][p][v]:9.3f}" for p in PALETTES))
     print("\nflat greys to bw: ordered / F–S (F–S's own blurred CIEDE2000 in the first column)")
     for tone, r in res["flat_bw"].items():
         print(f"  linear {tone:>5s}  F–S {r['floyd-steinberg']:5.2f}  " +
@@ -303,7 +344,8 @@ def main(argv=None):
     text = json.dumps(res, indent=1)
     atomic_write(out, lambda tmp: Path(tmp).write_text(text))
     print(f"wrote {out}")
-    docpages.after_benchmark(out)
+    if (ROOT / "docs") in out.resolve().parents:  # refresh the pages whose tables come from this JSON
+        subprocess.run([sys.executable, str(DOCPAGES)], check=True)
 
 
 if __name__ == "__main__":

@@ -21,7 +21,7 @@ Prints a table of the numbers behind it and writes ``<out>/analysis_figure.png``
 
 Usage::
 
-    python scripts/figure_analysis.py --out docs
+    python scripts/bench/figure_analysis.py --out docs
 """
 import math
 import sys
@@ -30,16 +30,14 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+import e2e_apps
+from e2e_apps import analysis
+from e2e_apps.cli.common import entry, parser
+from e2e_apps.training import losses
+from e2e_apps.core.points import initial_points
+from e2e_apps.errors import InputError
+from e2e_apps.names import shipped as shipped_ids
 
-import e2e_apps  # noqa: E402
-from e2e_apps import analysis  # noqa: E402
-from e2e_apps.cli.common import entry, parser  # noqa: E402
-from e2e_apps.training import losses  # noqa: E402
-from e2e_apps.core.points import initial_points  # noqa: E402
-from e2e_apps.errors import InputError  # noqa: E402
 
 DIMS = (2, 3, 4, 5)
 SAMPLERS = [("white", "random"), ("Latin hypercube", "lhs"), ("jittered", "jitter"), ("BNOT", None),
@@ -48,7 +46,7 @@ OURS = {2: "blue-d2", 3: "blue-proj-d3", 4: "blue-proj-d4", 5: "blue-proj-d5"}
 
 
 def shipped():
-    return {i.rsplit(".v", 1)[0] for i in e2e_apps.known_filters()}
+    return set(shipped_ids())
 
 
 def point_sets(name, init, n, r, seed, have):
