@@ -30,6 +30,7 @@ from pathlib import Path
 FIRST_BAR, FIRST_GOAL, INSTALL_GROWTH = 3.0, 1.5, 60.0
 COMMANDS = [  # (name, shell command run in the clone, {out}: this run's output folder; second-run bar or None)
     ("e2e-sample", "e2e-sample -n 1000 -o {out}/s.npy", 0.6),
+    ("e2e-halftone", "e2e-halftone assets/astronaut.png -o {out}/h.png", None),
     ("e2e-halftone pico8", "e2e-halftone assets/astronaut_colour.png --palette pico8 -o {out}/p.png", 0.8),
     ("e2e-mask", "e2e-mask 64 -o {out}/m.npy --blur box:3", None),
     ("e2e-stipple", "e2e-stipple assets/astronaut.png -n 5000 -o {out}/st.svg", 1.2),
