@@ -146,6 +146,24 @@ def radial_mean(P, dim, fmax):
     return np.stack([np.bincount(shell - 1, weights=p, minlength=fmax) for p in np.asarray(P, np.float64)]) / counts
 
 
+def pcf_estimator(n, dim, rmax=2.5, bins=128, sigma=None):
+    """The fixed parts of :func:`pair_correlation`'s estimator for ``n`` points in ``dim`` dimensions:
+    ``(h, step, r, centres, smooth, area, reach)`` — the mean spacing, the bin width and centres
+    ``r`` ``(bins,)`` (mean spacings), the binning nodes ``centres`` (one guard node below 0 and
+    those beyond ``rmax`` that still smooth into it), the reflected Gaussian smoothing matrix
+    ``(len(centres), bins)``, the unit-sphere area and the pair search radius in mean spacings."""
+    h = n ** (-1.0 / dim)
+    step = rmax / bins
+    sigma = sigma or 2.0 * step
+    r = (np.arange(bins) + 0.5) * step
+    guard = int(math.ceil(4 * sigma / step)) + 2
+    centres = (np.arange(-1, bins + guard) + 0.5) * step
+    gauss = lambda d: np.exp(-0.5 * (d / sigma) ** 2) / (sigma * math.sqrt(2 * math.pi))
+    smooth = step * (gauss(r[None] - centres[:, None]) + gauss(r[None] + centres[:, None]))
+    area = dim * math.pi ** (dim / 2) / math.gamma(dim / 2 + 1)
+    return h, step, r, centres, smooth, area, rmax + 4 * sigma
+
+
 def pair_correlation(x, rmax=2.5, bins=128, sigma=None):
     """Pair-correlation function by a Gaussian kernel density estimate of pair distances.
 
@@ -160,18 +178,10 @@ def pair_correlation(x, rmax=2.5, bins=128, sigma=None):
 
     x = np.asarray(x, dtype=np.float64)
     bsz, n, dim = x.shape
-    h = n ** (-1.0 / dim)
-    step = rmax / bins
-    sigma = sigma or 2.0 * step
-    r = (np.arange(bins) + 0.5) * step
-    guard = int(math.ceil(4 * sigma / step)) + 2  # bins beyond rmax that still smooth into it
-    centres = (np.arange(-1, bins + guard) + 0.5) * step  # one guard bin below r = 0
-    gauss = lambda d: np.exp(-0.5 * (d / sigma) ** 2) / (sigma * math.sqrt(2 * math.pi))
-    smooth = step * (gauss(r[None] - centres[:, None]) + gauss(r[None] + centres[:, None]))  # (bins + guard + 1, bins)
-    area = dim * math.pi ** (dim / 2) / math.gamma(dim / 2 + 1)  # unit-sphere surface
+    h, step, r, centres, smooth, area, reach = pcf_estimator(n, dim, rmax, bins, sigma)
     g = np.zeros(bins)
     for p in x:
-        I, J = pairs_within(p, (rmax + 4 * sigma) * h)
+        I, J = pairs_within(p, reach * h)
         d = p[J] - p[I]
         d -= np.round(d)
         dist = np.sqrt((d * d).sum(-1) + 1e-20) / h

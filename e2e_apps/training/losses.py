@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from ..analysis.measures import CENTRE_DENSITY, default_fmax, frequencies, packing_distance, shell_matrix  # noqa: F401
+from ..analysis.measures import (CENTRE_DENSITY, default_fmax, frequencies, packing_distance,  # noqa: F401
+                                 pcf_estimator, shell_matrix)
 from ..errors import InputError
 
 
@@ -107,19 +108,11 @@ def pair_correlation(x, rmax=2.5, bins=128, sigma=None):
     from ..core.neighbours import pairs_within
 
     bsz, n, dim = x.shape
-    h = n ** (-1.0 / dim)
-    step = rmax / bins
-    sigma = sigma or 2.0 * step
-    r = (np.arange(bins) + 0.5) * step
-    guard = int(math.ceil(4 * sigma / step)) + 2  # bins beyond rmax that still smooth into it
-    centres = (np.arange(-1, bins + guard) + 0.5) * step  # one guard bin below r = 0
-    gauss = lambda d: np.exp(-0.5 * (d / sigma) ** 2) / (sigma * math.sqrt(2 * math.pi))
-    smooth = torch.as_tensor(step * (gauss(r[None] - centres[:, None]) + gauss(r[None] + centres[:, None])),
-                             dtype=x.dtype, device=x.device)  # (bins + guard + 1, bins)
-    area = dim * math.pi ** (dim / 2) / math.gamma(dim / 2 + 1)  # unit-sphere surface
+    h, step, r, centres, smooth, area, reach = pcf_estimator(n, dim, rmax, bins, sigma)
+    smooth = torch.as_tensor(smooth, dtype=x.dtype, device=x.device)
     g = 0.0
     for b in range(bsz):
-        I, J = pairs_within(x[b].detach().cpu().numpy(), (rmax + 4 * sigma) * h)
+        I, J = pairs_within(x[b].detach().cpu().numpy(), reach * h)
         I, J = torch.as_tensor(I, device=x.device), torch.as_tensor(J, device=x.device)
         d = x[b, J] - x[b, I]
         dist = torch.sqrt(((d - torch.round(d)) ** 2).sum(-1) + 1e-20) / h
