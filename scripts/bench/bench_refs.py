@@ -6,11 +6,11 @@ with ``git archive``), one thread (``OMP_NUM_THREADS=1``, numba 1 thread). A chi
 compiled kernels with a warm-up call, then times each workload ``--repeat`` times (the minimum
 counts); the children alternate (ours, theirs, ours, …), so load drifts hit both. Workloads:
 
-- ``halftone``: ``e2e_apps.halftone`` of a 1024² grey ramp (ordered, the default mask);
-- ``palette``: the pico8 palette halftone of a 1024² colour image;
-- ``vac``: ``void_and_cluster`` 128² (seed 1: not the shipped mask);
+- ``halftone``: ``e2e_apps.halftone`` of a 4096² grey ramp (ordered, the default mask);
+- ``palette``: the pico8 palette halftone of a 2048² colour image;
+- ``vac``: ``void_and_cluster`` 512² (seed 1: not the shipped mask);
 - ``learned mask``: the learned dither mask 256²;
-- ``place``: ``place(20000, noise="pink")`` in the unit square;
+- ``place``: ``place(200000, noise="pink")`` in the unit square;
 - ``sample 1e6``: ``e2e_apps.sample(10**6)``.
 
 Prints the table with the ratio ours/theirs (bar: within 10 %, ratio <= 1.10).
@@ -34,15 +34,16 @@ import numpy as np
 import e2e_apps
 from e2e_apps.halftoning.vac import void_and_cluster
 
-ramp = np.tile(np.linspace(0, 1, 1024), (1024, 1))
+ramp = np.tile(np.linspace(0, 1, 4096), (4096, 1))
 rng = np.random.default_rng(0)
-colour = np.clip(np.stack([ramp, ramp.T, 1 - ramp], -1) + 0.05 * rng.random((1024, 1024, 3)), 0, 1)
+small = ramp[::2, ::2]
+colour = np.clip(np.stack([small, small.T, 1 - small], -1) + 0.05 * rng.random((2048, 2048, 3)), 0, 1)
 work = {
     "halftone": lambda: e2e_apps.halftone(ramp),
     "palette": lambda: e2e_apps.halftone(colour, palette="pico8"),
-    "vac": lambda: void_and_cluster(128, seed=1),
+    "vac": lambda: void_and_cluster(512, seed=1),
     "learned mask": lambda: e2e_apps.dither_mask(256, method="learned", seed=3),
-    "place": lambda: e2e_apps.place(20000, noise="pink"),
+    "place": lambda: e2e_apps.place(200000, noise="pink"),
     "sample 1e6": lambda: e2e_apps.sample(10**6),
 }
 e2e_apps.sample(2000); e2e_apps.halftone(ramp[:64, :64]); e2e_apps.halftone(colour[:64, :64], palette="pico8")
