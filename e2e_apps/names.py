@@ -17,7 +17,7 @@ def short_id(filter_id):
     return str(filter_id).rsplit(".v", 1)[0]
 
 
-def version(filter_id):
+def id_version(filter_id):
     """``"blue-d2.v3"`` → 3 (0 for an id without a version)."""
     head, sep, tail = str(filter_id).rpartition(".v")
     return int(tail) if sep and tail.isdigit() else 0
@@ -57,7 +57,7 @@ def find_filter(name):
     matches = [e for e in manifest()["filters"] if str(name) in (e["id"], short_id(e["id"]))]
     if not matches:
         return None
-    entry = max(matches, key=lambda e: version(e["id"]))
+    entry = max(matches, key=lambda e: id_version(e["id"]))
     return {**entry, "path": filters_dir() / entry["file"]}
 
 

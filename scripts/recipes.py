@@ -25,7 +25,7 @@ from e2e_apps.core.files import read_filter, save_filter
 from e2e_apps.core.points import initial_points
 from e2e_apps.core.record import FilterRecord
 from e2e_apps.io.outputs import atomic_write
-from e2e_apps.names import filters_dir, manifest, short_id
+from e2e_apps.names import filters_dir, manifest, id_version, short_id
 from e2e_apps.training import losses
 from e2e_apps.training.train import train
 
@@ -269,9 +269,9 @@ def run(name, recipe, device="cpu", dry_run=False):
         argv = [str(a) for key, value in recipe["config"].items()
                 for a in [f"--{key}", *(value if isinstance(value, list) else [value])]]
         return mask_training.main(argv + (["--no-manifest", "--out", str(ROOT / "runs")] if dry_run else []))
-    filter_id, version = recipe["id"].rsplit(".v", 1)
+    filter_id, version = short_id(recipe["id"]), id_version(recipe["id"])
     stages = stages_of(recipe)
-    filt, reports = train_stages(filter_id, stages, device, version=int(version))
+    filt, reports = train_stages(filter_id, stages, device, version=version)
     target = stages[-1]["target"]
     extra = extra_metrics(recipe)
     metrics = {**held_out_metrics(filt, target), **(extra(filt) if extra else {})}
