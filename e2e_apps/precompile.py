@@ -17,10 +17,10 @@ import time
 from pathlib import Path
 
 SIGNATURES = Path(__file__).with_name("kernel_signatures.json")
-# about half the compile time (cells + fastpath 37 s, vac + viewer + levels 16 s; b: spectral 27 s, mixing +
-# diffusion 27 s, grid 2 s, on one thread); group "b" is every other module
-GROUP_A = ("e2e_apps.core.cells", "e2e_apps.core.fastpath", "e2e_apps.halftoning.vac",
-           "e2e_apps.halftoning.viewer", "e2e_apps.halftoning.levels")
+# about half the compile time (measured on one thread each, side by side: cells + fastpath 25 s,
+# vac + viewer 7 s; group b, every other module: spectral 13 s, mixing 13 s, diffusion 2.5 s,
+# levels 2 s, grid 1.7 s)
+GROUP_A = ("e2e_apps.core.cells", "e2e_apps.core.fastpath", "e2e_apps.halftoning.vac", "e2e_apps.halftoning.viewer")
 GROUPS = ("a", "b")
 
 
