@@ -1,4 +1,5 @@
-"""Compiled (numba) no-gradient application of a point :class:`~.filter.Filter`.
+"""Compiled (numba) no-gradient application of a point filter (the update of
+``e2e_apps.training.filter.Filter``).
 
 :func:`apply_fast` computes what ``Filter.forward`` computes — same iterations, kernels (tabulated
 ``rbf`` read like ``grid_sample(align_corners=True, padding_mode="zeros")``, ``radial`` hat

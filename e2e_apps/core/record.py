@@ -1,6 +1,6 @@
 """A filter as plain data: the configuration and numpy weights that a filter file holds, what
-applying a filter needs (the math is in :mod:`.filter`'s docstring). No torch: the trainable
-module (:class:`.filter.Filter`) is built from a record when training needs it.
+applying a filter needs (the math is in :mod:`e2e_apps.training.filter`'s docstring). No torch:
+the trainable module (``e2e_apps.training.filter.Filter``) is built from a record for training.
 
 :func:`check_config` is the one validation of a filter's hyper-parameters, shared by the record
 and the module.
@@ -20,7 +20,7 @@ TABLE_SIZE = {1: 257, 2: 129, 3: 49}  # grid points per axis of the tabulated RB
 
 def check_config(dim, iterations=12, rbfs=20, reach=3.0, width=0.35, kernel="rbf", fixed=(), init="jitter",
                  unit=False, global_steps=0, global_K=7, global_fraction=0.25, global_at=None, global_step_size=1.0):
-    """The hyper-parameters (:class:`.filter.Filter`'s parameters) checked and normalised: a dict of
+    """The hyper-parameters (``Filter``'s parameters) checked and normalised: a dict of
     plain values (``reach`` an ``(L,)`` array, ``fixed`` a sorted tuple); InputError otherwise."""
     if not (isinstance(dim, (int, np.integer)) and 1 <= dim <= MAX_DIM):
         raise InputError(f"dim must be an integer in 1..{MAX_DIM}, got {dim!r} (e.g. dim=2)")

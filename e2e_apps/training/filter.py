@@ -36,7 +36,7 @@ the direct sum is below 2e-3 of the kernel's peak in 1D/2D and 1e-2 in 3D (see t
 
 Global stage (``global_steps > 0``): after local iteration ``global_at`` (default: after the last),
 that many Gauss–Newton steps drive the lowest Fourier modes ``0 < |k| <= K`` of the set to zero
-(:mod:`.spectral`): what no local move can reach, the density fluctuations at wavelengths beyond
+(:mod:`e2e_apps.core.spectral`): what no local move can reach, the density fluctuations at wavelengths beyond
 the reach. ``K = min(global_K, global_fraction √N)`` per 2-D projection; a set of ``D > 2``
 dimensions is driven in every 2-D projection (its axis pairs), so projective filters get blue
 projections at low frequencies too. The stage is exact and needs no weights; it runs only on the
@@ -156,7 +156,7 @@ class Filter(nn.Module):
 
     @classmethod
     def from_record(cls, record):
-        """The trainable module of a :class:`~.record.FilterRecord` (float64, its weights)."""
+        """The trainable module of a :class:`~e2e_apps.core.record.FilterRecord` (float64, its weights)."""
         out = cls(**record.config())
         with torch.no_grad():
             out.weights.copy_(torch.as_tensor(record.weights))
@@ -164,7 +164,7 @@ class Filter(nn.Module):
         return out
 
     def to_record(self):
-        """This filter as plain data (:class:`~.record.FilterRecord`), its weights in float64."""
+        """This filter as plain data (:class:`~e2e_apps.core.record.FilterRecord`), its weights in float64."""
         return FilterRecord(self.numpy_weights(), getattr(self, "settings", None), **self.config())
 
     def numpy_weights(self):
