@@ -43,12 +43,19 @@ PROBE_SEEDS = (0, 1, 2, 3)  #: the seeds of matched_mask's probe masks
 def autocorrelation(kernel):
     """``A = g ⋆ g`` of a 2-D kernel ``g`` (odd sides ``(a, b)``): ``(2a - 1, 2b - 1)``, centred
     (kernels wider than 31 taps by FFT, clipped at 0)."""
-    from scipy.signal import correlate
-
     g = np.asarray(kernel, dtype=np.float64)
-    if max(g.shape) <= 31:
-        return correlate(g, g, mode="full", method="direct")
-    return np.maximum(correlate(g, g, mode="full", method="fft"), 0.0)
+    a, b = g.shape
+    if max(g.shape) > 31:
+        size = (2 * a - 1, 2 * b - 1)
+        full = np.fft.irfft2(np.abs(np.fft.rfft2(g, size)) ** 2, size)  # circular, no wrap at this size
+        return np.maximum(np.roll(full, (a - 1, b - 1), (0, 1)), 0.0)
+    out = np.empty((2 * a - 1, 2 * b - 1))
+    for dy in range(-(a - 1), a):
+        for dx in range(-(b - 1), b):
+            ys, xs = slice(max(0, -dy), min(a, a - dy)), slice(max(0, -dx), min(b, b - dx))
+            yt, xt = slice(max(0, dy), min(a, a + dy)), slice(max(0, dx), min(b, b + dx))
+            out[dy + a - 1, dx + b - 1] = np.sum(g[ys, xs] * g[yt, xt])
+    return out
 
 
 def viewer_window(blur, shape):
