@@ -12,7 +12,7 @@ in ``filters/``; ``--dry-run`` writes nothing there. Rerunning resumes from ``ru
 import argparse
 import sys
 
-from e2e_apps.names import short_id, version
+from e2e_apps.names import id_version, short_id
 from recipes import load_recipes, run
 
 
@@ -20,7 +20,7 @@ def pick(recipes, name):
     """The recipe ``name``, or for a filter id without a version its newest shipped recipe."""
     if name in recipes:
         return name
-    versions = sorted((version(r["id"]), key) for key, r in recipes.items()
+    versions = sorted((id_version(r["id"]), key) for key, r in recipes.items()
                       if r["shipped"] and short_id(r["id"]) == name)
     if not versions:
         sys.exit(f"train.py: no recipe {name!r}; known: {', '.join(recipes)}")

@@ -68,7 +68,7 @@ from e2e_apps import analysis
 from e2e_apps.training import losses
 from e2e_apps.core.points import initial_points
 from e2e_apps.errors import E2EError
-from e2e_apps.names import find_filter, short_id, version
+from e2e_apps.names import find_filter, id_version, short_id
 
 L1_FMAX = 63
 BARS = {  # N = 1024 (core v2): key -> (comparison, bar, goal)
@@ -413,7 +413,7 @@ def projective(args, checks, log):
           f"projection (same seeds); full-dimensional ρ_min >= {PROJ_RHO_MIN}")
     for base in args.projective:
         ids = [full_id(base)]
-        if version(ids[0]) != 1:
+        if id_version(ids[0]) != 1:
             ids.append(short_id(ids[0]) + ".v1")  # the version before, beside it
         filt = {i: e2e_apps.load_filter(i) for i in ids}
         dim = filt[ids[0]].dim
