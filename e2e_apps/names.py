@@ -68,7 +68,7 @@ MASKS = {
     "learned": ("e2e_apps.halftoning.masks:generate_learned", ()),
     "void-and-cluster": ("e2e_apps.halftoning.masks:generate_vac", ("sigma", "blur")),
     "bayer": ("e2e_apps.halftoning.masks:generate_bayer", ("order",)),
-    "white": ("e2e_apps.halftoning.masks:generate_white", ()),
+    "white": ("e2e_apps.halftoning.masks:white_noise", ()),
 }
 MASK_ALIASES = {"vac": "void-and-cluster", "void_and_cluster": "void-and-cluster", "blue": "learned",
                 "white-noise": "white", "random": "white"}

@@ -1,15 +1,31 @@
 """Helpers shared by the CLI tests: run a ``main``, fingerprint files, check clean failures, and
 make the bad inputs every image-reading CLI must reject."""
 import hashlib
+import importlib.util
 import json
 import shutil
 import struct
 import subprocess
+import sys
 import tempfile
 import zlib
 from pathlib import Path
 
 import numpy as np
+
+SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
+
+
+def load_script(path):
+    """A script of ``scripts/`` as a module, its folder on the path as when it runs (so its sibling
+    imports resolve)."""
+    path = Path(path)
+    if str(path.parent) not in sys.path:
+        sys.path.append(str(path.parent))
+    spec = importlib.util.spec_from_file_location(f"script_{path.parent.name}_{path.stem}", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
 
 
 def run(fn, argv, capsys):

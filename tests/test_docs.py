@@ -1,10 +1,11 @@
 """The measured tables of docs/*.md are the benchmarks' JSON, rendered by scripts/bench/docpages.py."""
-import importlib.util
 import json
 import shutil
 from pathlib import Path
 
 import pytest
+
+from clitools import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
@@ -12,10 +13,7 @@ DOCS = ROOT / "docs"
 
 @pytest.fixture(scope="module")
 def docpages():
-    spec = importlib.util.spec_from_file_location("docpages", ROOT / "scripts" / "bench" / "docpages.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script(ROOT / "scripts" / "bench" / "docpages.py")
 
 
 def _blocks(docpages):

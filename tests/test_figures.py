@@ -156,19 +156,10 @@ def test_bad_widths():
 # ----------------------------------------------------------------------------- scripts (pure parts)
 
 def _script(name):
-    """A script of `scripts/bench/` as a module; its sibling imports (e.g. `docpages`) resolve as when it runs
-    (its own folder on the path)."""
-    import importlib.util
-    import sys
-    from pathlib import Path
+    """A script of `scripts/bench/` as a module."""
+    from clitools import SCRIPTS, load_script
 
-    path = Path(__file__).resolve().parents[1] / "scripts" / "bench" / f"{name}.py"
-    if str(path.parent) not in sys.path:
-        sys.path.append(str(path.parent))
-    spec = importlib.util.spec_from_file_location(f"script_{name}", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script(SCRIPTS / "bench" / f"{name}.py")
 
 
 def test_integration_slope_and_verdict():

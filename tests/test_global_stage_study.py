@@ -1,22 +1,17 @@
 """The global-stage design study (scripts/studies/global_stage.py): importance-density targets,
 backtracking, the Gram solve, projections, bounded regions, determinism."""
-import importlib.util
-from pathlib import Path
-
 import numba
 import numpy as np
 import pytest
 import torch
 
 import e2e_apps
+from clitools import SCRIPTS, load_script
 from e2e_apps.core import spectral as sp
 from e2e_apps.core.points import initial_points
 from e2e_apps.training.filter import global_step_torch
 
-_PATH = Path(__file__).resolve().parents[1] / "scripts" / "studies" / "global_stage.py"
-_SPEC = importlib.util.spec_from_file_location("global_stage_study", _PATH)
-gs = importlib.util.module_from_spec(_SPEC)
-_SPEC.loader.exec_module(gs)
+gs = load_script(SCRIPTS / "studies" / "global_stage.py")
 
 
 @pytest.mark.parametrize("seed", [100, 101])

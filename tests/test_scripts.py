@@ -4,7 +4,6 @@ the package and its own folder only (no ``sys.path`` edits, no cycles); the few 
 folders repeat agree; the recipe driver rebuilds a shipped filter bit for bit, records the task
 benchmark's evaluation for a task filter, and the mask trainer trains."""
 import ast
-import importlib.util
 import inspect
 import json
 import os
@@ -15,6 +14,7 @@ from pathlib import Path
 
 import pytest
 
+from clitools import load_script
 from e2e_apps.core.files import save_filter
 from e2e_apps.names import find_filter, manifest, short_id
 
@@ -27,16 +27,6 @@ MODULES = {"recipes.py", "global_stage.py"}  # imported by their siblings, no co
 
 def _files():
     return sorted(p for folder in FOLDERS for p in folder.glob("*.py"))
-
-
-def _load(path):
-    """A script as a module, its folder on the path as when it runs (so its sibling imports resolve)."""
-    if str(path.parent) not in sys.path:
-        sys.path.append(str(path.parent))
-    spec = importlib.util.spec_from_file_location(f"script_{path.parent.name}_{path.stem}", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def _imports(path):
@@ -105,19 +95,19 @@ def test_every_script_runs_from_anywhere(tmp_path):
         assert res.stdout.strip(), name
     assert not list(tmp_path.iterdir()), "a script wrote into the working folder"
     listed = results[-1].stdout
-    for name in _load(SCRIPTS / "recipes.py").load_recipes():
+    for name in load_script(SCRIPTS / "recipes.py").load_recipes():
         assert name in listed
 
 
 def test_definitions_repeated_across_folders_agree():
     """What two folders both need is repeated, not imported across folders: the copies must agree."""
-    recipes, zoo = _load(SCRIPTS / "recipes.py"), _load(BENCH / "bench_zoo.py")
+    recipes, zoo = load_script(SCRIPTS / "recipes.py"), load_script(BENCH / "bench_zoo.py")
     for name in ("low_power", "pcf_error"):
         assert inspect.getsource(getattr(recipes, name)) == inspect.getsource(getattr(zoo, name)), name
-    halftone, masks = _load(BENCH / "bench_halftone.py"), _load(STUDIES / "proto_mask_construction.py")
+    halftone, masks = load_script(BENCH / "bench_halftone.py"), load_script(STUDIES / "proto_mask_construction.py")
     assert (masks.IMAGES, masks.HELD_OUT) == (halftone.IMAGES, halftone.HELD_OUT)
     assert inspect.getsource(masks.photo_psnr) == inspect.getsource(halftone.photo_psnr)
-    palette, mixing = _load(BENCH / "bench_palette.py"), _load(STUDIES / "proto_palette_mixing.py")
+    palette, mixing = load_script(BENCH / "bench_palette.py"), load_script(STUDIES / "proto_palette_mixing.py")
     for name in ("IMAGES", "HELD_OUT", "DEV", "PALETTES", "PREFILTER"):
         assert getattr(mixing, name) == getattr(palette, name), name
     for name in ("colour_image", "render"):
@@ -127,7 +117,7 @@ def test_definitions_repeated_across_folders_agree():
 # ----------------------------------------------------------------------------- production training
 
 def test_train_picks_the_newest_shipped_recipe():
-    train = _load(SCRIPTS / "train.py")
+    train = load_script(SCRIPTS / "train.py")
     recipes = train.load_recipes()
     assert {r["kind"] for r in recipes.values()} <= {"train", "stage", "task", "mask"}
     for entry in manifest()["filters"]:
@@ -141,7 +131,7 @@ def test_train_picks_the_newest_shipped_recipe():
 def test_a_stage_recipe_rebuilds_its_shipped_filter(tmp_path):
     """``blue-d2.v2`` (v1's weights plus the global stage): the same file, bit for bit, and the same
     manifest entry (held-out metrics included)."""
-    recipes = _load(SCRIPTS / "recipes.py")
+    recipes = load_script(SCRIPTS / "recipes.py")
     filt, entry = recipes.run("blue-d2.v2", recipes.load_recipes()["blue-d2.v2"], dry_run=True)
     assert save_filter(filt, tmp_path / "f.npz") == find_filter("blue-d2.v2")["sha256"]
     shipped = next(e for e in manifest()["filters"] if e["id"] == "blue-d2.v2")
@@ -150,7 +140,7 @@ def test_a_stage_recipe_rebuilds_its_shipped_filter(tmp_path):
 
 
 def test_register_filter_writes_the_file_and_its_manifest_entry(tmp_path):
-    recipes = _load(SCRIPTS / "recipes.py")
+    recipes = load_script(SCRIPTS / "recipes.py")
     record = recipes.read_filter(find_filter("blue-d2.v1")["path"])
     path = recipes.register_filter(record, "mine-d2.v1", {"program": "bn(s)"}, folder=tmp_path)
     recipes.register_filter(record, "mine-d2.v1", {"program": "bn(s) again"}, folder=tmp_path)  # replaces
@@ -162,7 +152,7 @@ def test_register_filter_writes_the_file_and_its_manifest_entry(tmp_path):
 def test_a_task_recipe_records_the_task_benchmarks_evaluation(monkeypatch, tmp_path):
     """The ``task`` recipes train (here: the shipped filter stands in) and record what
     ``bench/bench_task.py --task-filter`` writes (here: the shipped entry's own rows)."""
-    recipes = _load(SCRIPTS / "recipes.py")
+    recipes = load_script(SCRIPTS / "recipes.py")
     shipped = next(e for e in manifest()["filters"] if e["id"] == "task-envmap-d2.v1")
     ev = shipped["evaluation"]
     held = {"family": "envmap", "spec": ev["held_out_family"], "n": ev["n"], "integrands": ev["integrands"],
@@ -205,7 +195,7 @@ def test_the_mask_trainer_trains_a_few_steps(tmp_path):
     from e2e_apps.core.files import read_filter
     from e2e_apps.halftoning.learned import make_learned
 
-    mask_training = _load(SCRIPTS / "mask_training.py")
+    mask_training = load_script(SCRIPTS / "mask_training.py")
     cfg = mask_training.MaskConfig(tile=16, batch=2, steps=2, iterations=2)
     filt, report = mask_training.train(cfg, progress=False)
     assert report["seconds"] >= 0 and report["final_batch_psnr_db"] > 0

@@ -27,13 +27,14 @@ _SHIPPED = {}
 def shipped_filter():
     """The newest shipped mask filter (loaded once, hash-checked)."""
     if "filter" not in _SHIPPED:
-        from ..core.files import load_filter
-        from ..names import shipped
+        from ..core.files import read_filter
+        from ..names import find_filter
 
-        if FILTER_ID not in shipped():
+        entry = find_filter(FILTER_ID)
+        if entry is None:
             raise NotImplementedError(f"learned mask: the filter {FILTER_ID!r} is not shipped in this build "
                                       f"(run python scripts/train.py bluemask-d3)")
-        _SHIPPED["filter"] = load_filter(FILTER_ID)
+        _SHIPPED["filter"] = read_filter(entry["path"], entry["sha256"])
     return _SHIPPED["filter"]
 
 

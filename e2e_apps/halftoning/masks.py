@@ -173,10 +173,6 @@ def generate_bayer(hw, seed=0, order=8):
     return bayer(hw, order=order)
 
 
-def generate_white(hw, seed=0):
-    return white_noise(hw, seed)
-
-
 def generate_learned(hw, seed=0):
     """The learned mask (:mod:`.learned`), rank-normalised."""
     from . import learned
