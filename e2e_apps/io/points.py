@@ -92,8 +92,10 @@ def read_points(path, max_points=None):
         try:
             arr = np.load(path, allow_pickle=False)
         except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
-            raise PointsFileError(f"points file {str(path)!r} is not a valid .npy array "
-                                  f"({type(exc).__name__}: {exc})") from None
+            why = "no .npy header; pickled data is never loaded" if "pickle" in str(exc) else \
+                f"{type(exc).__name__}: {exc}"
+            raise PointsFileError(f"points file {str(path)!r} is not a valid .npy array ({why}); "
+                                  f"accepted: .npy, .txt, .csv of N rows of D coordinates") from None
         if not isinstance(arr, np.ndarray) or arr.dtype.kind not in "fiub":
             raise InputError(f"points file {str(path)!r} must hold a numeric array, "
                              f"got dtype {getattr(arr, 'dtype', '?')}")
