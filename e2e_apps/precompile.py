@@ -6,7 +6,9 @@ equal compile time, which the build backend (``_build/backend.py``) runs side by
 The cache lands beside each module (``__pycache__/*.nbi``, ``*.nbc``) and loads in milliseconds
 later on. Numba does not lock its index files, so a group holds whole modules, and modules whose
 kernels call each other's (core.fastpath and core.cells) share one. A kernel that fails to compile
-is reported and skipped (it compiles on first use instead); the exit status is then 1.
+is reported and skipped (it compiles on first use instead); the exit status is then 1. Group b (or
+no group) then builds the palette tables of the built-in palettes
+(:func:`e2e_apps.halftoning.mixing.save_builtin_tables`), with the mixing kernels it has compiled.
 """
 import argparse
 import functools
@@ -75,6 +77,18 @@ def precompile(group=None, verbose=False, out=sys.stderr):
     signatures = sum(len(k["signatures"]) for k in entries)
     print(f"precompile{' ' + group if group else ''}: {signatures} signatures of {len(entries)} kernels, "
           f"{failed} failed, {time.perf_counter() - start:.1f}s", file=out)
+    if group != "a":
+        t = time.perf_counter()
+        try:
+            from .halftoning.mixing import save_builtin_tables
+
+            count = save_builtin_tables()
+        except Exception as e:
+            failed += 1
+            print(f"precompile: palette tables: {type(e).__name__}: {e}", file=out)
+        else:
+            print(f"precompile: palette tables of {count} built-in palette mixes, {time.perf_counter() - t:.1f}s",
+                  file=out)
     return failed
 
 

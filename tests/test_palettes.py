@@ -290,3 +290,37 @@ def test_cli_bad_combinations(photo, tmp_path, capsys, argv):
     before = listing(tmp_path)
     rc, _, err = run(main, [photo, "-o", tmp_path / "out.png", *argv], capsys)
     assert_clean_failure(rc, err, tmp_path, before)
+
+
+@pytest.mark.parametrize("name", ["pico8", "bw", "websafe"])
+def test_saved_mixer_tables_give_the_same_mixer(tmp_path, monkeypatch, vac32, name):
+    from e2e_apps.halftoning import mixing
+
+    monkeypatch.setattr(mixing, "TABLES_DIR", tmp_path)
+    pal = load_palette(name)
+    first = np.unique(pal.first_index())
+    lin = srgb_to_linear(pal.colours[first].astype(np.float64) / 255)
+    built = mixing.Mixer(lin, first)
+    assert not built.tables_file.exists()
+    built.save_tables()
+    read = mixing.Mixer(lin, first)
+    assert read.tables_file == built.tables_file
+    for table in mixing._TABLES:
+        assert np.array_equal(getattr(read, table), getattr(built, table)), table
+    img = np.random.default_rng(3).random((40, 50, 3)).astype(np.float32)
+    decode = np.linspace(0, 1, 4096)
+    assert np.array_equal(read.dither(img, vac32, decode), built.dither(img, vac32, decode))
+    other = mixing.Mixer(lin[::-1].copy(), first[::-1].copy())  # another palette: its own tables
+    assert other.tables_file != built.tables_file
+
+
+def test_unreadable_mixer_tables_are_rebuilt(tmp_path, monkeypatch):
+    from e2e_apps.halftoning import mixing
+
+    monkeypatch.setattr(mixing, "TABLES_DIR", tmp_path)
+    lin = srgb_to_linear(load_palette("cga").colours.astype(np.float64) / 255)
+    index = np.arange(len(lin))
+    fresh = mixing.Mixer(lin, index)
+    fresh.tables_file.write_bytes(b"PK\x03\x04 truncated")
+    again = mixing.Mixer(lin, index)
+    assert np.array_equal(again.proj, fresh.proj) and np.array_equal(again.start, fresh.start)

@@ -31,7 +31,10 @@ let error pile up into smears across whole regions of a colour ramp.
 import numba
 import numpy as np
 
+from ..core.jit import skip_blas_probe
 from ..names import DIFFUSION_KERNELS
+
+skip_blas_probe()
 
 __all__ = ["KERNELS", "kernel_names", "kernel_weights", "diffuse_levels", "diffuse_palette"]
 

@@ -31,6 +31,12 @@ The method (barycentric ordered dithering on the palette's Delaunay tetrahedrali
    points, so it stays in the hull). The metric counts luminance, so a colour photo on a
    black/white palette keeps its tones.
 
+The tables (simplices, their inverses, the 33³ projection) depend on the palette only. Built in
+about 0.6 s (scipy's Delaunay, 0.25 s of it to import), they are built at install for the built-in
+palettes (:func:`save_builtin_tables`, run by ``python -m e2e_apps.precompile``) and read back
+from ``__pycache__`` beside this module, under a name that hashes the palette, this module's and
+colour.py's source and the numpy, scipy and numba versions; any other palette builds its own.
+
 The search for a pixel's simplex starts in the last pixel's (neighbours mostly share one); only
 when that fails does it walk from the table's.
 
@@ -40,15 +46,26 @@ approximate the mix; the tetrahedral weights here are exact in linear light and 
 one or two point-in-simplex tests per pixel (a walk through the simplices' neighbours, started
 from a table over linear RGB).
 """
+import hashlib
+import os
+import tempfile
+import zipfile
+from pathlib import Path
+
 import numba
 import numpy as np
 
+from ..core.jit import skip_blas_probe
 from .colour import opponent_matrix
 from .diffusion import table_decode
+
+skip_blas_probe()
 
 __all__ = ["Mixer"]
 
 _LUT = 33  # projection table resolution per axis (linear RGB)
+TABLES_DIR = Path(__file__).with_name("__pycache__")  # where save_tables writes and Mixer reads
+_TABLES = ("d", "simplices", "neighbours", "origin", "inv", "A", "a0", "back", "interior", "proj", "start")
 
 
 @numba.njit(cache=True, inline="always")
@@ -329,6 +346,34 @@ def _face_neighbours(simplices):
     return out
 
 
+def _tables_key(lin, index, chroma_weight):
+    """A hex digest naming the tables of a palette: its colours, indices and chroma weight, and the
+    code and library versions that build them."""
+    import numba as nb
+    import scipy
+
+    h = hashlib.sha256()
+    for part in (lin.tobytes(), index.tobytes(), repr(chroma_weight), np.__version__, scipy.__version__,
+                 nb.__version__, Path(__file__).read_bytes(), Path(__file__).with_name("colour.py").read_bytes()):
+        h.update(part.encode() if isinstance(part, str) else part)
+    return h.hexdigest()[:24]
+
+
+def save_builtin_tables():
+    """Build and save the Mixer tables of every built-in palette, in linear light and in sRGB (the
+    two ways ``palette_indices`` mixes). Returns their number."""
+    from ..names import PALETTES
+    from .dither import _mixer
+    from .palettes import load_palette
+
+    count = 0
+    for name in PALETTES:
+        for linear in (True, False):
+            _mixer(load_palette(name), linear)[0].save_tables()
+            count += 1
+    return count
+
+
 class Mixer:
     """The geometry of a palette for ordered dithering (see the module docstring).
 
@@ -343,10 +388,13 @@ class Mixer:
     """
 
     def __init__(self, lin, index, chroma_weight=None):
-        from scipy.spatial import Delaunay
-
         lin = np.asarray(lin, dtype=np.float64)
         self.index = np.asarray(index, dtype=np.int32)
+        self.tables_file = TABLES_DIR / f"mixer-{_tables_key(lin, self.index, chroma_weight)}.npz"
+        if self._read_tables():
+            return
+        from scipy.spatial import Delaunay
+
         W = opponent_matrix() if chroma_weight is None else opponent_matrix(chroma_weight)
         P = lin @ W.T
         centre = P.mean(axis=0)
@@ -392,6 +440,30 @@ class Mixer:
         self.back[:, :d] = winv @ basis.T
         self.back[:, 3] = winv @ centre
         self._projection(Q, facets)
+
+    def _read_tables(self):
+        """Set the tables from ``tables_file`` if it holds them all; False if absent or unreadable."""
+        try:
+            with np.load(self.tables_file, allow_pickle=False) as z:
+                tables = {name: z[name] for name in _TABLES}
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):  # absent, cut short, other layout
+            return False
+        tables["d"] = int(tables["d"])
+        self.__dict__.update(tables)
+        return True
+
+    def save_tables(self):
+        """Write the tables to ``tables_file`` (atomically), for the next Mixer of this palette."""
+        self.tables_file.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=self.tables_file.parent, suffix=".tmp")
+        try:
+            with os.fdopen(fd, "wb") as f:
+                np.savez_compressed(f, **{name: getattr(self, name) for name in _TABLES})
+            os.chmod(tmp, 0o644)  # package data, as the rest of the install
+            os.replace(tmp, self.tables_file)
+        except BaseException:
+            os.unlink(tmp)
+            raise
 
     def _projection(self, Q, facets):
         """Tables on a 33³ grid over linear RGB: the nearest hull point of each node (``proj``) and
