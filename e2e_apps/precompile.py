@@ -8,7 +8,7 @@ later on. Numba does not lock its index files, so a group holds whole modules, a
 kernels call each other's (core.fastpath and core.cells) share one. A kernel that fails to compile
 is reported and skipped (it compiles on first use instead); the exit status is then 1. Group b (or
 no group) then builds the palette tables of the built-in palettes
-(:func:`e2e_apps.halftoning.mixing.save_builtin_tables`), with the mixing kernels it has compiled.
+(:func:`e2e_apps.halftoning.dither.save_builtin_tables`), with the mixing kernels it has compiled.
 """
 import argparse
 import functools
@@ -80,7 +80,7 @@ def precompile(group=None, verbose=False, out=sys.stderr):
     if group != "a":
         t = time.perf_counter()
         try:
-            from .halftoning.mixing import save_builtin_tables
+            from .halftoning.dither import save_builtin_tables
 
             count = save_builtin_tables()
         except Exception as e:

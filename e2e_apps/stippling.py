@@ -18,10 +18,10 @@ fraction of the cost of Lloyd iterations.
 """
 import warnings
 
+import numba
 import numpy as np
-from scipy.spatial import cKDTree
 
-from .core.adaptive import DENSITY_FLOOR, SPACING_BLUR, adaptive_sample, check_density, progress
+from .core.adaptive import DENSITY_FLOOR, SPACING_BLUR, adaptive_sample, check_density, gaussian_blur, progress
 from .errors import InputError
 
 __all__ = ["adaptive_sample", "stipple", "refine_dots", "tone_radii", "render_dots", "order_path", "path_length",
@@ -90,23 +90,89 @@ def _gradient_pyramid(rho, sigmas):
     """For each blur ``σ`` in ``sigmas`` (pixels, increasing): ``(f, ∂x, ∂y)``, the gradient of
     ``G_σ * rho`` (reflected at the edges) per input pixel, sampled on a grid ``f`` times coarser
     than ``rho`` (``f`` a power of 2 with ``σ / f`` in [2, 4), or 1). O(HW) in all."""
-    from scipy.ndimage import gaussian_filter
-
     out, coarse, f = [], rho, 1
     for s in sigmas:
         while s / f >= 4 and min(coarse.shape) > 8:
             coarse, f = _downsample(coarse), 2 * f
-        b = gaussian_filter(coarse, s / f, mode="reflect")
+        b = gaussian_blur(coarse, s / f, mode="reflect")
         gy, gx = (np.gradient(b, axis=a) if b.shape[a] > 1 else np.zeros_like(b) for a in (0, 1))  # 1-px sides
         out.append((f, gx / f, gy / f))
     return out
 
 
 def _sample(grid, pts, f=1):
-    """Bilinear values of ``grid`` (pixel centres at ``(k + 1/2) f``) at ``pts`` ``(N, 2)`` (x, y)."""
-    from scipy.ndimage import map_coordinates
+    """Bilinear values of ``grid`` ``(H, W)`` (pixel centres at ``(k + 1/2) f``) at ``pts`` ``(N, 2)``
+    (x, y), the edge values continued beyond the centres of the outer pixels."""
+    h, w = grid.shape
+    y, x = np.clip(pts[:, 1] / f - 0.5, 0, h - 1), np.clip(pts[:, 0] / f - 0.5, 0, w - 1)
+    y0, x0 = np.minimum(y.astype(np.int64), max(h - 2, 0)), np.minimum(x.astype(np.int64), max(w - 2, 0))
+    y1, x1 = np.minimum(y0 + 1, h - 1), np.minimum(x0 + 1, w - 1)
+    ty, tx = y - y0, x - x0
+    return ((grid[y0, x0] * (1 - tx) + grid[y0, x1] * tx) * (1 - ty)
+            + (grid[y1, x0] * (1 - tx) + grid[y1, x1] * tx) * ty)
 
-    return map_coordinates(grid, [pts[:, 1] / f - 0.5, pts[:, 0] / f - 0.5], order=1, mode="nearest")
+
+def _cell_keys(points, cell):
+    """Row-major keys of the ``cell``-wide grid cells over the bounding box of ``points`` ``(N, 2)``,
+    and the grid's width in cells."""
+    lo = points.min(axis=0)
+    ij = ((points - lo) / cell).astype(np.int64)
+    nx = int(ij[:, 0].max()) + 1
+    return ij[:, 1] * nx + ij[:, 0], nx
+
+
+@numba.njit(cache=True)
+def _ring_search(data, order, start, nx, ny, lo, cell, queries, k, out):  # pragma: no cover (compiled)
+    """For each query, the ``k`` nearest points of ``data`` into ``out`` ``(Q, k)``, nearest first
+    (ties: the first met): rings of grid cells around the query's cell, until the ``k``-th
+    distance is within the scanned rings. ``order``/``start``: the points sorted by cell (CSR)."""
+    best_d = np.empty(k)
+    best_i = np.empty(k, np.int64)
+    for a in range(queries.shape[0]):
+        qx, qy = queries[a, 0], queries[a, 1]
+        cx = min(max(int((qx - lo[0]) / cell), 0), nx - 1)
+        cy = min(max(int((qy - lo[1]) / cell), 0), ny - 1)
+        best_d[:] = np.inf
+        best_i[:] = -1
+        r = 0
+        while True:
+            for gy in range(max(cy - r, 0), min(cy + r, ny - 1) + 1):
+                step = 1 if (gy == cy - r or gy == cy + r) else max(2 * r, 1)  # the ring only
+                for gx in range(cx - r, cx + r + 1, step):
+                    if gx < 0 or gx >= nx:
+                        continue
+                    c = gy * nx + gx
+                    for s in range(start[c], start[c + 1]):
+                        j = order[s]
+                        dx, dy = data[j, 0] - qx, data[j, 1] - qy
+                        d2 = dx * dx + dy * dy
+                        if d2 < best_d[k - 1]:
+                            b = k - 1
+                            while b > 0 and best_d[b - 1] > d2:
+                                best_d[b], best_i[b] = best_d[b - 1], best_i[b - 1]
+                                b -= 1
+                            best_d[b], best_i[b] = d2, j
+            if best_i[k - 1] >= 0 and best_d[k - 1] <= (r * cell) ** 2 or (r >= nx and r >= ny):
+                break
+            r += 1
+        out[a] = best_i
+
+
+def nearest(data, queries, k):
+    """Indices ``(Q, k)`` int64 of the ``k`` points of ``data`` ``(M, 2)`` nearest each of
+    ``queries`` ``(Q, 2)``, nearest first (a cell grid of about 4 points per cell, O(k) per query on
+    evenly spread points). ``k <= M``."""
+    data, queries = np.ascontiguousarray(data, dtype=np.float64), np.ascontiguousarray(queries, dtype=np.float64)
+    span = np.ptp(data, axis=0)
+    cell = max(2.0 * float(np.sqrt(max(span[0], 1e-300) * max(span[1], 1e-300) / len(data))),
+               float(span.max()) / 4096, 1e-300)  # at most 4096 cells per side
+    keys, nx = _cell_keys(data, cell)
+    ny = int(keys.max()) // nx + 1
+    order = np.argsort(keys, kind="stable")
+    start = np.searchsorted(keys[order], np.arange(nx * ny + 1))
+    out = np.empty((len(queries), k), np.int64)
+    _ring_search(data, order, start, nx, ny, data.min(axis=0), cell, queries, int(k), out)
+    return out
 
 
 def _mirrors(p, w, h, cut):
@@ -168,16 +234,14 @@ def refine_dots(points, density, steps=REFINE_STEPS, sigma=REFINE_SIGMA, quiet=T
     rho = rho * (n / rho.sum())  # dots per pixel
     floor = DENSITY_FLOOR * n / rho.size
     spacing = np.sqrt(rho.size / n)
-    from scipy.ndimage import gaussian_filter
-
-    local_h = 1 / np.sqrt(np.maximum(gaussian_filter(rho, SPACING_BLUR * spacing, mode="reflect"), floor))
+    local_h = 1 / np.sqrt(np.maximum(gaussian_blur(rho, SPACING_BLUR * spacing, mode="reflect"), floor))
     s0 = sigma * float(local_h.min())
     levels = 1 + int(np.ceil(2 * np.log2(max(float(local_h.max()) * sigma / s0, 1.0))))
     widths = s0 * 2 ** (np.arange(levels) / 2)  # half-octave steps
     pyramid = _gradient_pyramid(rho, widths)
     empty = rho < floor
     k = min(REFINE_NEIGHBOURS, n - 1)
-    order = cKDTree(p).indices  # tree order: neighbour queries in cache order
+    order = np.argsort(_cell_keys(p, 2 * spacing)[0], kind="stable")  # neighbour queries in cache order
     p = p[order]
     for step in progress(range(int(steps)), quiet, desc="refine", unit="step"):
         hi = _sample(local_h, p)
@@ -190,7 +254,7 @@ def refine_dots(points, density, steps=REFINE_STEPS, sigma=REFINE_SIGMA, quiet=T
             pull[sel, 0], pull[sel, 1] = _sample(gx, p[sel], f), _sample(gy, p[sel], f)
         if step % REFINE_REFRESH == 0:  # dots move less than a spacing between refreshes
             src, sign, offset = _mirrors(p, w, h, 3 * np.sqrt(2) * si.max() + REFINE_REFRESH * 0.5 * hi.max())
-            idx = cKDTree(p[src] * sign + offset).query(p, k=k + 1)[1]  # column 0: the dot itself
+            idx = nearest(p[src] * sign + offset, p, k + 1)  # column 0: the dot itself
         ghosts = p[src] * sign + offset
         d = p[:, None, :] - ghosts[idx]
         s2 = si[:, None] ** 2 + si[src][idx] ** 2
@@ -343,6 +407,8 @@ def _greedy_tour(points):
     """Nearest-neighbour tour from the point nearest the top-left corner. A k-d tree over the
     points not yet visited is rebuilt whenever half of it has been visited, so each step is a
     short query."""
+    from scipy.spatial import cKDTree
+
     n = len(points)
     visited = np.zeros(n, dtype=bool)
     order = np.empty(n, dtype=np.int64)
@@ -378,7 +444,7 @@ def _two_opt(points, tour, neighbours=8, quiet=True):
 
     n = len(tour)
     xs, ys = points[:, 0].tolist(), points[:, 1].tolist()
-    near = cKDTree(points).query(points, k=min(neighbours + 1, n))[1][:, 1:].tolist()
+    near = nearest(points, points, min(neighbours + 1, n))[:, 1:].tolist()
     tour = np.array(tour, dtype=np.int64)
     pos = np.empty(n, dtype=np.int64)
     pos[tour] = np.arange(n)

@@ -247,3 +247,36 @@ def test_svg_and_pdf(tmp_path):
     assert b'fill="black"' in (tmp_path / "d.svg").read_bytes()
     with pytest.raises(InputError):
         write_dots(tmp_path / "d.eps", pts, radii, (8, 12))
+
+
+def test_nearest_matches_a_brute_force_search():
+    from e2e_apps.stippling import nearest
+
+    rng = np.random.default_rng(5)
+    clustered = np.concatenate([rng.random((300, 2)) * 5, rng.random((100, 2)) * [400, 3], [[1e3, -1e3]]])
+    for data in (rng.random((500, 2)) * 100, clustered, rng.random((20, 2)) * [1, 0]):  # the last on a line
+        queries = np.concatenate([data[::7], rng.random((30, 2)) * data.max(axis=0)])
+        k = min(13, len(data))
+        d2 = ((queries[:, None] - data[None]) ** 2).sum(-1)
+        got = nearest(data, queries, k)
+        assert got.shape == (len(queries), k)
+        # the k nearest, nearest first (compared by distance: ties may come in either order)
+        assert np.array_equal(np.take_along_axis(d2, got, 1), np.sort(d2, axis=1)[:, :k])
+        assert all(len(set(row)) == k for row in got.tolist())
+
+
+def test_blur_and_bilinear_sampling_are_scipys():
+    from scipy.ndimage import gaussian_filter, map_coordinates
+
+    from e2e_apps.core.adaptive import gaussian_blur
+    from e2e_apps.stippling import _sample
+
+    rng = np.random.default_rng(6)
+    for shape, sigma in (((64, 48), 3.6), ((5, 90), 9.3), ((1, 7), 2.0)):  # blurs wider than the image too
+        a = rng.random(shape)
+        for mode in ("reflect", "constant"):
+            assert np.allclose(gaussian_blur(a, sigma, mode), gaussian_filter(a, sigma, mode=mode), atol=1e-14)
+        pts = rng.uniform(-3, 3 + max(shape), (200, 2))
+        for f in (1, 2):
+            ref = map_coordinates(a, [pts[:, 1] / f - 0.5, pts[:, 0] / f - 0.5], order=1, mode="nearest")
+            assert np.allclose(_sample(a, pts, f), ref, atol=1e-14)

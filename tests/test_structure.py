@@ -6,8 +6,8 @@ from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[1] / "e2e_apps"
 APPLICATIONS = {"halftoning", "stippling", "placement"}
-FLOORS = {"cli": 3, "top": 3, **{a: 2 for a in APPLICATIONS}, "training": 1.75, "analysis": 1.5, "core": 1, "io": 0,
-          "errors": -1, "names": -2}
+FLOORS = {"cli": 3, "top": 3, "precompile": 3, **{a: 2 for a in APPLICATIONS}, "training": 1.75, "analysis": 1.5,
+          "core": 1, "io": 0, "errors": -1, "names": -2}
 
 
 def modules():
@@ -128,3 +128,21 @@ def test_names_is_light():
     top = {a.name.split(".")[0] for n in tree.body if isinstance(n, ast.Import) for a in n.names} | {
         (n.module or "").split(".")[0] for n in tree.body if isinstance(n, ast.ImportFrom)}
     assert top <= {"importlib", "json", "pathlib"}, top
+
+
+def test_the_first_kernel_load_skips_numbas_blas_probe():
+    """``e2e_apps.core.jit.skip_blas_probe``: applying a filter, error diffusion or a stipple imports
+    no scipy.linalg (nor scipy.ndimage or scipy.spatial: 0.3 s), and numba still knows BLAS is
+    there (its np.correlate compiles and is right)."""
+    import subprocess
+    import sys
+
+    code = ["import sys", "import numpy as np", "import e2e_apps",
+            "e2e_apps.sample(64)", "e2e_apps.halftone(np.full((8, 8), 0.5), method='floyd-steinberg')",
+            "e2e_apps.stipple(np.random.default_rng(0).random((24, 24)), 60, refine=2)",  # no scipy either
+            "print(bool({'scipy.linalg', 'scipy.ndimage', 'scipy.spatial'} & set(sys.modules)))",
+            "import numba, numba.np.arraymath as am", "print(am._HAVE_BLAS)",
+            "print(numba.njit(lambda a, b: np.correlate(a, b))(np.arange(5.0), np.ones(3)).tolist())"]
+    res = subprocess.run([sys.executable, "-c", "\n".join(code)], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert res.stdout.split() == ["False", "True", "[3.0,", "6.0,", "9.0]"], res.stdout

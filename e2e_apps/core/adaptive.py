@@ -25,14 +25,32 @@ Cost is O(N) in the points and O(HW) in the pixels. Coordinates are pixels: ``x`
 ``[j, j+1) × [i, i+1)``.
 """
 import numpy as np
-from scipy.ndimage import gaussian_filter
 
 from ..errors import InputError, check_count
 from .apply import apply_filter
 from .files import load_filter
 from .points import initial_points
 
-__all__ = ["adaptive_sample", "check_density", "progress"]
+__all__ = ["adaptive_sample", "check_density", "progress", "gaussian_blur"]
+
+def gaussian_blur(image, sigma, mode="reflect"):
+    """``image`` ``(H, W)`` blurred by a Gaussian of std ``sigma`` pixels, truncated at ``4 sigma``
+    (scipy.ndimage.gaussian_filter's blur, in numpy: separable, one tap at a time), beyond the
+    edges ``"reflect"``ed (``d c b a | a b c d``, repeated) or ``"constant"`` zero. float64."""
+    r = int(4.0 * sigma + 0.5)
+    taps = np.exp(-0.5 * (np.arange(-r, r + 1) / sigma) ** 2)
+    taps /= taps.sum()
+    out = np.asarray(image, dtype=np.float64)
+    for axis in (0, 1):
+        pad = [(0, 0), (0, 0)]
+        pad[axis] = (r, r)
+        padded = np.pad(out, pad, mode="symmetric" if mode == "reflect" else "constant")
+        n, acc = out.shape[axis], np.zeros_like(out)
+        for k, t in enumerate(taps):
+            acc += t * (padded[k:k + n] if axis == 0 else padded[:, k:k + n])
+        out = acc
+    return out
+
 
 MARGIN = 5.0  # ghost margin around the image, in mean spacings
 DENSITY_FLOOR = 0.02  # floor of ρ / mean(ρ) for the spacing (a reach of at most 7 mean spacings)
@@ -144,7 +162,7 @@ def adaptive_sample(density, n, seed=0, filter="blue-d2", device="cpu", quiet=Tr
     if n_total > 1:
         mean = total / side**2
         raw = np.pad(padded, ((0, 1), (0, 1)))  # a last zero row and column stand for "beyond"
-        smooth = gaussian_filter(raw, SPACING_BLUR * spacing, mode="constant")
+        smooth = gaussian_blur(raw, SPACING_BLUR * spacing, mode="constant")
         smooth[ph, :] = smooth[:, pw] = 0.0
         rho = np.maximum(smooth / mean, DENSITY_FLOOR)
         empty = raw < DENSITY_FLOOR * mean  # where a step may not go deeper

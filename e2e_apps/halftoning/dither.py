@@ -306,6 +306,20 @@ def _mixer(pal, linear):
     return _MIXERS[key]
 
 
+def save_builtin_tables():
+    """Build and save the Mixer tables of every built-in palette, in linear light and in sRGB (the
+    two ways ``palette_indices`` mixes). Returns their number."""
+    from ..names import PALETTES
+    from .palettes import load_palette
+
+    count = 0
+    for name in PALETTES:
+        for linear in (True, False):
+            _mixer(load_palette(name), linear)[0].save_tables()
+            count += 1
+    return count
+
+
 def palette_indices(image, palette, method="ordered", *, mask=None, linear=True, seed=0, size=None,
                     serpentine=True):
     """Dither a colour (or grey) ``image`` to a fixed ``palette``; the primitive behind

@@ -33,9 +33,10 @@ The method (barycentric ordered dithering on the palette's Delaunay tetrahedrali
 
 The tables (simplices, their inverses, the 33³ projection) depend on the palette only. Built in
 about 0.6 s (scipy's Delaunay, 0.25 s of it to import), they are built at install for the built-in
-palettes (:func:`save_builtin_tables`, run by ``python -m e2e_apps.precompile``) and read back
-from ``__pycache__`` beside this module, under a name that hashes the palette, this module's and
-colour.py's source and the numpy, scipy and numba versions; any other palette builds its own.
+palettes (:func:`~e2e_apps.halftoning.dither.save_builtin_tables`, run by
+``python -m e2e_apps.precompile``) and read back from ``__pycache__`` beside this module, under a
+name that hashes the palette, this module's and colour.py's source and the numpy, scipy and numba
+versions; any other palette builds its own.
 
 The search for a pixel's simplex starts in the last pixel's (neighbours mostly share one); only
 when that fails does it walk from the table's.
@@ -357,21 +358,6 @@ def _tables_key(lin, index, chroma_weight):
                  nb.__version__, Path(__file__).read_bytes(), Path(__file__).with_name("colour.py").read_bytes()):
         h.update(part.encode() if isinstance(part, str) else part)
     return h.hexdigest()[:24]
-
-
-def save_builtin_tables():
-    """Build and save the Mixer tables of every built-in palette, in linear light and in sRGB (the
-    two ways ``palette_indices`` mixes). Returns their number."""
-    from ..names import PALETTES
-    from .dither import _mixer
-    from .palettes import load_palette
-
-    count = 0
-    for name in PALETTES:
-        for linear in (True, False):
-            _mixer(load_palette(name), linear)[0].save_tables()
-            count += 1
-    return count
 
 
 class Mixer:
