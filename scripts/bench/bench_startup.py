@@ -37,7 +37,7 @@ COMMANDS = [  # (name, shell command run in the clone, {out}: this run's output 
     ("e2e-place", "e2e-place --noise pink -n 500 -o {out}/scene.glb", 1.0),
     ("e2e-analyze", "e2e-analyze {points} -o {out}/sheet.png", None),  # {points}: e2e-sample's first output
     ("import numpy", "python -c 'import numpy'", None),
-    ("library sample", "python -c 'import e2e_apps; e2e_apps.sample(1000)'", None),
+    ("library sample", "python -c 'import e2e_apps; e2e_apps.sample(1000)'", 0.6),
 ]
 
 
