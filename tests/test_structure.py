@@ -7,7 +7,7 @@ from pathlib import Path
 PACKAGE = Path(__file__).resolve().parents[1] / "e2e_apps"
 APPLICATIONS = {"halftoning", "stippling", "placement"}
 FLOORS = {"cli": 3, "top": 3, "precompile": 3, **{a: 2 for a in APPLICATIONS}, "training": 1.75, "analysis": 1.5,
-          "core": 1, "io": 0, "errors": -1, "names": -2}
+          "core": 1, "io": 0, "errors": -1, "jit": -1, "names": -2}
 
 
 def modules():
@@ -131,7 +131,7 @@ def test_names_is_light():
 
 
 def test_the_first_kernel_load_skips_numbas_blas_probe():
-    """``e2e_apps.core.jit.skip_blas_probe``: applying a filter, error diffusion or a stipple imports
+    """``e2e_apps.jit.skip_blas_probe``: applying a filter, error diffusion or a stipple imports
     no scipy.linalg (nor scipy.ndimage or scipy.spatial: 0.3 s), and numba still knows BLAS is
     there (its np.correlate compiles and is right)."""
     import subprocess

@@ -39,7 +39,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..names import TORCH_PATHS, resolve
-from .jit import skip_blas_probe
+from ..jit import skip_blas_probe
 from .cells import (cell_keys, gather_candidates, grid_shape, max_candidates, near_cells,
                     neighbour_lists_adaptive, stencil_offsets)
 from .record import TABLE_SIZE

@@ -31,7 +31,7 @@ let error pile up into smears across whole regions of a colour ramp.
 import numba
 import numpy as np
 
-from ..core.jit import skip_blas_probe
+from ..jit import skip_blas_probe
 from ..names import DIFFUSION_KERNELS
 
 skip_blas_probe()

@@ -56,7 +56,7 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from ..core.jit import skip_blas_probe
+from ..jit import skip_blas_probe
 from .colour import opponent_matrix
 from .diffusion import table_decode
 
