@@ -1,10 +1,10 @@
 """PEP 517 build backend: setuptools' own, with the numba kernels compiled before a wheel or an
 editable install is made, so that no command compiles on its first use.
 
-``build_wheel`` and ``build_editable`` delete the stale ``*.nbi``/``*.nbc`` files and palette
-tables (``mixer-*.npz``) under ``e2e_apps/``, then run ``python -m e2e_apps.precompile a`` and
-``... b`` side by side (one numba thread each). Group b also builds the built-in palettes' tables
-(:mod:`e2e_apps.halftoning.mixing`). An editable install then finds the cache in the source
+``build_wheel`` and ``build_editable`` delete the stale ``*.nbi``/``*.nbc`` files and saved tables
+(``__pycache__/*.npz``) under ``e2e_apps/``, then run ``python -m e2e_apps.precompile a`` and
+``... b`` side by side (one numba thread each). Group b also saves the built-in palettes' mixer
+tables and the built-in placement meshes (:mod:`e2e_apps.io.tables`). An editable install then finds the cache in the source
 tree; a wheel carries it as package data (numba 0.68 stamps a cache with the source file's sha256, so the installed copy
 matches; it serves the same numba, Python and CPU, in a writable site-packages). If precompiling
 fails the build goes on with a warning (the kernels compile on first use). ``E2E_NO_PRECOMPILE=1``
@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def _precompile():
     if os.environ.get("E2E_NO_PRECOMPILE") == "1":
         return
-    for f in [*ROOT.glob("e2e_apps/**/*.nbi"), *ROOT.glob("e2e_apps/**/*.nbc"), *ROOT.glob("e2e_apps/**/mixer-*.npz")]:
+    for f in [*ROOT.glob("e2e_apps/**/*.nbi"), *ROOT.glob("e2e_apps/**/*.nbc"), *ROOT.glob("e2e_apps/**/__pycache__/*.npz")]:
         f.unlink()
     env = {**os.environ, "NUMBA_NUM_THREADS": "1",
            "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}

@@ -7,8 +7,8 @@ The cache lands beside each module (``__pycache__/*.nbi``, ``*.nbc``) and loads 
 later on. Numba does not lock its index files, so a group holds whole modules, and modules whose
 kernels call each other's (core.fastpath and core.cells) share one. A kernel that fails to compile
 is reported and skipped (it compiles on first use instead); the exit status is then 1. Group b (or
-no group) then builds the palette tables of the built-in palettes
-(:func:`e2e_apps.halftoning.dither.save_builtin_tables`), with the mixing kernels it has compiled.
+no group) then saves the tables of the built-in palettes' mixers, with the mixing kernels it has
+compiled, and the built-in placement meshes (:mod:`e2e_apps.io.tables`).
 """
 import argparse
 import functools
@@ -78,17 +78,17 @@ def precompile(group=None, verbose=False, out=sys.stderr):
     print(f"precompile{' ' + group if group else ''}: {signatures} signatures of {len(entries)} kernels, "
           f"{failed} failed, {time.perf_counter() - start:.1f}s", file=out)
     if group != "a":
-        t = time.perf_counter()
-        try:
-            from .halftoning.dither import save_builtin_tables
-
-            count = save_builtin_tables()
-        except Exception as e:
-            failed += 1
-            print(f"precompile: palette tables: {type(e).__name__}: {e}", file=out)
-        else:
-            print(f"precompile: palette tables of {count} built-in palette mixes, {time.perf_counter() - t:.1f}s",
-                  file=out)
+        tables = (("palette tables", "halftoning.dither", "save_builtin_tables"),
+                  ("built-in meshes", "placement.assets", "save_builtin_meshes"))
+        for what, module, function in tables:
+            t = time.perf_counter()
+            try:
+                count = getattr(importlib.import_module(f"e2e_apps.{module}"), function)()
+            except Exception as e:
+                failed += 1
+                print(f"precompile: {what}: {type(e).__name__}: {e}", file=out)
+            else:
+                print(f"precompile: {what}: {count} saved, {time.perf_counter() - t:.1f}s", file=out)
     return failed
 
 

@@ -350,3 +350,19 @@ def test_preview_rotation_is_counter_clockwise_seen_from_above():
     red = (img[..., 0] > 0.5) & (img[..., 1] < 0.2)
     rows, cols = np.nonzero(red)
     assert rows.max() < 40 and abs(cols.mean() - 40) < 3  # the tip points up the page (+y)
+
+
+def test_builtin_meshes_read_back_as_made(tmp_path, monkeypatch):
+    monkeypatch.setattr(assets, "TABLES_DIR", tmp_path)
+    assert assets.save_builtin_meshes() == len(assets.BUILTINS)
+    for name in assets.BUILTINS:
+        read, made = assets.builtin_mesh(name), assets.builtin_mesh(name, read=False)
+        for k in ("vertices", "faces", "vertex_normals", "vertex_colors"):
+            assert np.array_equal(getattr(read, k), getattr(made, k)), (name, k)
+        tm = read.to_trimesh()
+        assert np.array_equal(tm.vertices, read.vertices) and np.array_equal(tm.faces, read.faces)
+        assert np.allclose(tm.vertex_normals, read.vertex_normals)
+        lo, hi = tm.bounds  # the asset frame: footprint diameter 1, centred, base at y = 0 (rock sunk)
+        assert np.isclose(max(hi[0] - lo[0], hi[2] - lo[2]), 1.0) and lo[1] <= 1e-9
+    (tmp_path / assets._mesh_file("tree").name).write_bytes(b"not a zip")  # unreadable: made again
+    assert np.array_equal(assets.builtin_mesh("tree").faces, assets.builtin_mesh("tree", read=False).faces)

@@ -131,16 +131,17 @@ def test_names_is_light():
 
 
 def test_the_first_kernel_load_skips_numbas_blas_probe():
-    """``e2e_apps.jit.skip_blas_probe``: applying a filter, error diffusion or a stipple imports
-    no scipy.linalg (nor scipy.ndimage or scipy.spatial: 0.3 s), and numba still knows BLAS is
-    there (its np.correlate compiles and is right)."""
+    """``e2e_apps.jit.skip_blas_probe``: applying a filter, error diffusion, a stipple or a
+    placement of built-in objects imports no scipy.linalg (nor scipy.ndimage, scipy.spatial or
+    trimesh: 0.3-0.6 s), and numba still knows BLAS is there (its np.correlate compiles and is right)."""
     import subprocess
     import sys
 
     code = ["import sys", "import numpy as np", "import e2e_apps",
             "e2e_apps.sample(64)", "e2e_apps.halftone(np.full((8, 8), 0.5), method='floyd-steinberg')",
             "e2e_apps.stipple(np.random.default_rng(0).random((24, 24)), 60, refine=2)",  # no scipy either
-            "print(bool({'scipy.linalg', 'scipy.ndimage', 'scipy.spatial'} & set(sys.modules)))",
+            "e2e_apps.place(40, noise='pink').to_gltf()",  # built-in meshes: no trimesh either
+            "print(bool({'scipy.linalg', 'scipy.ndimage', 'scipy.spatial', 'trimesh'} & set(sys.modules)))",
             "import numba, numba.np.arraymath as am", "print(am._HAVE_BLAS)",
             "print(numba.njit(lambda a, b: np.correlate(a, b))(np.arange(5.0), np.ones(3)).tolist())"]
     res = subprocess.run([sys.executable, "-c", "\n".join(code)], capture_output=True, text=True)

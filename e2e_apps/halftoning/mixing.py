@@ -47,15 +47,12 @@ approximate the mix; the tetrahedral weights here are exact in linear light and 
 one or two point-in-simplex tests per pixel (a walk through the simplices' neighbours, started
 from a table over linear RGB).
 """
-import hashlib
-import os
-import tempfile
-import zipfile
 from pathlib import Path
 
 import numba
 import numpy as np
 
+from ..io.tables import read_tables, save_tables, table_path
 from ..jit import skip_blas_probe
 from .colour import opponent_matrix
 from .diffusion import table_decode
@@ -347,17 +344,14 @@ def _face_neighbours(simplices):
     return out
 
 
-def _tables_key(lin, index, chroma_weight):
-    """A hex digest naming the tables of a palette: its colours, indices and chroma weight, and the
+def _tables_file(lin, index, chroma_weight):
+    """Where the tables of a palette live: named by its colours, indices and chroma weight, and the
     code and library versions that build them."""
-    import numba as nb
     import scipy
 
-    h = hashlib.sha256()
-    for part in (lin.tobytes(), index.tobytes(), repr(chroma_weight), np.__version__, scipy.__version__,
-                 nb.__version__, Path(__file__).read_bytes(), Path(__file__).with_name("colour.py").read_bytes()):
-        h.update(part.encode() if isinstance(part, str) else part)
-    return h.hexdigest()[:24]
+    here = Path(__file__)
+    return table_path(TABLES_DIR, "mixer", lin.tobytes(), index.tobytes(), repr(chroma_weight), np.__version__,
+                      scipy.__version__, numba.__version__, here.read_bytes(), here.with_name("colour.py").read_bytes())
 
 
 class Mixer:
@@ -376,7 +370,7 @@ class Mixer:
     def __init__(self, lin, index, chroma_weight=None):
         lin = np.asarray(lin, dtype=np.float64)
         self.index = np.asarray(index, dtype=np.int32)
-        self.tables_file = TABLES_DIR / f"mixer-{_tables_key(lin, self.index, chroma_weight)}.npz"
+        self.tables_file = _tables_file(lin, self.index, chroma_weight)
         if self._read_tables():
             return
         from scipy.spatial import Delaunay
@@ -429,27 +423,16 @@ class Mixer:
 
     def _read_tables(self):
         """Set the tables from ``tables_file`` if it holds them all; False if absent or unreadable."""
-        try:
-            with np.load(self.tables_file, allow_pickle=False) as z:
-                tables = {name: z[name] for name in _TABLES}
-        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):  # absent, cut short, other layout
+        tables = read_tables(self.tables_file, _TABLES)
+        if tables is None:
             return False
         tables["d"] = int(tables["d"])
         self.__dict__.update(tables)
         return True
 
     def save_tables(self):
-        """Write the tables to ``tables_file`` (atomically), for the next Mixer of this palette."""
-        self.tables_file.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=self.tables_file.parent, suffix=".tmp")
-        try:
-            with os.fdopen(fd, "wb") as f:
-                np.savez_compressed(f, **{name: getattr(self, name) for name in _TABLES})
-            os.chmod(tmp, 0o644)  # package data, as the rest of the install
-            os.replace(tmp, self.tables_file)
-        except BaseException:
-            os.unlink(tmp)
-            raise
+        """Write the tables to ``tables_file``, for the next Mixer of this palette."""
+        save_tables(self.tables_file, {name: getattr(self, name) for name in _TABLES})
 
     def _projection(self, Q, facets):
         """Tables on a 33³ grid over linear RGB: the nearest hull point of each node (``proj``) and

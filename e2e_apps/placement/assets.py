@@ -2,21 +2,29 @@
 small terrain. Everything is generated here, deterministically; :func:`write_assets` writes the same
 things to ``assets/place/`` for use in other tools.
 
+The built-in meshes are made at install (:func:`save_builtin_meshes`, run by ``python -m
+e2e_apps.precompile``) and read back as :class:`ArrayMesh` arrays, so a placement with built-in
+objects imports no trimesh (0.3 s, and scipy.spatial with it); without the saved arrays they are
+made here on first use.
+
 Sprites are float32 ``(S, S, 4)``: linear-light RGB and straight alpha, the object seen from above,
 its footprint filling the square. Meshes follow glTF: ``+y`` up, footprint centred on the origin in
 the ``x``–``z`` plane with diameter 1 (the larger of its ``x`` and ``z`` extents), base at ``y = 0``,
 colours as vertex colours.
 """
+import dataclasses
 import functools
+import importlib.metadata
 import math
 from pathlib import Path
 
 import numpy as np
-import trimesh
 
 from ..io.colour import srgb_to_linear
+from ..io.tables import read_tables, save_tables, table_path
 
 SPRITE_SIZE = 128
+TABLES_DIR = Path(__file__).with_name("__pycache__")  # where the built-in meshes' arrays are saved
 
 
 def _srgb(rgb):
@@ -132,12 +140,16 @@ def normalise_mesh(mesh, sink=0.0):
 
 
 def _z_up_to_y_up(mesh):
+    import trimesh
+
     mesh.apply_transform(trimesh.transformations.rotation_matrix(-math.pi / 2, [1, 0, 0]))
     return mesh
 
 
 def flower_mesh(petals=6, petal=(236, 112, 170), centre=(250, 204, 60)):
     """A flower: a stem, ``petals`` flattened ellipsoids and a centre sphere (y-up, diameter 1)."""
+    import trimesh
+
     parts = [_coloured(trimesh.creation.cylinder(radius=0.025, height=0.5, sections=10), (60, 130, 50))]
     parts[0].apply_translation([0, 0, 0.25])
     for k in range(petals):
@@ -155,6 +167,8 @@ def flower_mesh(petals=6, petal=(236, 112, 170), centre=(250, 204, 60)):
 
 def tree_mesh():
     """A conifer: a cylinder trunk and three stacked cones (y-up, crown diameter 1)."""
+    import trimesh
+
     trunk = _coloured(trimesh.creation.cylinder(radius=0.07, height=0.5, sections=12), (110, 74, 46))
     trunk.apply_translation([0, 0, 0.25])
     parts = [trunk]
@@ -168,6 +182,8 @@ def tree_mesh():
 
 def rock_mesh(seed=0):
     """A rock: an icosphere with smooth random bumps, flattened, sunk 15 % into the ground."""
+    import trimesh
+
     rng = np.random.default_rng(seed)
     m = trimesh.creation.icosphere(subdivisions=3)
     v = m.vertices
@@ -183,6 +199,8 @@ def terrain_mesh(cells=40, extent=(20.0, 20.0), relief=2.0, seed=0):
     """A rolling heightfield terrain (y-up, ``x`` in ``[0, W]``, ``z`` in ``[-H, 0]``), ``cells²`` quads.
 
     Plane coordinates are ``(x, -z)``, so the terrain covers ``[0, W] × [0, H]`` seen from above."""
+    import trimesh
+
     rng = np.random.default_rng(seed)
     width, height = extent
     u, v = np.meshgrid(np.linspace(0, 1, cells + 1), np.linspace(0, 1, cells + 1))
@@ -206,20 +224,73 @@ _MAKERS = {"flower": (flower_sprite, flower_mesh), "tree": (tree_sprite, tree_me
 BUILTINS = tuple(_MAKERS)
 
 
+@dataclasses.dataclass(frozen=True, eq=False)
+class ArrayMesh:
+    """A triangle mesh as arrays, in the attributes a placement reads from a ``trimesh.Trimesh``:
+    ``vertices`` float64 ``(V, 3)``, ``faces`` int64 ``(F, 3)``, ``vertex_normals`` float64
+    ``(V, 3)`` (unit) and ``visual.vertex_colors`` uint8 ``(V, 4)`` (sRGB + alpha)."""
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    vertex_normals: np.ndarray
+    vertex_colors: np.ndarray
+
+    @property
+    def visual(self):
+        return self
+
+    def to_trimesh(self):
+        """The same mesh as a ``trimesh.Trimesh``."""
+        import trimesh
+
+        return trimesh.Trimesh(self.vertices, self.faces, vertex_colors=self.vertex_colors, process=False)
+
+
+_MESH_ARRAYS = ("vertices", "faces", "vertex_normals", "vertex_colors")
+
+
+def _mesh_file(name):
+    here = Path(__file__)
+    return table_path(TABLES_DIR, f"mesh-{name}", name, here.read_bytes(), np.__version__,
+                      importlib.metadata.version("trimesh"))
+
+
+def builtin_mesh(name, read=True):
+    """The mesh of a built-in object type as an :class:`ArrayMesh`: read from the saved arrays, or
+    made with trimesh (``read=False``: always made)."""
+    arrays = read_tables(_mesh_file(name), _MESH_ARRAYS) if read else None
+    if arrays is None:
+        mesh = _MAKERS[name][1]()
+        arrays = {"vertices": np.asarray(mesh.vertices, np.float64), "faces": np.asarray(mesh.faces, np.int64),
+                  "vertex_normals": np.asarray(mesh.vertex_normals, np.float64),
+                  "vertex_colors": np.asarray(mesh.visual.vertex_colors, np.uint8)}
+    for a in arrays.values():
+        a.setflags(write=False)
+    return ArrayMesh(**arrays)
+
+
+def save_builtin_meshes():
+    """Make and save the built-in meshes' arrays (for :func:`builtin_mesh`); returns their number."""
+    for name in BUILTINS:
+        mesh = builtin_mesh(name, read=False)
+        save_tables(_mesh_file(name), {k: getattr(mesh, k) for k in _MESH_ARRAYS})
+    return len(BUILTINS)
+
+
 @functools.lru_cache(maxsize=None)
 def builtin(name):
     """``(sprite, mesh)`` of a built-in object type (``flower``, ``tree`` or ``rock``), made once;
-    the sprite is read-only, and the mesh is shared, so copy it before changing it."""
-    make_sprite, make_mesh = _MAKERS[name]
-    sprite = make_sprite()
+    both read-only (the mesh an :class:`ArrayMesh`)."""
+    sprite = _MAKERS[name][0]()
     sprite.setflags(write=False)
-    return sprite, make_mesh()
-
+    return sprite, builtin_mesh(name)
 
 
 def write_assets(folder):
     """Write ``flower.png``, ``tree.png``, ``rock.png`` (sprites), ``flower.glb``, ``tree.glb``,
     ``rock.glb`` (meshes) and ``terrain.obj`` to ``folder``; returns the paths."""
+    import trimesh
+
     from ..io.outputs import atomic_write
     from ..io.images import write_image
 
@@ -229,7 +300,7 @@ def write_assets(folder):
     for name in BUILTINS:
         sprite, mesh = builtin(name)
         write_image(folder / f"{name}.png", sprite, bits=8, linear=True)
-        data = trimesh.Scene(mesh).export(file_type="glb")
+        data = trimesh.Scene(mesh.to_trimesh()).export(file_type="glb")
         atomic_write(folder / f"{name}.glb", lambda tmp, d=data: Path(tmp).write_bytes(d))
         paths += [folder / f"{name}.png", folder / f"{name}.glb"]
     text = trimesh.exchange.obj.export_obj(terrain_mesh(), include_color=False, include_normals=False)

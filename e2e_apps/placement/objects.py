@@ -11,7 +11,6 @@ import math
 import os
 
 import numpy as np
-import trimesh
 
 from ..errors import InputError, quote
 from ..io.colour import srgb_to_linear
@@ -32,7 +31,7 @@ class ObjectType:
         Relative frequency among the types (> 0).
     sprite : ndarray float32 ``(rows, cols, 4)`` or None
         Top-down view, linear RGB with straight alpha; its longer side spans the footprint.
-    mesh : trimesh.Trimesh or None
+    mesh : trimesh.Trimesh, :class:`~.assets.ArrayMesh` (the built-ins) or None
         ``+y`` up, footprint diameter 1 centred on the origin, base at ``y = 0``.
     """
 
@@ -100,6 +99,8 @@ def load_mesh(path, what="mesh"):
                          f"{', '.join(MESH_EXTENSIONS)}")
     if not os.path.isfile(p):
         raise InputError(f"{what} {p!r}: no such file")
+    import trimesh
+
     try:
         loaded = trimesh.load(p, force="mesh", process=False)
     except Exception as exc:  # trimesh raises many kinds for bad files
@@ -132,6 +133,8 @@ def _from_name(text, weight):
     ext = os.path.splitext(name)[1].lower()
     base = os.path.splitext(os.path.basename(name))[0]
     if ext in MESH_EXTENSIONS:
+        import trimesh
+
         mesh = load_mesh(name, "object")
         visual = mesh.visual  # textures and face colours become vertex colours (glTF COLOR_0)
         colours = visual.to_color().vertex_colors if hasattr(visual, "to_color") else visual.vertex_colors

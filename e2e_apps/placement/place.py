@@ -5,7 +5,6 @@ import os
 import warnings
 
 import numpy as np
-import trimesh
 
 from ..errors import InputError, check_count
 from ..io.images import read_image
@@ -132,6 +131,8 @@ def place(n, noise="pink", region=None, density=None, region_mask=None, mesh=Non
     if mesh is not None:
         if region is not None or periodic:
             raise InputError("mesh sets the region (its footprint); do not pass region or periodic with it")
+        import trimesh
+
         if isinstance(mesh, (str, os.PathLike)):
             field = Heightfield(load_mesh(mesh, "mesh"), f"mesh {os.fspath(mesh)!r}")
         elif isinstance(mesh, trimesh.Trimesh):

@@ -28,8 +28,6 @@ symmetrically until every pair is at least ``min_distance`` apart, which is poss
 import math
 
 import numpy as np
-from scipy import ndimage
-from scipy.spatial import cKDTree
 
 from ..core.sampling import sample
 from ..errors import InputError, check_count
@@ -118,6 +116,8 @@ def sample_weights(image, xy, region, nearest=False):
     width, height = region
     c = xy[:, 0] / width * cols - 0.5
     r = (height - xy[:, 1]) / height * rows - 0.5
+    from scipy import ndimage
+
     return ndimage.map_coordinates(image, [r, c], order=0 if nearest else 1, mode="nearest")
 
 
@@ -180,6 +180,8 @@ def enforce_min_distance(xy, distance, region, periodic=False, allowed=None):
 
     ``allowed(xy) -> bool (n,)`` vetoes moves (e.g. out of a mask). Raises InputError when the
     relaxation cannot reach the distance (too dense)."""
+    from scipy.spatial import cKDTree
+
     xy = np.array(xy, dtype=np.float64)
     size = np.asarray(region, dtype=np.float64)
     eps = 1e-9 * size

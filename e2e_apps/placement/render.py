@@ -9,8 +9,6 @@ drawn from low to high (height, then size), so tall and large objects end up on 
 import math
 
 import numpy as np
-from scipy import ndimage
-from skimage import transform
 
 ROTATION_STEPS = 64
 GROUND = (0.16, 0.20, 0.09)  # linear RGB of the default background (a dry-grass green)
@@ -33,6 +31,8 @@ class _Stamps:
     the target size, then resample bilinearly."""
 
     def __init__(self, sprite):
+        from skimage import transform
+
         level = _premultiplied(np.asarray(sprite, np.float32))
         self.levels = [level]
         while level.shape[0] >= 8:
@@ -42,6 +42,8 @@ class _Stamps:
         self.cache = {}
 
     def get(self, size, step):
+        from scipy import ndimage
+
         key = (size, step)
         if key not in self.cache:
             src = next((lv for lv in reversed(self.levels) if lv.shape[0] >= 2 * size), self.levels[0])
@@ -102,6 +104,8 @@ def render(placement, size=1024, background=None):
 
 
 def _background(source, rows, cols):
+    from skimage import transform
+
     if hasattr(source, "background"):
         source = source.background() if callable(source.background) else source.background
     if source is None:

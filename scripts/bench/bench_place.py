@@ -154,7 +154,8 @@ def trimesh_export(scene):
 
     tm = trimesh.Scene()
     for obj in scene.objects:
-        tm.add_geometry(obj.mesh, geom_name=obj.name, node_name=f"{obj.name}.proto")
+        mesh = obj.mesh.to_trimesh() if hasattr(obj.mesh, "to_trimesh") else obj.mesh  # built-ins are arrays
+        tm.add_geometry(mesh, geom_name=obj.name, node_name=f"{obj.name}.proto")
     t, _, _ = gltf.instance_transforms(scene.positions, scene.rotations, scene.scales)
     for i, (k, rot, s) in enumerate(zip(scene.object_ids, scene.rotations, scene.scales)):
         m = trimesh.transformations.rotation_matrix(rot, [0, 1, 0])
