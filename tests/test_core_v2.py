@@ -24,17 +24,18 @@ def with_stage(base, **stage):
 
 
 def test_short_id_is_the_newest_version_and_old_versions_stay_loadable():
-    v2, v1 = load_filter("blue-d2"), load_filter("blue-d2.v1")
+    v2, v1 = load_filter("blue-d2.v2"), load_filter("blue-d2.v1")
     assert v2.global_steps == 2 and v1.global_steps == 0
-    assert np.array_equal(v2.weights, load_filter("blue-d2.v2").weights)
-    a, b = e2e_apps.sample(256, "blue-d2.v1", seed=4), e2e_apps.sample(256, "blue-d2", seed=4)
+    assert load_filter("blue-d2").config() == load_filter("blue-d2.v3").config()  # the newest version
+    assert np.array_equal(v2.weights, v1.weights)
+    a, b = e2e_apps.sample(256, "blue-d2.v1", seed=4), e2e_apps.sample(256, "blue-d2.v2", seed=4)
     assert a.shape == b.shape and not np.allclose(a, b)
 
 
 def test_v2_drives_the_lowest_frequencies_far_below_v1():
     """Held-out seeds; measured at N = 1024: v1 ≈ 5e-3, v2 ≈ 1e-9 (the bar is 1e-3)."""
     v1 = np.stack([e2e_apps.sample(1024, "blue-d2.v1", seed=700 + s) for s in range(4)])
-    v2 = np.stack([e2e_apps.sample(1024, "blue-d2", seed=700 + s) for s in range(4)])
+    v2 = np.stack([e2e_apps.sample(1024, "blue-d2.v2", seed=700 + s) for s in range(4)])
     assert band_power(v2) < 1e-5 and band_power(v1) > 1e-3
     rho_min, rho_avg = analysis.relative_radius(v2)
     assert rho_min > 0.7 and rho_avg > 0.85  # the stage keeps the spacing

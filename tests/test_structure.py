@@ -4,6 +4,8 @@ no application imports another; the light name table at the bottom)."""
 import ast
 from pathlib import Path
 
+import pytest
+
 PACKAGE = Path(__file__).resolve().parents[1] / "e2e_apps"
 APPLICATIONS = {"halftoning", "stippling", "placement"}
 FLOORS = {"cli": 3, "top": 3, **{a: 2 for a in APPLICATIONS}, "training": 1.75, "analysis": 1.5, "core": 1, "io": 0,
@@ -86,11 +88,13 @@ COMMANDS = {  # the commands of the README's start-up table, small
 }
 
 
-def _torch_after(code):
+def _torch_after(code, heavy=("torch", "finufft")):
+    """The ``heavy`` modules loaded after running ``code`` (finufft: only the NUFFT stage, from about
+    400 stage modes, N >= 8,000 or so with blue-d2.v3, loads it)."""
     import subprocess
     import sys
 
-    code = [*code, "print(sorted({'torch'} & set(sys.modules)))"]
+    code = [*code, f"print(sorted(set({list(heavy)!r}) & set(sys.modules)))"]
     res = subprocess.run([sys.executable, "-c", "\n".join(code)], capture_output=True, text=True)
     assert res.returncode == 0, res.stderr[-2000:]
     return res.stdout.strip().splitlines()[-1]
@@ -99,6 +103,13 @@ def _torch_after(code):
 def test_the_use_path_imports_no_torch():
     for name, call in USE_PATH.items():
         assert _torch_after(["import sys", "import numpy as np", "import e2e_apps", call]) == "[]", name
+
+
+def test_only_the_nufft_stage_imports_finufft():
+    pytest.importorskip("finufft")
+    big = ["import sys", "import e2e_apps", "e2e_apps.sample(20000, 'blue-d2.v3')"]
+    assert _torch_after(big) == "['finufft']"
+    assert _torch_after(["import sys", "import e2e_apps", "e2e_apps.sample(20000, 'blue-d2.v2')"]) == "[]"
 
 
 def test_the_commands_import_no_torch(tmp_path):

@@ -14,7 +14,7 @@ from ..names import TORCH_PATHS, resolve
 from .fastpath import apply_fast
 from .points import wrap
 from .record import TABLE_SIZE
-from .spectral import descend
+from .spectral import descend, separate
 
 
 def apply_filter(filt, points, spacing=None, density=None, device="cpu"):
@@ -58,6 +58,8 @@ def apply_filter(filt, points, spacing=None, density=None, device="cpu"):
     else:  # local iterations, the global stage, the remaining local iterations
         out = apply_fast(filt.part(0, filt.global_at), x, spacing)
         out = descend(out, filt.stage_modes(len(x)), filt.global_steps, filt.global_step_size)
+        if filt.global_separation:  # the stage's repair of ρ_min (spectral.separate)
+            out = separate(out, filt.global_separation * len(x) ** (-1.0 / filt.dim))
         if filt.global_at < filt.iterations:
             out = apply_fast(filt.part(filt.global_at, filt.iterations), out, spacing)
     out[:, list(filt.fixed)] = x[:, list(filt.fixed)]

@@ -19,7 +19,8 @@ TABLE_SIZE = {1: 257, 2: 129, 3: 49}  # grid points per axis of the tabulated RB
 
 
 def check_config(dim, iterations=12, rbfs=20, reach=3.0, width=0.35, kernel="rbf", fixed=(), init="jitter",
-                 unit=False, global_steps=0, global_K=7, global_fraction=0.25, global_at=None, global_step_size=1.0):
+                 unit=False, global_steps=0, global_K=7, global_fraction=0.25, global_at=None, global_step_size=1.0,
+                 global_K_low=0, global_separation=0.0):
     """The hyper-parameters (``Filter``'s parameters) checked and normalised: a dict of
     plain values (``reach`` an ``(L,)`` array, ``fixed`` a sorted tuple); InputError otherwise."""
     if not (isinstance(dim, (int, np.integer)) and 1 <= dim <= MAX_DIM):
@@ -43,10 +44,14 @@ def check_config(dim, iterations=12, rbfs=20, reach=3.0, width=0.35, kernel="rbf
     if not (int(global_at) == global_at and 0 <= global_at <= iterations and 0 < global_fraction <= 1):
         raise InputError(f"global_at must be in 0..{iterations} and global_fraction in (0, 1], got "
                          f"{global_at!r}, {global_fraction!r}")
+    if not (int(global_K_low) == global_K_low >= 0 and 0 <= global_separation < 1):
+        raise InputError(f"global_K_low must be an integer >= 0 and global_separation in [0, 1) mean spacings, "
+                         f"got {global_K_low!r}, {global_separation!r}")
     return dict(dim=int(dim), iterations=int(iterations), rbfs=int(rbfs), reach=reach, width=float(width),
                 kernel=kernel, fixed=fixed, init=str(init), unit=bool(unit), global_steps=int(global_steps),
                 global_K=int(global_K), global_fraction=float(global_fraction), global_at=int(global_at),
-                global_step_size=float(global_step_size))
+                global_step_size=float(global_step_size), global_K_low=int(global_K_low),
+                global_separation=float(global_separation))
 
 
 class FilterRecord:
@@ -70,6 +75,7 @@ class FilterRecord:
         if self.global_steps:  # only then: files and manifests of filters without a stage stay as they were
             cfg.update(global_steps=self.global_steps, global_K=self.global_K, global_fraction=self.global_fraction,
                        global_at=self.global_at, global_step_size=self.global_step_size)
+            cfg.update({k: getattr(self, k) for k in ("global_K_low", "global_separation") if getattr(self, k)})
         return cfg
 
     def to_record(self):
@@ -80,7 +86,8 @@ class FilterRecord:
         if not self.global_steps or n < 2:
             return np.zeros((0, self.dim), np.int64)
         pairs = None if self.dim <= 2 else list(itertools.combinations(range(self.dim), 2))
-        return stage_modes(n, self.dim, axes_list=pairs, K_max=self.global_K, fraction=self.global_fraction)
+        return stage_modes(n, self.dim, axes_list=pairs, K_max=self.global_K, fraction=self.global_fraction,
+                           K_low=self.global_K_low)
 
     def part(self, lo, hi):
         """Iterations ``lo..hi-1`` as a record of their own, without the global stage."""

@@ -39,22 +39,29 @@ import numba
 import numpy as np
 
 from ..errors import InputError
-from .points import wrap
+from .cells import pairs_within_cells
+from .points import torus_offset, wrap
 
-__all__ = ["low_modes", "default_K", "stage_modes", "descend", "measure", "global_step"]
+__all__ = ["low_modes", "default_K", "stage_modes", "descend", "separate", "measure", "global_step"]
 
 K_MAX = 7  # highest |k| constrained by default (modes above it barely weigh in smooth integrands)
+LOW_CAP = 0.45  # K_low never raises K above 0.45 N^(1/a): at 0.45 √N, ρ_min falls to 0.72 (blue-d2, N >= 4096)
 K_FRACTION = 0.25  # K <= 0.25 N^(1/a) for a-dimensional modes: far fewer constraints than points, and
 # small sets keep their spacing (blue-d2, N = 256: ρ_min 0.83 → 0.81 at K = 4, → 0.77 at K = 7)
 CHUNK = 1024  # points per partial sum (fixed: threads never change the summation order)
 BELOW_ONE = float(np.nextafter(1.0, 0.0))  # clamp bound of non-periodic moves
+NUFFT_MODES = 400  # 2D stages with at least this many modes (|k| <= 16 is 398) run on the NUFFT: measured crossover
+NUFFT_EPS = 1e-10  # finufft's tolerance: the stage's points agree with the direct sums to ~2e-12
 
 
-def default_K(n, naxes, K_max=K_MAX, fraction=K_FRACTION):
+def default_K(n, naxes, K_max=K_MAX, fraction=K_FRACTION, K_low=0):
     """Default mode radius for ``n`` points and ``naxes``-dimensional modes:
-    ``min(K_max, floor(fraction n^(1/naxes)))`` (2D, fraction 0.25: 0 below 16 points, 4 at 256, 7
-    from 784 on)."""
-    return int(max(0, min(K_max, math.floor(fraction * n ** (1.0 / naxes) + 1e-9))))
+    ``min(K_max, max(floor(fraction a), min(K_low, floor(LOW_CAP a))))``, ``a = n^(1/naxes)``
+    (2D, fraction 0.25, ``K_low`` 0: 0 below 16 points, 4 at 256, 7 from 784 on; ``K_low = 14``
+    with ``K_max`` large: 14 at 1024, 16 at 4096, 0.25 √N above)."""
+    a = n ** (1.0 / naxes)
+    low = min(K_low, math.floor(LOW_CAP * a + 1e-9))
+    return int(max(0, min(K_max, max(math.floor(fraction * a + 1e-9), low))))
 
 
 @lru_cache(maxsize=64)
@@ -87,12 +94,13 @@ def low_modes(dim, K, axes=None):
     return _low_modes(int(dim), int(K), axes).copy()
 
 
-def stage_modes(n, dim, K=None, axes_list=None, K_max=K_MAX, fraction=K_FRACTION):
+def stage_modes(n, dim, K=None, axes_list=None, K_max=K_MAX, fraction=K_FRACTION, K_low=0):
     """The stage's modes ``(M, dim)`` for ``n`` points: the union of :func:`low_modes` over every
     axis tuple of ``axes_list`` (default: all axes), each with ``K`` or :func:`default_K`
     (duplicates, e.g. single-axis modes shared by two projections, once)."""
     axes_list = [tuple(range(dim))] if axes_list is None else [tuple(a) for a in axes_list]
-    parts = [low_modes(dim, default_K(n, len(set(a)), K_max, fraction) if K is None else K, a) for a in axes_list]
+    parts = [low_modes(dim, default_K(n, len(set(a)), K_max, fraction, K_low) if K is None else K, a)
+             for a in axes_list]
     modes = np.unique(np.concatenate(parts), axis=0) if parts else np.zeros((0, dim), np.int64)
     return modes[np.lexsort(tuple(modes.T[::-1]) + ((modes * modes).sum(1),))] if len(modes) else modes
 
@@ -349,17 +357,94 @@ def global_step(points, modes, target=None, step=1.0, periodic=True):
     return _run(x, modes, _coefficients(S, T, modes, len(x), step), periodic, measure=False)[0]
 
 
-def descend(points, modes, steps, step=1.0):
+def _descend_nufft(x, modes, steps, step, eps):
+    """:func:`descend` in 2D on a non-uniform FFT (finufft, one thread: its sums do not depend on a
+    thread count): per step one type-2 transform (2 components) for the field ``δ(x_j)`` on the grid
+    ``|k_d| <= K``, one type-1 transform for ``S_k``; O(N log N + K² log K) each."""
+    import finufft  # only this path needs it (the commands' start-up does not pay for it)
+
+    K, n = int(np.abs(modes).max()), len(x)
+    opts = dict(eps=eps, nthreads=1)
+    pos, neg = (modes[:, 0] + K, modes[:, 1] + K), (K - modes[:, 0], K - modes[:, 1])  # k and -k on the grid
+    kT, ones = modes.T.astype(np.float64)[:, :, None], np.ones(n, np.complex128)
+
+    def measure_at(t):
+        return finufft.nufft2d1(t[0], t[1], ones, (2 * K + 1,) * 2, isign=-1, **opts)[pos]
+
+    t = 2.0 * math.pi * np.ascontiguousarray(x.T)
+    S = measure_at(t)
+    for s in range(int(steps)):
+        a = _coefficients(S, 0.0, modes, n, step)
+        field = np.zeros((2, 2 * K + 1, 2 * K + 1), np.complex128)  # δ = Σ_k a_k k e^{2πik·x} + c.c.
+        field[:, pos[0], pos[1]], field[:, neg[0], neg[1]] = a * kT[:, :, 0], np.conj(a) * kT[:, :, 0]
+        x = wrap(x + finufft.nufft2d2(t[0], t[1], field, isign=1, **opts).real.T)
+        t = 2.0 * math.pi * np.ascontiguousarray(x.T)
+        if s + 1 < steps:
+            S = measure_at(t)
+    return np.ascontiguousarray(x)
+
+
+def use_nufft(n, modes):
+    """Whether :func:`descend` takes the NUFFT path: 2D modes, at least ``NUFFT_MODES`` of them."""
+    return modes.shape[1] == 2 and len(modes) >= NUFFT_MODES
+
+
+def descend(points, modes, steps, step=1.0, nufft=None, eps=NUFFT_EPS):
     """The stage as a filter runs it: ``steps`` diagonal Gauss–Newton steps of factor ``step`` on
     ``modes`` toward ``T = 0`` on the torus, without backtracking (what the training's
     ``global_step_torch`` does ``steps`` times). One measuring pass, then one pass per step that moves and re-measures.
 
-    ``points`` ``(N, D)``, ``modes`` ``(M, D)``; returns float64 ``(N, D)`` in ``[0, 1)``."""
+    ``points`` ``(N, D)``, ``modes`` ``(M, D)``; returns float64 ``(N, D)`` in ``[0, 1)``. ``nufft``:
+    True/False forces the path, None picks it (:func:`use_nufft`); ``eps``: finufft's tolerance."""
     x = _as_points(points)
     modes = _as_modes(modes, x.shape[1])
     if len(modes) == 0 or len(x) < 2:
         return x
+    if use_nufft(len(x), modes) if nufft is None else nufft:
+        return _descend_nufft(x, modes, steps, step, eps)
     S = _run(x, modes)[1]
     for s in range(int(steps)):  # the last step's modes are not needed
         x, S = _run(x, modes, _coefficients(S, np.zeros(len(modes)), modes, len(x), step), measure=s + 1 < steps)
+    return x
+
+
+def separate(points, radius, passes=3, skin=0.25):
+    """The stage's repair of ρ_min: every pair closer than ``radius`` (torus units) is pushed apart
+    along its line, each point by half the shortfall, ``passes`` times (a pushed pair may meet
+    another). It moves only the few points of such pairs, by dipoles, so the low modes barely change.
+    Pairs come from one cell-list search within ``(1 + skin) radius``; later passes look only at the
+    pairs of moved points, and a point that has moved more than ``skin radius / 2`` has its pairs
+    searched again (brute force; a new search above 64 such points).
+
+    ``points`` ``(N, D)`` in ``[0, 1)``; returns float64 ``(N, D)`` in ``[0, 1)``."""
+    x = _as_points(points).copy()
+    reach, moved = (1.0 + skin) * radius, np.zeros(len(x))
+    I, J = pairs_within_cells(x, reach)
+    look = np.ones(len(I), bool)
+    for _ in range(int(passes)):
+        far = np.flatnonzero(moved > 0.5 * skin * radius)
+        if len(far) > 64:
+            (I, J), moved[:] = pairs_within_cells(x, reach), 0.0
+            look = np.ones(len(I), bool)
+        for i in far if len(far) <= 64 else ():
+            d = torus_offset(x[i], x)
+            js = np.flatnonzero(((d * d).sum(1) < reach * reach) & (np.arange(len(x)) != i))
+            keep = (I != i) & (J != i)  # i's pairs, replaced by the new search's
+            I, J = np.concatenate([I[keep], np.minimum(i, js)]), np.concatenate([J[keep], np.maximum(i, js)])
+            moved[i], look = 0.0, np.concatenate([look[keep], np.ones(len(js), bool)])
+        sel = np.flatnonzero(look)
+        d = torus_offset(x[I[sel]], x[J[sel]])
+        r = np.sqrt((d * d).sum(1))
+        close = r < radius
+        if not close.any():
+            break
+        a, b = I[sel[close]], J[sel[close]]
+        push = (0.5 * (radius - r[close]) / np.maximum(r[close], 1e-300))[:, None] * d[close]
+        np.add.at(x, a, -push)  # sequential: the same sums in any thread count
+        np.add.at(x, b, push)
+        x, step = wrap(x), np.zeros(len(x))
+        for ends in (a, b):
+            np.add.at(step, ends, np.sqrt((push * push).sum(1)))
+        moved += step
+        look = (step[I] > 0) | (step[J] > 0)
     return x

@@ -55,9 +55,9 @@ import torch.nn.functional as F
 from torch import nn
 
 from ..core.neighbours import pairs_adaptive, pairs_within
-from ..core.points import hammersley, wrap
+from ..core.points import hammersley, torus_offset, wrap
 from ..core.record import KERNELS, MAX_DIM, TABLE_SIZE, FilterRecord, check_config  # noqa: F401
-from ..core.spectral import BELOW_ONE
+from ..core.spectral import BELOW_ONE, separate
 from ..errors import InputError
 
 SKIN = 0.3  # Verlet-list margin, as a fraction of the reach
@@ -115,14 +115,20 @@ class Filter(nn.Module):
     global_step_size : float
         Factor of every Gauss–Newton step (1: the full step; smaller for many coupled modes, as in
         the projections of a high-dimensional set).
+    global_K_low : int
+        The mode radius is at least ``min(global_K_low, 0.45 √N)`` (:func:`~e2e_apps.core.spectral.default_K`).
+    global_separation : float
+        After the stage, pairs closer than this many mean spacings are pushed apart
+        (:func:`~e2e_apps.core.spectral.separate`, no gradient); 0: not.
     """
 
     def __init__(self, dim, iterations=12, rbfs=20, reach=3.0, width=0.35, kernel="rbf", fixed=(), init="jitter",
                  unit=False, global_steps=0, global_K=7, global_fraction=0.25, global_at=None,
-                 global_step_size=1.0):
+                 global_step_size=1.0, global_K_low=0, global_separation=0.0):
         super().__init__()
         cfg = check_config(dim, iterations, rbfs, reach, width, kernel, fixed, init, unit, global_steps, global_K,
-                           global_fraction, global_at, global_step_size)
+                           global_fraction, global_at, global_step_size, global_K_low, global_separation)
+        self.global_K_low, self.global_separation = cfg["global_K_low"], cfg["global_separation"]
         self.global_steps, self.global_K, self.global_at = cfg["global_steps"], cfg["global_K"], cfg["global_at"]
         self.global_fraction, self.global_step_size = cfg["global_fraction"], cfg["global_step_size"]
         self.dim, self.kernel, self.width, self.fixed = cfg["dim"], kernel, cfg["width"], cfg["fixed"]
@@ -322,6 +328,10 @@ class Filter(nn.Module):
             if level == self.global_at and len(modes):
                 for _ in range(self.global_steps):
                     x = global_step_torch(x, modes, self.global_step_size)
+                if self.global_separation:  # a constant shift of the few points it moves
+                    pts = x.detach().cpu().double().numpy()
+                    moved = np.stack([separate(p, self.global_separation * n ** (-1.0 / dim)) for p in pts])
+                    x = wrap(x + torch.as_tensor(torus_offset(pts, moved), dtype=x.dtype, device=x.device))
                 ref = None  # points moved: rebuild the pair list
             if level == self.iterations:
                 break
