@@ -63,8 +63,8 @@ def test_separate_repairs_close_pairs_and_leaves_the_rest():
     x = e2e_apps.sample(4096, "blue-d2.v1", seed=5)
     x[7] = (x[8] + [1e-4, 0.0]) % 1.0  # a near-coincident pair
     radius = 0.82 / 64
-    y = sp.separate(x, radius)  # 3 passes: a hard case converges geometrically (measured 0.76, 0.92, 0.97)
-    assert analysis.spatial.nearest_neighbour_distances(y[None])[0].min() >= 0.97 * radius
+    y = sp.separate(x, radius)  # 6 passes; a hard case converges geometrically (measured 0.76, 0.92, 0.97, 0.98)
+    assert analysis.spatial.nearest_neighbour_distances(y[None])[0].min() >= 0.98 * radius
     many = sp.separate(x, radius, passes=20)
     assert analysis.spatial.nearest_neighbour_distances(many[None])[0].min() >= 0.999 * radius
     moved = np.flatnonzero(np.abs(y - x).max(1) > 0)

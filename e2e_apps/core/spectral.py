@@ -26,6 +26,11 @@ points with the loop over points innermost, so that it vectorises. It threads ov
 points whose partial sums are added in a fixed order, so the result does not depend on the number
 of threads. :func:`descend` skips the last step's re-measurement (no one reads it).
 
+From ``NUFFT_MODES`` 2-D modes on (measured crossover, one thread) :func:`descend` runs on a
+non-uniform FFT instead (finufft, imported only then): O(N log N + K² log K) per step, agreeing with
+the direct sums to ~1e-12. With it the stage covers the whole low band, ``K`` growing like √N
+(``blue-d2.v3``: :func:`default_K` with ``K_low = 14``), and :func:`separate` repairs the ρ_min it costs.
+
 Measured on ``blue-d2`` output (``scripts/studies/proto_global_stage.py``): the defaults (``K = min(7,
 0.25 √N)``, 2 diagonal steps, ``s = 1``) take the mean power over 1.5 < |k| < 6.5 from ~5e-3 to
 <= 1e-9 for N = 1024…65536 and the smooth-Gaussian (σ = 0.08) integration MSE to <= 1e-4 of jittered
@@ -359,14 +364,15 @@ def global_step(points, modes, target=None, step=1.0, periodic=True):
 
 def _descend_nufft(x, modes, steps, step, eps):
     """:func:`descend` in 2D on a non-uniform FFT (finufft, one thread: its sums do not depend on a
-    thread count): per step one type-2 transform (2 components) for the field ``δ(x_j)`` on the grid
-    ``|k_d| <= K``, one type-1 transform for ``S_k``; O(N log N + K² log K) each."""
+    thread count): per step one type-2 transform for the field, ``δ_x + i δ_y = Σ_k (k_x + i k_y)
+    (a_k e^{2πik·x} + conj(a_k) e^{-2πik·x})`` at the points (grid ``|k_d| <= K``), and one type-1
+    transform for ``S_k``; O(N log N + K² log K) each."""
     import finufft  # only this path needs it (the commands' start-up does not pay for it)
 
     K, n = int(np.abs(modes).max()), len(x)
     opts = dict(eps=eps, nthreads=1)
     pos, neg = (modes[:, 0] + K, modes[:, 1] + K), (K - modes[:, 0], K - modes[:, 1])  # k and -k on the grid
-    kT, ones = modes.T.astype(np.float64)[:, :, None], np.ones(n, np.complex128)
+    kc, ones = modes[:, 0] + 1j * modes[:, 1], np.ones(n, np.complex128)
 
     def measure_at(t):
         return finufft.nufft2d1(t[0], t[1], ones, (2 * K + 1,) * 2, isign=-1, **opts)[pos]
@@ -375,9 +381,10 @@ def _descend_nufft(x, modes, steps, step, eps):
     S = measure_at(t)
     for s in range(int(steps)):
         a = _coefficients(S, 0.0, modes, n, step)
-        field = np.zeros((2, 2 * K + 1, 2 * K + 1), np.complex128)  # δ = Σ_k a_k k e^{2πik·x} + c.c.
-        field[:, pos[0], pos[1]], field[:, neg[0], neg[1]] = a * kT[:, :, 0], np.conj(a) * kT[:, :, 0]
-        x = wrap(x + finufft.nufft2d2(t[0], t[1], field, isign=1, **opts).real.T)
+        field = np.zeros((2 * K + 1, 2 * K + 1), np.complex128)
+        field[pos], field[neg] = a * kc, np.conj(a) * kc
+        d = finufft.nufft2d2(t[0], t[1], field, isign=1, **opts)
+        x = wrap(x + np.stack([d.real, d.imag], 1))
         t = 2.0 * math.pi * np.ascontiguousarray(x.T)
         if s + 1 < steps:
             S = measure_at(t)
@@ -408,27 +415,36 @@ def descend(points, modes, steps, step=1.0, nufft=None, eps=NUFFT_EPS):
     return x
 
 
-def separate(points, radius, passes=3, skin=0.25):
+def separate(points, radius, passes=6, skin=0.1):
     """The stage's repair of ρ_min: every pair closer than ``radius`` (torus units) is pushed apart
     along its line, each point by half the shortfall, ``passes`` times (a pushed pair may meet
     another). It moves only the few points of such pairs, by dipoles, so the low modes barely change.
     Pairs come from one cell-list search within ``(1 + skin) radius``; later passes look only at the
     pairs of moved points, and a point that has moved more than ``skin radius / 2`` has its pairs
-    searched again (brute force; a new search above 64 such points).
+    searched again (among the points whose first coordinate was near, from one sort; a new search
+    above 64 such points).
 
     ``points`` ``(N, D)`` in ``[0, 1)``; returns float64 ``(N, D)`` in ``[0, 1)``."""
     x = _as_points(points).copy()
     reach, moved = (1.0 + skin) * radius, np.zeros(len(x))
     I, J = pairs_within_cells(x, reach)
-    look = np.ones(len(I), bool)
+    look, start, order, total = np.ones(len(I), bool), x[:, 0].copy(), None, np.zeros(len(x))
     for _ in range(int(passes)):
         far = np.flatnonzero(moved > 0.5 * skin * radius)
         if len(far) > 64:
             (I, J), moved[:] = pairs_within_cells(x, reach), 0.0
             look = np.ones(len(I), bool)
+        if 0 < len(far) <= 64 and order is None:  # start: first coordinates, a point is <= total.max() from it
+            order = np.argsort(start, kind="stable")
+            first = start[order]
         for i in far if len(far) <= 64 else ():
-            d = torus_offset(x[i], x)
-            js = np.flatnonzero(((d * d).sum(1) < reach * reach) & (np.arange(len(x)) != i))
+            w = reach + total.max()
+            lo, hi = np.searchsorted(first, [x[i, 0] - w, x[i, 0] + w])
+            near = np.concatenate([order[max(lo, 0):hi], order[np.searchsorted(first, x[i, 0] - w + 1):] if lo <= 0
+                                   else order[:0], order[:np.searchsorted(first, x[i, 0] + w - 1)] if hi >= len(x)
+                                   else order[:0]])
+            d = torus_offset(x[i], x[near])
+            js = np.unique(near[((d * d).sum(1) < reach * reach) & (near != i)])
             keep = (I != i) & (J != i)  # i's pairs, replaced by the new search's
             I, J = np.concatenate([I[keep], np.minimum(i, js)]), np.concatenate([J[keep], np.maximum(i, js)])
             moved[i], look = 0.0, np.concatenate([look[keep], np.ones(len(js), bool)])
@@ -442,9 +458,10 @@ def separate(points, radius, passes=3, skin=0.25):
         push = (0.5 * (radius - r[close]) / np.maximum(r[close], 1e-300))[:, None] * d[close]
         np.add.at(x, a, -push)  # sequential: the same sums in any thread count
         np.add.at(x, b, push)
-        x, step = wrap(x), np.zeros(len(x))
+        ends = np.unique(np.concatenate([a, b]))
+        x[ends], step = wrap(x[ends]), np.zeros(len(x))
         for ends in (a, b):
             np.add.at(step, ends, np.sqrt((push * push).sum(1)))
-        moved += step
+        moved, total = moved + step, total + step
         look = (step[I] > 0) | (step[J] > 0)
     return x

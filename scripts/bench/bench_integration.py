@@ -44,6 +44,13 @@ one of each ``±k``, ``0 < |k| <= 15`` (``ĝ`` at 15 is 4e-13 of ``ĝ(0)``); the
 the direct evaluation at N = 1024. ``exact`` is the same MSE averaged over all shifts,
 ``(2/N²) Σ_k ĝ(k)² |S_k|²`` (no integrand noise).
 
+Then the "Core v3" bar (``--v3-ns``, N = 1024, 4096, 16384; 16, 16, 8 sets per seed set): the MSE as a
+ratio to jittered's for periodic Gaussians of widths 0.01, 0.02, 0.04 and 0.08 (averaged over all
+centres, exactly, from ``S_k`` on a NUFFT grid: ``lowband.py``) and for ``--bar-integrands``
+half-planes with integer normals (:class:`V3Integrands`), for both filters, Owen-scrambled Sobol,
+jittered and BNOT (N = 1024). Bars: ``--filter`` at or below Sobol for every integrand, N and seed
+set; at N = 1024 within 1.2× of BNOT (goal 0.8×).
+
 Usage::
 
     python scripts/bench/bench_integration.py --out docs
@@ -58,6 +65,7 @@ from pathlib import Path
 import numpy as np
 
 import docpages  # scripts/bench/docpages.py: rewrites the docs tables from this benchmark's JSON
+import lowband  # scripts/bench/lowband.py: S_k on a grid (NUFFT), for the Core v3 bar
 from tqdm import tqdm
 
 import e2e_apps
@@ -139,6 +147,108 @@ def core_bar(args, labels, filters, bnot):
             row["sets"]["bnot"] = [gauss(a) for a in np.mod(bnot[n], 1.0)]
         rows.append(row)
     return rows, gauss.family.white_noise_mse
+
+
+V3_SIGMAS, V3_NORMAL, V3_BNOT, V3_BNOT_GOAL = (0.01, 0.02, 0.04, 0.08), 8, 1.2, 0.8
+
+
+def v3_realisations(n):
+    """Sets per N and seed set in the Core v3 bar: 16 up to N = 4096, then 8."""
+    return 16 if n <= 4096 else 8
+
+
+class V3Integrands:
+    """The Core v3 bar's integrands on the torus. Periodic Gaussians of width ``σ`` (V3_SIGMAS): the
+    MSE averaged over all centres, exactly, ``Σ_{k≠0} ĝ(k)² |S_k|² / N²`` with ``ĝ(k) =
+    exp(-2π²σ²|k|²)`` (integral 1) over ``|k_d| <= 1/σ_min`` (``ĝ²`` there: 7e-18). Half-planes with
+    integer normals (the half-planes that are periodic): ``f(x) = [frac(n·x + φ) < 1/2]``, ``n``
+    uniform over the integer vectors with ``0 < |n| <= V3_NORMAL`` (one of each ``±n``), ``φ``
+    uniform; ``count`` of them, evaluated at the points (integral 1/2)."""
+
+    def __init__(self, count, seed):
+        rng = np.random.default_rng([seed, 27])
+        g = np.indices((2 * V3_NORMAL + 1,) * 2).reshape(2, -1).T - V3_NORMAL
+        r2 = (g * g).sum(1)
+        g = g[(r2 > 0) & (r2 <= V3_NORMAL**2) & ((g[:, 0] > 0) | ((g[:, 0] == 0) & (g[:, 1] > 0)))]
+        self.normals = g[rng.integers(0, len(g), count)].astype(np.float64)  # (count, 2)
+        self.phase = rng.random(count)
+        self.K = int(math.ceil(1.0 / min(V3_SIGMAS)))
+        r2 = lowband.radii(self.K) ** 2
+        self.weights = {s: np.exp(-4 * math.pi**2 * s * s * r2) for s in V3_SIGMAS}
+        for w in self.weights.values():
+            w[self.K, self.K] = 0.0  # DC: the integral itself
+
+    def __call__(self, x):
+        """``{integrand: MSE}`` of one set ``(N, 2)``: ``gauss-σ`` for each width and ``halfplanes``."""
+        n = len(x)
+        P = np.abs(lowband.mode_sums(x, self.K)) ** 2
+        out = {f"gauss-{s:g}": float((w * P).sum() / n**2) for s, w in self.weights.items()}
+        err = np.concatenate([(((x @ nn.T + ph) % 1.0) < 0.5).mean(0) - 0.5 for nn, ph in
+                              zip(np.array_split(self.normals, 8), np.array_split(self.phase, 8))])
+        out["halfplanes"] = float(np.mean(err**2))
+        return out
+
+
+def core_v3_bar(args, labels, filters, bnot):
+    """The Core v3 integration bar: per N in ``--v3-ns``, method and seed set, the mean MSE over the
+    sets of each :class:`V3Integrands` integrand, beside Owen-scrambled Sobol, jittered and BNOT."""
+    fam = V3Integrands(args.bar_integrands, args.integrand_seed)
+    seeds = [args.seed] + ([args.seed2] if args.seed2 >= 0 else [])
+    rows = []
+    for n in tqdm(args.v3_ns, desc="Core v3 bar: N", disable=args.quiet):
+        r = v3_realisations(n)
+        row = {"n": n, "realisations": r, "mse": {}}
+        for s in seeds:
+            for m in (*labels, "owen", "jitter"):
+                x = (np.stack([e2e_apps.sample(n, filter=filters[m], seed=s + i) for i in range(r)]) if m in filters
+                     else initial_points(n, 2, m, seed=s, batch=r))
+                per = [fam(a) for a in x]
+                row["mse"][f"{m} @{s}"] = {k: float(np.mean([p[k] for p in per])) for k in per[0]}
+        if n in bnot:
+            per = [fam(a) for a in np.mod(bnot[n], 1.0)]
+            row["mse"]["bnot"] = {k: float(np.mean([p[k] for p in per])) for k in per[0]}
+        rows.append(row)
+    return rows
+
+
+def v3_report(rows, labels, seeds):
+    """Print the Core v3 table (MSE / jittered's, same seed set) and return its bars."""
+    main, checks = labels[0], []
+    keys = [f"gauss-{s:g}" for s in V3_SIGMAS] + ["halfplanes"]
+    print("\n## Core v3 bar: MSE / jittered's MSE (same seeds; lower is better); periodic Gaussians averaged over "
+          f"all centres (exact), half-planes with integer normals 0 < |n| <= {V3_NORMAL}")
+    print("| N | sets | sampler | seeds | " + " | ".join(keys) + " |")
+    print("|---:|---:|---|---:|" + "---:|" * len(keys))
+    for row in rows:
+        n = row["n"]
+        for name, mse in row["mse"].items():
+            s = name.rsplit("@", 1)[1] if "@" in name else str(seeds[0])
+            jit = row["mse"][f"jitter @{s}"]
+            print(f"| {n} | {row['realisations'] if '@' in name else 10} | {name.split(' @')[0]} | "
+                  f"{s if '@' in name else 'fixed'} | " + " | ".join(f"{mse[k] / jit[k]:.3g}" for k in keys) + " |")
+        for m in labels:
+            for s in seeds:
+                ours, owen = row["mse"][f"{m} @{s}"], row["mse"][f"owen @{s}"]
+                for k in keys:
+                    checks.append((f"N={n} {k} {m} @{s} MSE / owen <= 1", ours[k] / owen[k], "<=", 1.0, 1.0, m != main))
+                if "bnot" in row["mse"]:
+                    for k in keys:
+                        checks.append((f"N={n} {k} {m} @{s} MSE / bnot <= {V3_BNOT}", ours[k] / row["mse"]["bnot"][k],
+                                       "<=", V3_BNOT, V3_BNOT_GOAL, m != main))
+    print("\n| bar | value | limit | verdict | goal |")
+    print("|---|---:|---:|---|---|")
+    out = []
+    for name, v, op, bar, goal, ref in checks:
+        ok, met = v <= bar, v <= goal
+        print(f"| {name}{' (reference)' if ref else ''} | {v:.3g} | {op} {bar:g} | {'PASS' if ok else 'FAIL'} | "
+              f"{op} {goal:g}: {'met' if met else 'not met'} |")
+        out.append({"bar": name, "value": float(v), "op": op, "limit": bar, "goal": goal, "pass": bool(ok),
+                    "goal_met": bool(met), "reference": ref})
+    main_fail = [c for c in out if not c["pass"] and not c["reference"]]
+    print(f"\nCore v3 bar, {main}: {sum(not c['reference'] for c in out) - len(main_fail)}/"
+          f"{sum(not c['reference'] for c in out)} pass" + "".join(f"\n  FAIL {c['bar']}: {c['value']:.3g}"
+                                                            for c in main_fail))
+    return out
 
 
 def bar_report(rows, labels, seeds, white_mse):
@@ -300,6 +410,8 @@ def run(argv):
     ap.add_argument("--integrands", type=int, default=256, help="random integrands per family")
     ap.add_argument("--bar-ns", type=int, nargs="*", default=[2**e for e in range(8, 17)],
                     help="point counts of the Core v2 bar (none: skip it)")
+    ap.add_argument("--v3-ns", type=int, nargs="*", default=[1024, 4096, 16384],
+                    help="point counts of the Core v3 bar (none: skip it)")
     ap.add_argument("--bar-realisations", type=int, default=None,
                     help="sets per N and seed set in the bar (default: 32 up to N = 16384, 16 at 32768, 8 at 65536)")
     ap.add_argument("--bar-integrands", type=int, default=1024, help="random shifts (integrands) in the bar")
@@ -371,6 +483,11 @@ def run(argv):
         seeds = [args.seed] + ([args.seed2] if args.seed2 >= 0 else [])
         bar_checks = bar_report(bar_rows, labels, seeds, white_mse)
 
+    v3_rows, v3_checks = [], []
+    if args.v3_ns:
+        v3_rows = core_v3_bar(args, labels, filters, bnot)
+        v3_checks = v3_report(v3_rows, labels, [args.seed] + ([args.seed2] if args.seed2 >= 0 else []))
+
     out = Path(args.out)
     plot(results, ns, out / "integration.png", bar_rows, labels, args.seed)
     analysis.write_json({"ns": ns, "filter": args.filter, "compare": args.compare or None, "labels": labels,
@@ -380,7 +497,9 @@ def run(argv):
                                       for k, lab, kd, p, w in FAMILIES},
                          "white_noise_mse": white_expect, "results": results, "verdict": lines,
                          "core_v2_bar": {"sigma": BAR_SIGMA, "fourier_kmax": BAR_K, "integrands": args.bar_integrands,
-                                         "rows": bar_rows, "checks": bar_checks}},
+                                         "rows": bar_rows, "checks": bar_checks},
+                         "core_v3_bar": {"sigmas": list(V3_SIGMAS), "normal_max": V3_NORMAL,
+                                         "integrands": args.bar_integrands, "rows": v3_rows, "checks": v3_checks}},
                         out / "bench_integration.json")
     docpages.after_benchmark(out / "bench_integration.json")
     print(f"\nwrote {out / 'integration.png'} and {out / 'bench_integration.json'}", file=sys.stderr)

@@ -41,6 +41,12 @@ Sections:
    <= 0.15, and below Owen-scrambled Sobol's on that projection) and the full-dimensional ρ_min
    (bar >= 0.5).
 
+5. Core v3 (``--v3-n``, default N = 1024, 16384, 65536 and 10^6 with 10/4/2/1 sets): the band
+   power, the mean of ``|S_k|²/N`` over the integer k with 7 < |k| <= 14 at N = 1024 (bar <= 2e-3)
+   and with 1.5 < |k| <= 0.25 sqrt(N) above (bar <= 5e-4, goal 1e-4), from one NUFFT
+   (``lowband.py``), and ρ_min (bar >= 0.73), ρ_avg (bar >= 0.85), for both filters, Owen-scrambled
+   Sobol, jittered and BNOT (N = 1024), on both seed sets.
+
 A summary lists every bar with PASS/FAIL. Writes ``--json`` (default ``<out>/bench_points.json``) and
 ``<out>/bench_points.png`` (radial spectra at N = 1024, PCFs, low-frequency power against N).
 
@@ -61,6 +67,7 @@ from pathlib import Path
 import numpy as np
 
 import docpages  # scripts/bench/docpages.py: rewrites the docs tables from this benchmark's JSON
+import lowband  # scripts/bench/lowband.py: the Core v3 band powers (NUFFT)
 from scipy.stats import qmc
 
 import e2e_apps
@@ -81,6 +88,12 @@ BARS = {  # N = 1024 (core v2): key -> (comparison, bar, goal)
 }
 BAND_BAR, BAND_GOAL = 1e-3, 1e-4  # low frequencies: mean P over 1.5 < |f| < 6.5
 PROJ_BAR, PROJ_GOAL, PROJ_RHO_MIN = 0.3, 0.15, 0.5
+V3_BAND_1024, V3_BAND, V3_BAND_GOAL, V3_RHO_MIN, V3_RHO_AVG = 2e-3, 5e-4, 1e-4, 0.73, 0.85  # Core v3 bars
+
+
+def v3_band(n):
+    """The Core v3 band at ``n`` points: ``7 < |k| <= 14`` at N = 1024, else ``1.5 < |k| <= 0.25 √N``."""
+    return (7.0, 14.0) if n == 1024 else (1.5, 0.25 * math.sqrt(n))
 
 
 def scaling_rho_bar(n):
@@ -304,6 +317,43 @@ def main_table(args, labels, sets_of, target, tdir, checks, log):
             "radial_spectra": {k: v.tolist() for k, v in spectra.items()}}, spectra, pcfs
 
 
+def core_v3(args, labels, sets_of, tdir, checks, log):
+    """Section 5: the Core v3 band power (:func:`v3_band`; mean ``|S_k|²/N`` over the integer ``k``
+    of the band, finufft type 1) and ρ_min, ρ_avg at ``--v3-n``, both seed sets; BNOT at 1024."""
+    bnot = {}
+    for folder in sorted((tdir / "pointsets").glob("bnot-d2-n*")):
+        bnot[int(folder.name.rsplit("-n", 1)[1])] = np.mod(losses.load_pointsets(folder), 1.0)
+    seeds = [args.seed] + ([args.seed2] if args.seed2 >= 0 else [])
+    rows = []
+    print("\n== 5. Core v3: band power (mean |S_k|²/N over the integer k of the band, white = 1; "
+          "7 < |k| <= 14 at N = 1024, else 1.5 < |k| <= 0.25 sqrt(N)), rho_min, rho_avg; mean [min..max] over the sets")
+    print("| N | band | sets | method | seeds | band power | rho_min | rho_avg |")
+    print("|---:|---|---:|---|---:|---|---:|---:|")
+    for n, r in zip(args.v3_n, args.v3_realisations):
+        log(f"core v3: N = {n} ...")
+        lo, hi = v3_band(n)
+        cases = [(m, s, lambda m=m, s=s: sets_of(m, n, r, s)[0]) for m in (*labels, "owen", "jitter") for s in seeds]
+        if n in bnot:
+            cases.append(("bnot", "-", lambda: bnot[n]))
+        for method, s, make in cases:
+            x = make()
+            p = np.array([lowband.band_power(a, lo, hi) for a in x])
+            rho_min, rho_avg = analysis.relative_radius(x)
+            rows.append({"n": n, "band": [lo, hi], "method": method, "seed": s, "sets": len(x),
+                         "band_power": float(p.mean()), "band_min": float(p.min()), "band_max": float(p.max()),
+                         "rho_min": rho_min, "rho_avg": rho_avg})
+            print(f"| {n} | ({lo:g}, {hi:g}] | {len(x)} | {method} | {s} | {p.mean():.2e} "
+                  f"[{p.min():.1e}..{p.max():.1e}] | {rho_min:.3f} | {rho_avg:.3f} |", flush=True)
+            if method in labels:
+                ref = method != labels[0]
+                bar = V3_BAND_1024 if n == 1024 else V3_BAND
+                check(checks, f"N={n} band ({lo:g}, {hi:g}] <= {bar:g} [{method} @{s}]", p.mean(), "<=", bar,
+                      V3_BAND_GOAL if n != 1024 else None, reference=ref)
+                for key, value, lim in (("rho_min", rho_min, V3_RHO_MIN), ("rho_avg", rho_avg, V3_RHO_AVG)):
+                    check(checks, f"N={n} {key} >= {lim} [{method} @{s}]", value, ">=", lim, reference=ref)
+    return rows
+
+
 def low_frequencies(args, labels, sets_of, tdir, checks, log):
     bnot = {}
     for folder in sorted((tdir / "pointsets").glob("bnot-d2-n*")):
@@ -477,6 +527,10 @@ def main(argv=None):
     ap.add_argument("--projective", nargs="*", default=["blue-proj-d3", "blue-proj-d4", "blue-proj-d5"],
                     help="projective filters (short ids; their .v1 is shown beside; none: skip)")
     ap.add_argument("--projective-realisations", type=int, default=10, help="sets per projective filter and seed set")
+    ap.add_argument("--v3-n", type=int, nargs="*", default=[1024, 16384, 65536, 1000000],
+                    help="point counts of the Core v3 section (none: skip it)")
+    ap.add_argument("--v3-realisations", type=int, nargs="*", default=[10, 4, 2, 1],
+                    help="sets per point count of the Core v3 section, one per --v3-n")
     ap.add_argument("--seed", type=int, default=1000, help="first held-out seed (realisation i uses seed + i)")
     ap.add_argument("--seed2", type=int, default=5000, help="first seed of the second held-out set (-1: none)")
     ap.add_argument("--quick", action="store_true", help="smoke run: 4 sets, N <= 16384, 4 projective sets")
@@ -492,6 +546,8 @@ def main(argv=None):
                 setattr(args, name, value)
     if args.n < 16 or args.realisations < 1:
         ap.error(f"need -n >= 16 and --realisations >= 1, got -n {args.n} --realisations {args.realisations}")
+    if len(args.v3_realisations) != len(args.v3_n):
+        ap.error(f"give one --v3-realisations per --v3-n, got {args.v3_realisations} for {args.v3_n}")
     if len(args.lowf_realisations) != len(args.lowf_n):
         ap.error(f"give one --lowf-realisations per --lowf-n, got {args.lowf_realisations} for {args.lowf_n}")
     if args.seed2 >= 0 and abs(args.seed2 - args.seed) < max(args.realisations, args.scaling_realisations,
@@ -533,6 +589,7 @@ def main(argv=None):
     lowf = low_frequencies(args, labels, sets_of, tdir, checks, log) if args.lowf_n else []
     scale = scaling(args, labels, sets_of, checks, log) if args.scaling_n else []
     proj = projective(args, checks, log) if args.projective else []
+    v3 = core_v3(args, labels, sets_of, tdir, checks, log) if args.v3_n else []
 
     for ref in (False, True):
         group = [c for c in checks if c["reference"] == ref]
@@ -546,7 +603,8 @@ def main(argv=None):
         "benchmark": "bench_points", "filter": str(args.filter), "compare": args.compare or None, "labels": labels,
         "n": args.n, "realisations": args.realisations, "seed": args.seed, "seed2": args.seed2,
         "torus": True, "l1_fmax": L1_FMAX, "target": target_name, "targets_dir": str(tdir),
-        **main_res, "low_frequencies": lowf, "scaling": scale, "projective": proj, "checks": checks,
+        **main_res, "low_frequencies": lowf, "scaling": scale, "projective": proj, "core_v3": v3,
+        "checks": checks,
         "seconds_main": round(t_main, 1), "seconds_total": round(time.perf_counter() - t_start, 1),
         "machine": {"python": platform.python_version(), "platform": platform.platform(),
                     "numpy": np.__version__, "package": getattr(e2e_apps, "__version__", "?")},

@@ -7,7 +7,8 @@
    seconds, peak RSS of that call (taken before anything else runs in the child), then the same
    work split into its phases, each timed on its own: ``init`` (the initial points), ``local``
    (the compiled local iterations, :func:`~e2e_apps.core.fastpath.apply_fast`) and ``stage`` (the
-   global stage, :func:`~e2e_apps.core.spectral.descend`, exactly as ``apply_filter`` runs it);
+   global stage, :func:`~e2e_apps.core.spectral.descend`, exactly as ``apply_filter`` runs it, with
+   its repair :func:`~e2e_apps.core.spectral.separate` where the filter has one);
 3. with ``--baseline REV`` the same children also run a former revision of the package (exported
    with ``git archive`` into a temporary folder), so before and after come from one run;
 4. the filter's training time, from its manifest entry.
@@ -64,6 +65,10 @@ first, last = filt.part(0, filt.global_at), filt.part(filt.global_at, filt.itera
 x1, row["local_wall_s"], row["local_cpu_s"] = timed(lambda: apply_fast(first, x0))
 x2, row["stage_wall_s"], row["stage_cpu_s"] = timed(
     lambda: descend(x1, filt.stage_modes({n}), filt.global_steps, filt.global_step_size) if filt.global_steps else x1)
+if getattr(filt, "global_separation", 0):  # the stage's repair (blue-d2.v3 on), counted in the stage
+    from e2e_apps.core.spectral import separate
+    x2, w2, c2 = timed(lambda: separate(x2, filt.global_separation * {n} ** (-1.0 / filt.dim)))
+    row["stage_wall_s"], row["stage_cpu_s"] = round(row["stage_wall_s"] + w2, 3), round(row["stage_cpu_s"] + c2, 3)
 if last.iterations:
     _, w2, c2 = timed(lambda: apply_fast(last, x2))
     row["local_wall_s"], row["local_cpu_s"] = round(row["local_wall_s"] + w2, 3), round(row["local_cpu_s"] + c2, 3)
