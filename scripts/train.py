@@ -1,7 +1,7 @@
 """Train a shipped point filter from its recipe in ``scripts/recipes.toml``.
 
     python scripts/train.py list                  # the recipes, one a line
-    python scripts/train.py blue-d2               # the newest shipped version (here blue-d2.v2)
+    python scripts/train.py blue-d2               # the newest shipped version (here blue-d2.v3)
     python scripts/train.py blue-d2.v1            # that version's recipe (about 8 minutes)
     python scripts/train.py blue-d2.fine-tune --dry-run   # a measured alternative, not shipped
     python scripts/train.py pink-d2 --device cuda

@@ -31,7 +31,7 @@ noise loses. Writes ``<out>/integration.png`` (MSE against N, log-log, one panel
 family) and ``<out>/bench_integration.json``.
 
 Then the "Core v2" bar (``--bar-ns``, N = 256 … 65536; skip with ``--bar-ns``): periodic Gaussians of
-one width σ = 0.08 at 1024 random centres (random shifts), for ``--filter`` (``blue-d2``, now v2),
+one width σ = 0.08 at 1024 random centres (random shifts), for ``--filter`` (``blue-d2``, now v3),
 ``--compare`` (``blue-d2.v1``), jittered and BNOT, on the seeds ``--seed + i`` and, beside them, a
 second held-out set ``--seed2 + i`` (default 5000); 32 sets per N up to 16384, 16 at 32768, 8 at
 65536. Bars: ours <= 0.2× jittered's MSE at every N (goal 0.05×), <= 30× BNOT's at N = 1024 (goal
@@ -307,7 +307,7 @@ def bar_report(rows, labels, seeds, white_mse):
 
 
 def full_id(name):
-    """The shipped id a filter name resolves to (``blue-d2`` -> ``blue-d2.v2``); a file: its stem."""
+    """The shipped id a filter name resolves to (``blue-d2`` -> ``blue-d2.v3``); a file: its stem."""
     entry = find_filter(name)
     return entry["id"] if entry else Path(str(name)).stem
 

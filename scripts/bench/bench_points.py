@@ -1,7 +1,7 @@
 #!/usr/bin/env python
 """Quality benchmark for point patterns: learned filters side by side with the standard samplers.
 
-The blue-noise quality bars of `blue-d2` (v1 and v2). On the unit torus, all measured in the same
+The blue-noise quality bars of `blue-d2` (v1, v2 and v3). On the unit torus, all measured in the same
 run with :mod:`e2e_apps.analysis`, on held-out seeds (training drew its sets from the seed lists
 ``(0, step)`` and ``(2, step)``; here realisation ``i`` uses the integer seed ``--seed + i``,
 default 1000, and a second, disjoint held-out set ``--seed2 + i``, default 5000, is reported
@@ -17,7 +17,7 @@ beside it wherever a bar is checked):
   works on the unit square, not the torus, so pairs across the border may violate the radius;
   this is the library's standard alternative as a user would call it;
 - ``bnot``:    the 10 BNOT sets from ``<targets>/pointsets/bnot-d2-n1024/`` (when present);
-- the filters ``--filter`` (default ``blue-d2``, now ``blue-d2.v2``) and ``--compare`` (default
+- the filters ``--filter`` (default ``blue-d2``, now ``blue-d2.v3``) and ``--compare`` (default
   ``blue-d2.v1``): ``e2e_apps.sample(N, filter=..., seed=...)``, rows named by their full id.
 
 Sections:
@@ -103,7 +103,7 @@ def scaling_rho_bar(n):
 # ----------------------------------------------------------------------------- generators
 
 def full_id(name):
-    """The shipped id a filter name resolves to (``blue-d2`` -> ``blue-d2.v2``); a file: its stem."""
+    """The shipped id a filter name resolves to (``blue-d2`` -> ``blue-d2.v3``); a file: its stem."""
     entry = find_filter(name)
     return entry["id"] if entry else Path(str(name)).stem
 
