@@ -37,10 +37,10 @@ def test_the_nufft_path_measures_what_the_direct_sums_measure():
 
 
 def test_the_crossover_keeps_old_stages_exact():
-    assert not sp.use_nufft(10**6, sp.low_modes(2, 7))  # blue-d2.v2's 74 modes at any N
-    assert not sp.use_nufft(1024, load_filter("blue-d2.v3").stage_modes(1024))  # K = 14: 312 modes
-    assert sp.use_nufft(16384, load_filter("blue-d2.v3").stage_modes(16384))  # K = 32
-    assert not sp.use_nufft(4096, sp.stage_modes(4096, 3, K=16))  # 3-D modes: exact path only
+    assert not sp.use_nufft(sp.low_modes(2, 7))  # blue-d2.v2's 74 modes at any N
+    assert not sp.use_nufft(load_filter("blue-d2.v3").stage_modes(1024))  # K = 14: 312 modes
+    assert sp.use_nufft(load_filter("blue-d2.v3").stage_modes(16384))  # K = 32
+    assert not sp.use_nufft(sp.stage_modes(4096, 3, K=16))  # 3-D modes: exact path only
 
 
 def test_the_K_rule():
@@ -98,7 +98,7 @@ def _digest(threads):
 
 def test_v3_does_not_depend_on_the_thread_count():
     """N = 20000: the NUFFT path (K = 35) and the repair; one and two threads, in fresh processes."""
-    assert sp.use_nufft(20000, load_filter("blue-d2.v3").stage_modes(20000))
+    assert sp.use_nufft(load_filter("blue-d2.v3").stage_modes(20000))
     assert _digest(1) == _digest(2)
     x = e2e_apps.sample(20000, "blue-d2.v3", seed=2)
     assert hashlib.sha256(x.tobytes()).hexdigest() == _digest(1)

@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SCRIPTS = ROOT / "scripts"
 BENCH, STUDIES = SCRIPTS / "bench", SCRIPTS / "studies"
 FOLDERS = (SCRIPTS, BENCH, STUDIES)
-MODULES = {"recipes.py", "global_stage.py"}  # imported by their siblings, no command line
+MODULES = {"recipes.py", "global_stage.py", "lowband.py"}  # imported by their siblings, no command line
 
 
 def _files():

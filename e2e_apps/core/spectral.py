@@ -385,13 +385,13 @@ def _descend_nufft(x, modes, steps, step, eps):
         field[pos], field[neg] = a * kc, np.conj(a) * kc
         d = finufft.nufft2d2(t[0], t[1], field, isign=1, **opts)
         x = wrap(x + np.stack([d.real, d.imag], 1))
-        t = 2.0 * math.pi * np.ascontiguousarray(x.T)
         if s + 1 < steps:
+            t = 2.0 * math.pi * np.ascontiguousarray(x.T)
             S = measure_at(t)
     return np.ascontiguousarray(x)
 
 
-def use_nufft(n, modes):
+def use_nufft(modes):
     """Whether :func:`descend` takes the NUFFT path: 2D modes, at least ``NUFFT_MODES`` of them."""
     return modes.shape[1] == 2 and len(modes) >= NUFFT_MODES
 
@@ -407,7 +407,7 @@ def descend(points, modes, steps, step=1.0, nufft=None, eps=NUFFT_EPS):
     modes = _as_modes(modes, x.shape[1])
     if len(modes) == 0 or len(x) < 2:
         return x
-    if use_nufft(len(x), modes) if nufft is None else nufft:
+    if use_nufft(modes) if nufft is None else nufft:
         return _descend_nufft(x, modes, steps, step, eps)
     S = _run(x, modes)[1]
     for s in range(int(steps)):  # the last step's modes are not needed
@@ -460,8 +460,8 @@ def separate(points, radius, passes=6, skin=0.1):
         np.add.at(x, b, push)
         ends = np.unique(np.concatenate([a, b]))
         x[ends], step = wrap(x[ends]), np.zeros(len(x))
-        for ends in (a, b):
-            np.add.at(step, ends, np.sqrt((push * push).sum(1)))
+        for end in (a, b):
+            np.add.at(step, end, np.sqrt((push * push).sum(1)))
         moved, total = moved + step, total + step
         look = (step[I] > 0) | (step[J] > 0)
     return x

@@ -42,6 +42,8 @@ class TrainConfig:
     global_fraction: float = 0.25
     global_at: int = None  # local iterations before the stage (None: all)
     global_step_size: float = 1.0
+    global_K_low: int = 0  # the stage's K is at least min(global_K_low, 0.45 √N) (spectral.default_K)
+    global_separation: float = 0.0  # the stage's repair: pairs closer than this many mean spacings pushed apart
     start: str = ""  # warm start: weights of this filter (shipped id or .npz path); "" = zeros
     dtype: str = "float64"  # float32 training is not bitwise reproducible across runs with threads
 
@@ -64,7 +66,8 @@ def make_filter(cfg, fixed=()):
     return Filter(cfg.dim, cfg.iterations, cfg.rbfs, cfg.reach if len(cfg.reach) > 1 else cfg.reach[0],
                   cfg.width, cfg.kernel, fixed, cfg.init, global_steps=cfg.global_steps, global_K=cfg.global_K,
                   global_fraction=cfg.global_fraction, global_at=cfg.global_at,
-                  global_step_size=cfg.global_step_size)
+                  global_step_size=cfg.global_step_size, global_K_low=cfg.global_K_low,
+                  global_separation=cfg.global_separation)
 
 
 def _batch(cfg, step, dtype, device):

@@ -6,8 +6,8 @@ For each variant (``c``, Gauss–Newton steps, local iterations after the stage)
 powers of the issue's bars (white = 1, ``P(k) = |S_k|² / N`` averaged over the integer ``k`` of the
 band), ρ_min / ρ_avg and the time per set (one thread)::
 
-    OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1 python scripts/studies/core_v3.py --n 1024 4096 16384
-    python scripts/studies/core_v3.py --c 0.25 0.45 --steps 2 4 --after 0 2 --sets 4
+    OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1 python scripts/studies/proto_core_v3.py --n 1024 4096 16384
+    python scripts/studies/proto_core_v3.py --c 0.25 0.45 --steps 2 4 --after 0 2 --sets 4
 
 Band powers come from :func:`band_powers` (finufft type 1, eps 1e-12, one thread).
 """
