@@ -7,6 +7,7 @@ resumes from the checkpoints in ``runs/``. A ``task`` recipe is evaluated by the
 ``scripts/bench/bench_task.py``, run on the trained filter (:func:`task_evaluation`).
 """
 import json
+import math
 import os
 import platform
 import subprocess
@@ -107,6 +108,44 @@ def colour_metrics(filt, target, n=1024, realisations=128, seed=10_000, fmax=47)
           (("ours", ours), ("white", white))}
     return {f"l1_to_target_f1_{fmax}": round(l1["ours"], 4), f"white_l1_to_target_f1_{fmax}": round(l1["white"], 4),
             "l1_ratio_to_white": round(l1["ours"] / l1["white"], 4), "colour_realisations": realisations}
+
+
+# The Core v3 band powers: repeated from bench/lowband.py (tests/test_scripts.py checks the copies agree).
+def mode_sums(x, K):
+    """``S`` ``(2K+1, 2K+1)`` complex128 of points ``x`` ``(N, 2)`` in ``[0, 1)``: ``S[a, b]`` is
+    ``S_k`` at ``k = (a - K, b - K)``."""
+    import finufft
+
+    t = 2.0 * math.pi * np.ascontiguousarray(np.asarray(x, np.float64).T)
+    return finufft.nufft2d1(t[0], t[1], np.ones(len(t[0]), np.complex128), (2 * K + 1,) * 2, isign=-1,
+                            eps=1e-12, nthreads=1)
+
+
+def radii(K):
+    """``|k|`` ``(2K+1, 2K+1)`` on the grid of :func:`mode_sums`."""
+    k = np.arange(-K, K + 1)
+    return np.hypot(k[:, None], k[None, :])
+
+
+def band_power(x, lo, hi):
+    """Mean of ``P(k) = |S_k|² / N`` over the integer ``k`` with ``lo < |k| <= hi`` (white noise: 1)."""
+    K = int(math.floor(hi))
+    P = np.abs(mode_sums(x, K)) ** 2 / len(x)
+    r = radii(K)
+    return float(P[(r > lo) & (r <= hi)].mean())
+
+
+def lowband_metrics(filt, ns=(1024, 16384, 65536), realisations=(10, 4, 2), seed=10_000):
+    """The Core v3 bars on held-out sets: the band power (:func:`band_power`; ``7 < |k| <= 14`` at
+    N = 1024, else ``1.5 < |k| <= 0.25 sqrt(N)``) and ρ_min, ρ_avg at each N of ``ns``."""
+    out = {}
+    for n, r in zip(ns, realisations):
+        y = apply_filter(filt, initial_points(n, filt.dim, filt.init, seed=seed, batch=r))
+        lo, hi = (7.0, 14.0) if n == 1024 else (1.5, 0.25 * math.sqrt(n))
+        rho_min, rho_avg = analysis.relative_radius(y)
+        out[f"band_power_{lo:g}_{hi:g}_n{n}"] = float(f"{np.mean([band_power(a, lo, hi) for a in y]):.3g}")
+        out[f"rho_min_n{n}"], out[f"rho_avg_n{n}"] = round(rho_min, 4), round(rho_avg, 4)
+    return out
 
 
 def projective_stages(dim, reach, steps=600, n=512, batch=2, iterations=8, target="bnot", radius=0.6):
@@ -252,7 +291,7 @@ def extra_metrics(recipe):
         return None
     target = recipe.get("common", {}).get("target")
     return {"colour": lambda filt: colour_metrics(filt, target), "projection": projection_metrics,
-            "prefix": prefix_metrics, "pcf": pcf_metrics}[name]
+            "prefix": prefix_metrics, "pcf": pcf_metrics, "lowband": lowband_metrics}[name]
 
 
 def run(name, recipe, device="cpu", dry_run=False):

@@ -104,6 +104,9 @@ def test_definitions_repeated_across_folders_agree():
     recipes, zoo = load_script(SCRIPTS / "recipes.py"), load_script(BENCH / "bench_zoo.py")
     for name in ("low_power", "pcf_error"):
         assert inspect.getsource(getattr(recipes, name)) == inspect.getsource(getattr(zoo, name)), name
+    lowband = load_script(BENCH / "lowband.py")
+    for name in ("mode_sums", "radii", "band_power"):
+        assert inspect.getsource(getattr(recipes, name)) == inspect.getsource(getattr(lowband, name)), name
     halftone, masks = load_script(BENCH / "bench_halftone.py"), load_script(STUDIES / "proto_mask_construction.py")
     assert (masks.IMAGES, masks.HELD_OUT) == (halftone.IMAGES, halftone.HELD_OUT)
     assert inspect.getsource(masks.photo_psnr) == inspect.getsource(halftone.photo_psnr)
