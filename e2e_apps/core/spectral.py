@@ -26,6 +26,11 @@ points with the loop over points innermost, so that it vectorises. It threads ov
 points whose partial sums are added in a fixed order, so the result does not depend on the number
 of threads. :func:`descend` skips the last step's re-measurement (no one reads it).
 
+From ``NUFFT_MODES`` 2-D modes on (measured crossover, one thread) :func:`descend` runs on a
+non-uniform FFT instead (finufft, imported only then): O(N log N + K² log K) per step, agreeing with
+the direct sums to ~1e-12. With it the stage covers the whole low band, ``K`` growing like √N
+(``blue-d2.v3``: :func:`default_K` with ``K_low = 14``), and :func:`separate` repairs the ρ_min it costs.
+
 Measured on ``blue-d2`` output (``scripts/studies/proto_global_stage.py``): the defaults (``K = min(7,
 0.25 √N)``, 2 diagonal steps, ``s = 1``) take the mean power over 1.5 < |k| < 6.5 from ~5e-3 to
 <= 1e-9 for N = 1024…65536 and the smooth-Gaussian (σ = 0.08) integration MSE to <= 1e-4 of jittered
@@ -39,22 +44,29 @@ import numba
 import numpy as np
 
 from ..errors import InputError
-from .points import wrap
+from .cells import cell_sort, pairs_within_cells
+from .points import torus_offset, wrap
 
-__all__ = ["low_modes", "default_K", "stage_modes", "descend", "measure", "global_step"]
+__all__ = ["low_modes", "default_K", "stage_modes", "descend", "separate", "measure", "global_step"]
 
 K_MAX = 7  # highest |k| constrained by default (modes above it barely weigh in smooth integrands)
+LOW_CAP = 0.45  # K_low never raises K above 0.45 N^(1/a): at 0.45 √N, ρ_min falls to 0.72 (blue-d2, N >= 4096)
 K_FRACTION = 0.25  # K <= 0.25 N^(1/a) for a-dimensional modes: far fewer constraints than points, and
 # small sets keep their spacing (blue-d2, N = 256: ρ_min 0.83 → 0.81 at K = 4, → 0.77 at K = 7)
 CHUNK = 1024  # points per partial sum (fixed: threads never change the summation order)
 BELOW_ONE = float(np.nextafter(1.0, 0.0))  # clamp bound of non-periodic moves
+NUFFT_MODES = 400  # 2D stages with at least this many modes (|k| <= 16 is 398) run on the NUFFT: measured crossover
+NUFFT_EPS = 1e-10  # finufft's tolerance: the stage's points agree with the direct sums to ~2e-12
 
 
-def default_K(n, naxes, K_max=K_MAX, fraction=K_FRACTION):
+def default_K(n, naxes, K_max=K_MAX, fraction=K_FRACTION, K_low=0):
     """Default mode radius for ``n`` points and ``naxes``-dimensional modes:
-    ``min(K_max, floor(fraction n^(1/naxes)))`` (2D, fraction 0.25: 0 below 16 points, 4 at 256, 7
-    from 784 on)."""
-    return int(max(0, min(K_max, math.floor(fraction * n ** (1.0 / naxes) + 1e-9))))
+    ``min(K_max, max(floor(fraction a), min(K_low, floor(LOW_CAP a))))``, ``a = n^(1/naxes)``
+    (2D, fraction 0.25, ``K_low`` 0: 0 below 16 points, 4 at 256, 7 from 784 on; ``K_low = 14``
+    with ``K_max`` large: 14 at 1024, 16 at 4096, 0.25 √N above)."""
+    a = n ** (1.0 / naxes)
+    low = min(K_low, math.floor(LOW_CAP * a + 1e-9))
+    return int(max(0, min(K_max, max(math.floor(fraction * a + 1e-9), low))))
 
 
 @lru_cache(maxsize=64)
@@ -87,12 +99,15 @@ def low_modes(dim, K, axes=None):
     return _low_modes(int(dim), int(K), axes).copy()
 
 
-def stage_modes(n, dim, K=None, axes_list=None, K_max=K_MAX, fraction=K_FRACTION):
+def stage_modes(n, dim, K=None, axes_list=None, K_max=K_MAX, fraction=K_FRACTION, K_low=0):
     """The stage's modes ``(M, dim)`` for ``n`` points: the union of :func:`low_modes` over every
     axis tuple of ``axes_list`` (default: all axes), each with ``K`` or :func:`default_K`
     (duplicates, e.g. single-axis modes shared by two projections, once)."""
     axes_list = [tuple(range(dim))] if axes_list is None else [tuple(a) for a in axes_list]
-    parts = [low_modes(dim, default_K(n, len(set(a)), K_max, fraction) if K is None else K, a) for a in axes_list]
+    parts = [low_modes(dim, default_K(n, len(set(a)), K_max, fraction, K_low) if K is None else K, a)
+             for a in axes_list]
+    if len(parts) == 1:  # already unique and in this order (94 ms saved at 10^6 points, K = 250)
+        return parts[0]
     modes = np.unique(np.concatenate(parts), axis=0) if parts else np.zeros((0, dim), np.int64)
     return modes[np.lexsort(tuple(modes.T[::-1]) + ((modes * modes).sum(1),))] if len(modes) else modes
 
@@ -349,17 +364,104 @@ def global_step(points, modes, target=None, step=1.0, periodic=True):
     return _run(x, modes, _coefficients(S, T, modes, len(x), step), periodic, measure=False)[0]
 
 
-def descend(points, modes, steps, step=1.0):
+def _descend_nufft(x, modes, steps, step, eps):
+    """:func:`descend` in 2D on a non-uniform FFT (finufft, one thread: its sums do not depend on a
+    thread count): per step one type-2 transform for the field, ``δ_x + i δ_y = Σ_k (k_x + i k_y)
+    (a_k e^{2πik·x} + conj(a_k) e^{-2πik·x})`` at the points (grid ``|k_d| <= K``), and one type-1
+    transform for ``S_k``; O(N log N + K² log K) each."""
+    import finufft  # only this path needs it (the commands' start-up does not pay for it)
+
+    K, n = int(np.abs(modes).max()), len(x)
+    opts = dict(eps=eps, nthreads=1)
+    pos, neg = (modes[:, 0] + K, modes[:, 1] + K), (K - modes[:, 0], K - modes[:, 1])  # k and -k on the grid
+    kc, ones = modes[:, 0] + 1j * modes[:, 1], np.ones(n, np.complex128)
+
+    def measure_at(t):
+        return finufft.nufft2d1(t[0], t[1], ones, (2 * K + 1,) * 2, isign=-1, **opts)[pos]
+
+    t = 2.0 * math.pi * np.ascontiguousarray(x.T)
+    S = measure_at(t)
+    for s in range(int(steps)):
+        a = _coefficients(S, 0.0, modes, n, step)
+        field = np.zeros((2 * K + 1, 2 * K + 1), np.complex128)
+        field[pos], field[neg] = a * kc, np.conj(a) * kc
+        d = finufft.nufft2d2(t[0], t[1], field, isign=1, **opts)
+        x = wrap(x + np.stack([d.real, d.imag], 1))
+        if s + 1 < steps:
+            t = 2.0 * math.pi * np.ascontiguousarray(x.T)
+            S = measure_at(t)
+    return np.ascontiguousarray(x)
+
+
+def use_nufft(modes):
+    """Whether :func:`descend` takes the NUFFT path: 2D modes, at least ``NUFFT_MODES`` of them."""
+    return modes.shape[1] == 2 and len(modes) >= NUFFT_MODES
+
+
+def descend(points, modes, steps, step=1.0, nufft=None, eps=NUFFT_EPS):
     """The stage as a filter runs it: ``steps`` diagonal Gauss–Newton steps of factor ``step`` on
     ``modes`` toward ``T = 0`` on the torus, without backtracking (what the training's
     ``global_step_torch`` does ``steps`` times). One measuring pass, then one pass per step that moves and re-measures.
 
-    ``points`` ``(N, D)``, ``modes`` ``(M, D)``; returns float64 ``(N, D)`` in ``[0, 1)``."""
+    ``points`` ``(N, D)``, ``modes`` ``(M, D)``; returns float64 ``(N, D)`` in ``[0, 1)``. ``nufft``:
+    True/False forces the path, None picks it (:func:`use_nufft`); ``eps``: finufft's tolerance."""
     x = _as_points(points)
     modes = _as_modes(modes, x.shape[1])
     if len(modes) == 0 or len(x) < 2:
         return x
+    if use_nufft(modes) if nufft is None else nufft:
+        return _descend_nufft(x, modes, steps, step, eps)
     S = _run(x, modes)[1]
     for s in range(int(steps)):  # the last step's modes are not needed
         x, S = _run(x, modes, _coefficients(S, np.zeros(len(modes)), modes, len(x), step), measure=s + 1 < steps)
+    return x
+
+
+def separate(points, radius, passes=6, skin=0.1):
+    """The stage's repair of ρ_min: every pair closer than ``radius`` (torus units) is pushed apart
+    along its line, each point by half the shortfall, ``passes`` times (a pushed pair may meet
+    another). It moves only the few points of such pairs, by dipoles, so the low modes barely change.
+    Pairs come from one cell-list search within ``(1 + skin) radius``; later passes look only at the
+    pairs of moved points, and a point that has moved more than ``skin radius / 2`` has its pairs
+    searched again (among the points whose first coordinate was near: strips of one counting sort;
+    a new search above 64 such points).
+
+    ``points`` ``(N, D)`` in ``[0, 1)``; returns float64 ``(N, D)`` in ``[0, 1)``."""
+    x = _as_points(points).copy()
+    reach, moved = (1.0 + skin) * radius, np.zeros(len(x))
+    I, J = pairs_within_cells(x, reach)
+    look, start, order, total = np.ones(len(I), bool), x[:, 0].copy(), None, np.zeros(len(x))
+    for _ in range(int(passes)):
+        far = np.flatnonzero(moved > 0.5 * skin * radius)
+        if len(far) > 64:
+            (I, J), moved[:] = pairs_within_cells(x, reach), 0.0
+            look = np.ones(len(I), bool)
+        if 0 < len(far) <= 64 and order is None:  # strips of the first coordinates at the start
+            strips = max(1, int(0.5 / reach))
+            order, bounds = cell_sort(start[:, None], [strips])
+        for i in far if len(far) <= 64 else ():
+            c, span = int(x[i, 0] * strips), int(math.ceil((reach + total.max()) * strips))  # moved <= total.max()
+            near = np.concatenate([order[bounds[s]:bounds[s + 1]] for s in
+                                   sorted({(c + o) % strips for o in range(-span, span + 1)})])
+            d = torus_offset(x[i], x[near])
+            js = np.unique(near[((d * d).sum(1) < reach * reach) & (near != i)])
+            keep = (I != i) & (J != i)  # i's pairs, replaced by the new search's
+            I, J = np.concatenate([I[keep], np.minimum(i, js)]), np.concatenate([J[keep], np.maximum(i, js)])
+            moved[i], look = 0.0, np.concatenate([look[keep], np.ones(len(js), bool)])
+        sel = np.flatnonzero(look)
+        d = torus_offset(x[I[sel]], x[J[sel]])
+        r = np.sqrt((d * d).sum(1))
+        close = r < radius
+        if not close.any():
+            break
+        a, b = I[sel[close]], J[sel[close]]
+        push = (0.5 * (radius - r[close]) / np.maximum(r[close], 1e-300))[:, None] * d[close]
+        np.add.at(x, a, -push)  # sequential: the same sums in any thread count
+        np.add.at(x, b, push)
+        ends = np.unique(np.concatenate([a, b]))
+        x[ends], step = wrap(x[ends]), np.zeros(len(x))
+        for end in (a, b):
+            np.add.at(step, end, np.sqrt((push * push).sum(1)))
+        moved, total = moved + step, total + step
+        look = (step[I] > 0) | (step[J] > 0)
     return x
