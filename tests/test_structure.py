@@ -158,3 +158,18 @@ def test_the_first_kernel_load_skips_numbas_blas_probe():
     res = subprocess.run([sys.executable, "-c", "\n".join(code)], capture_output=True, text=True)
     assert res.returncode == 0, res.stderr[-2000:]
     assert res.stdout.split() == ["False", "True", "[3.0,", "6.0,", "9.0]"], res.stdout
+
+
+def test_ordered_halftoning_with_a_shipped_mask_imports_no_numba(tmp_path):
+    """Reading a mask file and thresholding is numpy: ``e2e-halftone`` on the default mask loads no
+    kernel, so it imports no numba (0.2 s of the quick start's 0.45 s)."""
+    import subprocess
+    import sys
+
+    out = tmp_path / "h.png"
+    code = ["import sys", "from e2e_apps.cli.halftone import main",
+            f"main([{str(PACKAGE.parent / 'assets' / 'astronaut.png')!r}, '-o', {str(out)!r}, '-q'])",
+            "print('numba' in sys.modules)"]
+    res = subprocess.run([sys.executable, "-c", "\n".join(code)], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert res.stdout.split()[-1] == "False" and out.exists()

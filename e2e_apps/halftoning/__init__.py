@@ -15,12 +15,24 @@ from .export import export_mask, imagemagick_thresholds
 from .palettes import load_palette, palette_names
 from .levels import rank_normalise
 from .masks import (DEFAULT_MASK, DEFAULT_MASK_SIZE, bayer, bayer_matrix, load_mask, load_mask_file, mask_names,
-                    void_and_cluster, white_noise)
+                    white_noise)
 
 __all__ = ["halftone", "floyd_steinberg", "error_diffusion", "palette_indices", "load_palette", "palette_names",
            "dither_mask", "load_mask", "load_mask_file", "mask_names",
            "rank_normalise", "void_and_cluster", "bayer", "bayer_matrix", "white_noise", "export_mask",
            "imagemagick_thresholds", "DEFAULT_MASK", "DEFAULT_MASK_SIZE"]
+
+
+def __getattr__(name):  # void_and_cluster (numba): imported when first asked for
+    if name == "void_and_cluster":
+        from .vac import void_and_cluster
+
+        return void_and_cluster
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))
 
 
 def dither_mask(size, seed=0, method=DEFAULT_MASK, blur=None):

@@ -18,7 +18,7 @@ import math
 import numpy as np
 
 from ..errors import InputError
-from .levels import rank_levels
+from .ranks import rank_levels
 
 __all__ = ["slab_bands", "band_index", "band_of", "randomised_bayer", "rank_levels"]
 

@@ -20,6 +20,7 @@ a file                 ``.npy`` or any image OpenImageIO reads; rank-normalised 
 Sizes are ``int`` (square) or ``(H, W)`` in numpy order; ``seed`` makes stochastic masks
 reproducible without touching any global RNG.
 
+>>> from e2e_apps.halftoning.vac import void_and_cluster
 >>> m = void_and_cluster(16, seed=1)
 >>> sorted((m * 256 - 0.5).round().astype(int).ravel().tolist()) == list(range(256))
 True
@@ -36,10 +37,17 @@ import numpy as np
 from ..errors import ImageError, InputError
 from ..names import DEFAULT_MASK, DEFAULT_MASK_SIZE, MASKS, mask_name, resolve
 from .levels import _check_seed, parse_size, rank_normalise
-from .vac import void_and_cluster
 
-__all__ = ["bayer_matrix", "bayer", "white_noise", "void_and_cluster", "shipped_mask", "SHIPPED_SIZES",
+__all__ = ["bayer_matrix", "bayer", "white_noise", "shipped_mask", "SHIPPED_SIZES",
            "load_mask_file", "load_mask", "mask_names", "DEFAULT_MASK", "DEFAULT_MASK_SIZE"]
+
+
+def __getattr__(name):  # void_and_cluster (numba) is imported when first asked for
+    if name == "void_and_cluster":
+        from .vac import void_and_cluster
+
+        return void_and_cluster
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 # --------------------------------------------------------------------------------------------
@@ -188,7 +196,11 @@ def generate_vac(hw, seed=0, sigma=SHIPPED_SIGMA, blur=None):
 
         return matched_mask(hw, blur, seed=seed)
     m = shipped_mask(hw) if seed == 0 and sigma == SHIPPED_SIGMA else None
-    return m if m is not None else void_and_cluster(hw, seed=seed, sigma=sigma)
+    if m is not None:
+        return m
+    from .vac import void_and_cluster
+
+    return void_and_cluster(hw, seed=seed, sigma=sigma)
 
 
 def load_mask(name_or_path, size=None, seed=0, **params):
