@@ -26,3 +26,22 @@ def test_the_groups_split_whole_modules():
     assert not modules_a & modules_b  # numba does not lock its index files: one process per module
     assert {"e2e_apps.core.fastpath", "e2e_apps.core.cells"} <= modules_a  # fastpath's kernels call cells'
     assert set(precompile.GROUP_A) <= {k["module"] for k in entries}
+
+
+def test_the_install_saved_the_default_tables():
+    """The install's precompile step (``_build/backend.py``) saved the palettes' mixer tables and the
+    built-in meshes where the commands read them (their names hash the versions read at run time,
+    so a build environment with other versions, or without trimesh, would leave them unused)."""
+    from pathlib import Path
+
+    import pytest
+
+    if not list((Path(precompile.__file__).parent / "core" / "__pycache__").glob("*.nbi")):
+        pytest.skip("installed with E2E_NO_PRECOMPILE=1")
+    from e2e_apps.halftoning.dither import _mixer
+    from e2e_apps.halftoning.palettes import load_palette
+    from e2e_apps.placement import assets
+
+    for linear in (True, False):
+        assert _mixer(load_palette("pico8"), linear)[0].tables_file.exists(), linear
+    assert all(assets._mesh_file(name).exists() for name in assets.BUILTINS)
