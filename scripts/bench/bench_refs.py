@@ -11,7 +11,8 @@ counts); the children alternate (ours, theirs, ours, …), so load drifts hit bo
 - ``vac``: ``void_and_cluster`` 512² (seed 1: not the shipped mask);
 - ``learned mask``: the learned dither mask 256²;
 - ``place``: ``place(200000, noise="pink")`` in the unit square;
-- ``sample 1e6``: ``e2e_apps.sample(10**6)``.
+- ``sample 1e6``: ``e2e_apps.sample(10**6, filter="blue-d2.v2")`` (one filter in both trees: the
+  short id moves with new versions, whose speed their own benchmarks judge).
 
 Prints the table with the ratio ours/theirs (bar: within 10 %, ratio <= 1.10).
 
@@ -44,7 +45,7 @@ work = {
     "vac": lambda: void_and_cluster(512, seed=1),
     "learned mask": lambda: e2e_apps.dither_mask(256, method="learned", seed=3),
     "place": lambda: e2e_apps.place(200000, noise="pink"),
-    "sample 1e6": lambda: e2e_apps.sample(10**6),
+    "sample 1e6": lambda: e2e_apps.sample(10**6, filter="blue-d2.v2"),
 }
 e2e_apps.sample(2000); e2e_apps.halftone(ramp[:64, :64]); e2e_apps.halftone(colour[:64, :64], palette="pico8")
 void_and_cluster(16, seed=1); e2e_apps.dither_mask(32, method="learned"); e2e_apps.place(200, noise="pink")
