@@ -77,6 +77,11 @@ MASK_ALIASES = {"vac": "void-and-cluster", "void_and_cluster": "void-and-cluster
 DEFAULT_MASK = "void-and-cluster"
 DEFAULT_MASK_SIZE = 128  #: tile size used when none is given: 16384 levels, repeats every 128 px
 MASK_EXPORTS = (".png", ".tif", ".tiff", ".exr", ".npy", ".xml")  #: what ``e2e-mask`` writes
+#: spatiotemporal masks (``e2e-mask --frames``): temporal filter specs, value kinds, and the files a
+#: stack is written to (a folder takes 16-bit PNG slices)
+MASK_TEMPORAL = ("ema:ALPHA", "box:K", "gaussian:S", "none")
+MASK_VALUES = ("scalar",)
+MASK_STACK_EXPORTS = (".npy", ".png", ".exr")
 
 
 def mask_name(name):

@@ -10,6 +10,7 @@
 - :mod:`.export`: :func:`export_mask` to 16-bit PNG/TIFF, EXR, ``.npy`` or an ImageMagick
   threshold map (``.xml``).
 """
+from ..errors import InputError
 from .dither import error_diffusion, floyd_steinberg, halftone, palette_indices
 from .export import export_mask, imagemagick_thresholds
 from .palettes import load_palette, palette_names
@@ -23,13 +24,31 @@ __all__ = ["halftone", "floyd_steinberg", "error_diffusion", "palette_indices", 
            "imagemagick_thresholds", "DEFAULT_MASK", "DEFAULT_MASK_SIZE"]
 
 
-def dither_mask(size, seed=0, method=DEFAULT_MASK, blur=None):
+def dither_mask(size, seed=0, method=DEFAULT_MASK, blur=None, frames=None, temporal=None, values=None):
     """A tileable dither mask of ``size`` (int or ``(H, W)``) with values in ``(0, 1)``, exact
     uniform levels. ``method``: ``void-and-cluster`` (default, see :data:`DEFAULT_MASK`; the
     shipped 64²..512² masks load at once, other sizes are made on demand), ``learned``, ``bayer``,
     ``white``. ``blur``: a blur spec (``"gaussian:S"``, ``"binomial:K"``, ``"box:K"``, a kernel
     ``.npy`` or array; :mod:`.blur`) for the void-and-cluster mask matched to that blur
-    (:func:`e2e_apps.halftoning.viewer.matched_mask`)."""
-    if blur is None:
-        return load_mask(method, size=size, seed=seed)
-    return load_mask(method, size=size, seed=seed, blur=blur)
+    (:func:`e2e_apps.halftoning.viewer.matched_mask`).
+
+    ``frames=T`` makes a spatiotemporal mask ``(T, H, W)`` instead, tileable in x, y and t, each
+    slice exact uniform levels (:func:`e2e_apps.halftoning.spacetime.spacetime_mask`): made for
+    ``blur`` (default ``gaussian:1.3435``) times ``temporal`` (``ema:ALPHA``, ``box:K``,
+    ``gaussian:S`` or ``none``; default ``ema:0.1``); ``values``: ``scalar`` (default)."""
+    if frames is None:
+        if temporal is not None or values is not None:
+            raise InputError("temporal and values apply to spatiotemporal masks only; give frames=T as well "
+                             "(e.g. dither_mask(128, frames=64, temporal='ema:0.1'))")
+        if blur is None:
+            return load_mask(method, size=size, seed=seed)
+        return load_mask(method, size=size, seed=seed, blur=blur)
+    from ..names import mask_name
+    from .spacetime import spacetime_mask
+
+    if mask_name(method)[0] != "void-and-cluster":
+        raise InputError(f"spatiotemporal masks (frames=T) are made by their own method; leave method at "
+                         f"its default, got method={method!r}")
+    return spacetime_mask(size, frames, blur="gaussian:1.3435" if blur is None else blur,
+                          temporal="ema:0.1" if temporal is None else temporal,
+                          values="scalar" if values is None else values, seed=seed)

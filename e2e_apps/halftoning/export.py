@@ -30,10 +30,11 @@ import numpy as np
 
 from ..errors import InputError
 from ..io.images import BatchWriter, check_output_path
-from ..names import MASK_EXPORTS
+from ..names import MASK_EXPORTS, MASK_STACK_EXPORTS
 from .levels import check_mask
 
-__all__ = ["export_mask", "imagemagick_thresholds", "EXPORT_EXTENSIONS"]
+__all__ = ["export_mask", "export_stack", "stack_outputs", "imagemagick_thresholds", "EXPORT_EXTENSIONS",
+           "STACK_EXPORTS"]
 
 EXPORT_EXTENSIONS = MASK_EXPORTS
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.-]*$")
@@ -108,3 +109,53 @@ def export_mask(mask, path, *, name=None, description=None, protect=(), overwrit
                     fh.write(text)
     return p
 
+
+
+STACK_EXPORTS = MASK_STACK_EXPORTS  #: files a (T, H, W) stack is written to; a folder takes PNG slices
+
+
+def stack_outputs(path, frames):
+    """The files :func:`export_stack` writes for ``path``: the path itself (``.npy``, or a vertical
+    atlas ``.png``/``.exr``), or for a folder (a path ending in ``/`` or without an extension) one
+    16-bit PNG per slice, ``FOLDER/NAME_000.png`` … with ``NAME`` the folder's name."""
+    p = os.fspath(path)
+    ext = os.path.splitext(p.rstrip("/"))[1].lower()
+    if p.endswith("/") or not ext:
+        folder = p.rstrip("/") or "."
+        name = os.path.basename(os.path.abspath(folder))
+        width = max(3, len(str(frames - 1)))
+        return [os.path.join(folder, f"{name}_{k:0{width}d}.png") for k in range(frames)]
+    if ext not in STACK_EXPORTS:
+        raise InputError(f"{p}: a space-time mask is written as {', '.join(STACK_EXPORTS)} or a folder of PNG "
+                         f"slices (a path ending in /), got {ext!r}")
+    return [p]
+
+
+def export_stack(stack, path, *, protect=(), overwrite=False):
+    """Write a ``(T, H, W)`` mask stack (values in ``[0, 1]``): ``.npy`` float32 ``(T, H, W)``;
+    ``.png`` a vertical atlas ``(T·H, W)``, 16-bit grey, slice ``k`` in rows ``k H .. (k+1) H − 1``;
+    ``.exr`` the same atlas as float32; a folder, 16-bit PNG slices (:func:`stack_outputs`). All
+    files at once and atomically; existing ones replaced only with ``overwrite``. Returns the paths."""
+    s = np.asarray(stack, dtype=np.float64)
+    if s.ndim != 3 or s.size == 0 or not np.isfinite(s).all() or s.min() < 0 or s.max() > 1:
+        raise InputError(f"a mask stack must be a finite (T, H, W) array in [0, 1], got shape {s.shape}")
+    outputs = stack_outputs(path, s.shape[0])
+    for p in outputs:
+        check_output_path(p, protect=protect, overwrite=overwrite, extensions=STACK_EXPORTS)
+    with BatchWriter() as bw:
+        if len(outputs) > 1 or os.fspath(path).endswith("/"):
+            for p, sl in zip(outputs, s):
+                bw.add(p, sl, 16, protect=protect, overwrite=overwrite)
+        else:
+            p = outputs[0]
+            ext = os.path.splitext(p)[1].lower()
+            atlas = s.reshape(-1, s.shape[2])
+            if ext == ".png":
+                bw.add(p, atlas, 16, protect=protect, overwrite=overwrite)
+            elif ext == ".exr":
+                bw.add(p, atlas.astype(np.float32), "float", protect=protect, overwrite=overwrite)
+            else:
+                tmp = bw.reserve(p, force=overwrite)
+                with open(tmp, "wb") as fh:
+                    np.save(fh, s.astype(np.float32), allow_pickle=False)
+    return outputs

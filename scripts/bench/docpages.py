@@ -417,6 +417,21 @@ def _palette_viewing(d):
             + table(["palette", "mixing"] + [f"σ {sg}" for sg in sigmas], rows))
 
 
+@renders("stmask")
+def _stmask(d):
+    rows = [[r["mask"], g(r["frame1"], 3), g(r["frame64"], 3), g(r.get("single_slice_mean"), 3),
+             "—" if r["time_s"] is None else f"{r['time_s']:.1f}", r["note"]] for r in d["rows"]]
+    bars = "\n".join(f"- {'PASS' if b['pass'] else 'FAIL'}: {b['bar']}" for b in d["bars"])
+    text = (f"FAST's measure, 128×128×64, Gaussian σ 1.3435 px × EMA α 0.1, 256 strata (load {d['load']}, "
+            "one thread):\n\n"
+            + table(["mask", "frame 1", "frame 64", "one slice, mean", "time (s)", "note"], rows) + "\n" + bars + "\n")
+    if d.get("vectors"):
+        text += ("\nFAST's shipped 128² vector textures under its one-frame measures (ours: not made yet):\n\n"
+                 + table(["kind", "filter", "FAST, measured here", "FAST, published"],
+                         [[v["kind"], v["blur"], g(v["fast"], 3), g(v["published"], 3)] for v in d["vectors"]]))
+    return text
+
+
 def render(text, docs):
     """`text` with every generated block rewritten; returns (new text, names of blocks that changed)."""
     changed = []
