@@ -51,7 +51,7 @@ def main():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    masks = {"ours (gaussian:1.3435 x ema:0.1)": spacetime_mask(args.size, args.frames, progress=True),
+    masks = {"ours (gaussian:1.3435 x ema:0.1)": spacetime_mask(args.size, args.frames),
              "independent 2-D masks (--temporal none)": spacetime_mask(args.size, args.frames, temporal="none"),
              "white noise": np.random.default_rng(0).random((args.frames, args.size, args.size))}
     ours = masks["ours (gaussian:1.3435 x ema:0.1)"]
