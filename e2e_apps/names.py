@@ -80,7 +80,7 @@ MASK_EXPORTS = (".png", ".tif", ".tiff", ".exr", ".npy", ".xml")  #: what ``e2e-
 #: spatiotemporal masks (``e2e-mask --frames``): temporal filter specs, value kinds, and the files a
 #: stack is written to (a folder takes 16-bit PNG slices)
 MASK_TEMPORAL = ("ema:ALPHA", "box:K", "gaussian:S", "none")
-MASK_VALUES = ("scalar",)
+MASK_VALUES = ("scalar", "vec2", "circle", "sphere", "hemisphere-cosine")
 MASK_STACK_EXPORTS = (".npy", ".png", ".exr")
 
 

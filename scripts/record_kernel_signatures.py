@@ -28,6 +28,7 @@ COMMANDS = [
     "e2e-place --noise pink -n 500 -o /tmp/scene.glb --force",
     "e2e-mask 64 -o /tmp/m.npy --blur box:3 --force",
     "e2e-mask 16 --frames 4 -o /tmp/st.npy --force",
+    "e2e-mask 16 --frames 1 --values sphere -o /tmp/sv.npy --force",
     "e2e-analyze /tmp/s.npy -o /tmp/sheet.png --force",
 ]
 TESTS = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "--ignore=tests/test_precompile.py"]

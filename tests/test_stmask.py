@@ -15,6 +15,7 @@ from e2e_apps.halftoning.spacetime import (_circ_sweeps, _moves, _neighbours, ba
                                            temporal_weights)
 from e2e_apps.halftoning.stmetrics import measure_kernel, temporal_error, vector_error
 from e2e_apps.halftoning.vac import void_and_cluster
+from e2e_apps.halftoning.vectors import VECTOR_KINDS, pair_energy, to_measure, vector_mask
 
 from clitools import assert_clean_failure, listing, run
 
@@ -215,10 +216,65 @@ def test_cli_writes_and_refuses_to_replace(tmp_path, capsys):
     "16 --frames 4 --temporal ema:2 -o new.npy", "16 --frames 4 --temporal wobble -o new.npy",
     "16 --frames 0 -o new.npy", "16 --frames x -o new.npy", "16 --frames 4 --values sphere -o new.npy",
     "16 --frames 4 --blur gaussian:99 -o new.npy", "16 --frames 4 -o new.tif", "0 --frames 4 -o new.npy",
-    "16 --frames 4 --mask bayer -o new.npy", "16 --temporal ema:0.1 -o new.npy", "16 --frames 4 --sigma 2 -o new.npy",
+    "16 --frames 4 --mask bayer -o new.npy", "16 --frames 4 --values wobble -o new.npy",
+    "16 --temporal ema:0.1 -o new.npy", "16 --frames 4 --sigma 2 -o new.npy",
 ])
 def test_cli_bad_specs_one_line_exit_2(tmp_path, capsys, monkeypatch, argv):
     monkeypatch.chdir(tmp_path)
     before = listing(tmp_path)
     rc, _, err = run(mask_cli.main, argv.split() + ["-q"], capsys)
     assert_clean_failure(rc, err, tmp_path, before)
+
+
+# ---------------------------------------------------------------------------------------------
+# vector kinds
+# ---------------------------------------------------------------------------------------------
+def _levels(n):
+    return (np.arange(n) + 0.5) / n
+
+
+@pytest.mark.parametrize("kind", VECTOR_KINDS)
+def test_vector_kinds_keep_exact_marginals(kind):
+    v = vector_mask((12, 16), kind, blur="box:3", seed=1, sweeps=20)
+    n = 12 * 16
+    assert v.shape == (12, 16, 2 if kind in ("vec2", "circle") else 3) and np.all(np.abs(v) <= 1)
+    flat = v.reshape(n, -1)
+    if kind == "vec2":
+        for c in range(2):
+            assert np.allclose(np.sort((flat[:, c] + 1) / 2), _levels(n), atol=1e-12)
+        return
+    assert np.allclose(np.linalg.norm(flat, axis=1), 1, atol=1e-12)
+    angle = (np.arctan2(flat[:, 1], flat[:, 0]) / (2 * np.pi)) % 1
+    if kind == "circle":
+        assert np.allclose(np.sort(angle), _levels(n), atol=1e-9)
+        return
+    u = (1 - flat[:, 2]) / 2 if kind == "sphere" else 1 - flat[:, 2] ** 2
+    assert np.allclose(np.sort(u), _levels(n), atol=1e-9) and np.allclose(np.sort(angle), _levels(n), atol=1e-9)
+
+
+def test_vector_annealing_raises_the_closed_form_and_lowers_the_measure():
+    """Swaps raise Σ A |v_i − v_j| (vec2), and FAST's measure (its expectation falls as that rises)
+    agrees: the annealed mask beats its start, the independent blur-matched masks."""
+    naive = vector_mask(32, "vec2", blur="box:3", seed=0, sweeps=0)
+    ours = vector_mask(32, "vec2", blur="box:3", seed=0, sweeps=150)
+    assert pair_energy(ours, "vec2", "box:3") > pair_energy(naive, "vec2", "box:3")
+    e = [vector_error(to_measure(m, "vec2"), "vec2", blur="box:3", strata=512, seed=3) for m in (naive, ours)]
+    assert e[1] < 0.97 * e[0]
+    assert np.array_equal(ours, vector_mask(32, "vec2", blur="box:3", seed=0, sweeps=150))
+
+
+def test_vector_stacks_and_the_command(tmp_path, capsys):
+    m = dither_mask(8, frames=2, temporal="none", values="circle", seed=0)
+    assert m.shape == (2, 8, 8, 2)
+    export_stack(m, tmp_path / "c.png")
+    import OpenImageIO as oiio
+
+    img = oiio.ImageInput.open(str(tmp_path / "c.png"))
+    rgb = img.read_image(format="float")
+    img.close()
+    assert rgb.shape == (16, 8, 3) and np.allclose(rgb[..., :2], (m.reshape(16, 8, 2) + 1) / 2, atol=1 / 65535)
+    assert np.all(rgb[..., 2] == 0)
+    out = tmp_path / "s.npy"
+    rc, _, err = run(mask_cli.main, ["8", "--frames", "2", "--temporal", "none", "--values", "sphere", "-o", out,
+                                     "-q"], capsys)
+    assert rc == 0 and err == "" and np.load(out).shape == (2, 8, 8, 3)

@@ -129,8 +129,10 @@ def _stack_cli(args, hw, say):
     parse_temporal(temporal)
     values = "scalar" if args.values is None else args.values.strip().lower()
     if values not in VALUE_KINDS:
-        raise InputError(f"--values must be one of {', '.join(VALUE_KINDS)} (vector kinds are not made yet), "
-                         f"got {args.values!r}")
+        raise InputError(f"--values must be one of {', '.join(VALUE_KINDS)}, got {args.values!r}")
+    if values != "scalar" and args.frames > 1 and parse_temporal(temporal)[0] != "none":
+        raise InputError(f"--values {values} masks are made frame by frame so far: add --temporal none "
+                         f"(independent frames) or give --frames 1")
     blur = "gaussian:1.3435" if args.blur is None else args.blur
     from ..halftoning.blur import parse_blur
 
@@ -144,8 +146,13 @@ def _stack_cli(args, hw, say):
         check_output_path(p, protect=inputs, overwrite=args.force, extensions=STACK_EXPORTS)
     check_memory(hw[0] * hw[1] * args.frames, BYTES_PER_PIXEL, what=f"a {hw[1]}x{hw[0]}x{args.frames} mask")
     t0 = time.perf_counter()
-    stack = spacetime_mask(hw, args.frames, blur=blur, temporal=temporal, values=values, seed=args.seed,
-                           progress=not args.quiet)
+    if values == "scalar":
+        stack = spacetime_mask(hw, args.frames, blur=blur, temporal=temporal, seed=args.seed, progress=not args.quiet)
+    else:
+        from ..halftoning.vectors import vector_stack
+
+        stack = vector_stack(hw, args.frames, values, blur=blur, temporal=temporal, seed=args.seed,
+                             progress=not args.quiet)
     dt = time.perf_counter() - t0
     export_stack(stack, args.output, protect=inputs, overwrite=args.force)
     where = args.output if len(outputs) == 1 else f"{len(outputs)} slices in {os.path.dirname(outputs[0])}"

@@ -8,9 +8,12 @@
 - :mod:`.palettes` (:func:`load_palette`), :mod:`.mixing` (ordered dithering to a palette),
   :mod:`.colour` (opponent space, OKLab, the blurred CIEDE2000 measure).
 - :mod:`.export`: :func:`export_mask` to 16-bit PNG/TIFF, EXR, ``.npy`` or an ImageMagick
-  threshold map (``.xml``).
+  threshold map (``.xml``); ``export_stack`` for space-time stacks.
+- :mod:`.spacetime` (spatiotemporal masks, ``dither_mask(..., frames=T)``), :mod:`.vectors`
+  (vector-valued masks) and :mod:`.stmetrics` (FAST's error measures).
 """
 from ..errors import InputError
+from ..names import MASK_VALUES
 from .dither import error_diffusion, floyd_steinberg, halftone, palette_indices
 from .export import export_mask, imagemagick_thresholds
 from .palettes import load_palette, palette_names
@@ -35,7 +38,9 @@ def dither_mask(size, seed=0, method=DEFAULT_MASK, blur=None, frames=None, tempo
     ``frames=T`` makes a spatiotemporal mask ``(T, H, W)`` instead, tileable in x, y and t, each
     slice exact uniform levels (:func:`e2e_apps.halftoning.spacetime.spacetime_mask`): made for
     ``blur`` (default ``gaussian:1.3435``) times ``temporal`` (``ema:ALPHA``, ``box:K``,
-    ``gaussian:S`` or ``none``; default ``ema:0.1``); ``values``: ``scalar`` (default)."""
+    ``gaussian:S`` or ``none``; default ``ema:0.1``); ``values``: ``scalar`` (default) or a vector
+    kind (``vec2``, ``circle``, ``sphere``, ``hemisphere-cosine``; frame by frame, ``(T, H, W, C)``,
+    :mod:`.vectors`)."""
     if frames is None:
         if temporal is not None or values is not None:
             raise InputError("temporal and values apply to spatiotemporal masks only; give frames=T as well "
@@ -49,6 +54,11 @@ def dither_mask(size, seed=0, method=DEFAULT_MASK, blur=None, frames=None, tempo
     if mask_name(method)[0] != "void-and-cluster":
         raise InputError(f"spatiotemporal masks (frames=T) are made by their own method; leave method at "
                          f"its default, got method={method!r}")
-    return spacetime_mask(size, frames, blur="gaussian:1.3435" if blur is None else blur,
-                          temporal="ema:0.1" if temporal is None else temporal,
-                          values="scalar" if values is None else values, seed=seed)
+    values = "scalar" if values is None else values
+    blur = "gaussian:1.3435" if blur is None else blur
+    temporal = "ema:0.1" if temporal is None else temporal
+    if values != "scalar" and values in MASK_VALUES:
+        from .vectors import vector_stack
+
+        return vector_stack(size, frames, values, blur=blur, temporal=temporal, seed=seed)
+    return spacetime_mask(size, frames, blur=blur, temporal=temporal, values=values, seed=seed)

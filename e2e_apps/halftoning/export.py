@@ -132,28 +132,39 @@ def stack_outputs(path, frames):
 
 
 def export_stack(stack, path, *, protect=(), overwrite=False):
-    """Write a ``(T, H, W)`` mask stack (values in ``[0, 1]``): ``.npy`` float32 ``(T, H, W)``;
-    ``.png`` a vertical atlas ``(T·H, W)``, 16-bit grey, slice ``k`` in rows ``k H .. (k+1) H − 1``;
-    ``.exr`` the same atlas as float32; a folder, 16-bit PNG slices (:func:`stack_outputs`). All
-    files at once and atomically; existing ones replaced only with ``overwrite``. Returns the paths."""
+    """Write a mask stack: ``(T, H, W)`` scalars in ``[0, 1]`` or ``(T, H, W, C)`` vectors in
+    ``[−1, 1]`` (C = 2 or 3). ``.npy``: float32, the values as given; ``.exr``: a vertical atlas
+    ``(T·H, W[, C])`` float32, the values as given; ``.png``: the same atlas, 16-bit, vectors mapped
+    to ``[0, 1]`` as ``(v + 1) / 2`` in R, G (B) (two components get B = 0); a folder: one 16-bit PNG
+    per slice the same way (:func:`stack_outputs`). All files at once and atomically; existing ones
+    replaced only with ``overwrite``. Returns the paths."""
     s = np.asarray(stack, dtype=np.float64)
-    if s.ndim != 3 or s.size == 0 or not np.isfinite(s).all() or s.min() < 0 or s.max() > 1:
-        raise InputError(f"a mask stack must be a finite (T, H, W) array in [0, 1], got shape {s.shape}")
+    vector = s.ndim == 4
+    lo = -1.0 if vector else 0.0
+    if s.ndim not in (3, 4) or s.size == 0 or (vector and s.shape[3] not in (2, 3)) or not np.isfinite(s).all() \
+            or s.min() < lo or s.max() > 1:
+        raise InputError(f"a mask stack must be a finite (T, H, W) array in [0, 1] or (T, H, W, 2|3) in [-1, 1], "
+                         f"got shape {s.shape}")
     outputs = stack_outputs(path, s.shape[0])
     for p in outputs:
         check_output_path(p, protect=protect, overwrite=overwrite, extensions=STACK_EXPORTS)
+    image = s
+    if vector:
+        image = (s + 1.0) / 2.0
+        if s.shape[3] == 2:
+            image = np.concatenate([image, np.zeros(s.shape[:3] + (1,))], axis=3)
     with BatchWriter() as bw:
         if len(outputs) > 1 or os.fspath(path).endswith("/"):
-            for p, sl in zip(outputs, s):
+            for p, sl in zip(outputs, image):
                 bw.add(p, sl, 16, protect=protect, overwrite=overwrite)
         else:
             p = outputs[0]
             ext = os.path.splitext(p)[1].lower()
-            atlas = s.reshape(-1, s.shape[2])
             if ext == ".png":
-                bw.add(p, atlas, 16, protect=protect, overwrite=overwrite)
+                bw.add(p, image.reshape((-1,) + image.shape[2:]), 16, protect=protect, overwrite=overwrite)
             elif ext == ".exr":
-                bw.add(p, atlas.astype(np.float32), "float", protect=protect, overwrite=overwrite)
+                bw.add(p, s.reshape((-1,) + s.shape[2:]).astype(np.float32), "float", protect=protect,
+                       overwrite=overwrite)
             else:
                 tmp = bw.reserve(p, force=overwrite)
                 with open(tmp, "wb") as fh:

@@ -253,12 +253,12 @@ def spacetime_mask(size, frames, blur="gaussian:1.3435", temporal="ema:0.1", val
     frames : int >= 1, the period ``T`` in frames
     blur, temporal : the filters the mask is made for (defaults: FAST's Gaussian of 1.3435 px and the
         moving average with α = 0.1)
-    values : ``"scalar"`` (the only kind made so far)
+    values : ``"scalar"`` (vector kinds: :func:`.vectors.vector_stack`)
     seed : int >= 0
     progress : a tqdm bar on stderr
 
     Returns float64 ``(T, H, W)`` in ``(0, 1)`` (with ``return_info``: and a dict of the run). About
-    10-30 s at 128×128×64 on one thread, independent of ``T`` (the base mask is 2-D).
+    40 s at 128×128×64 on one thread, independent of ``T`` (the base mask is 2-D).
     """
     hw = parse_size(size)
     seed = _check_seed(seed)
@@ -266,8 +266,10 @@ def spacetime_mask(size, frames, blur="gaussian:1.3435", temporal="ema:0.1", val
         raise InputError(f"frames must be an integer in 1..4096, got {frames!r} (e.g. frames=64)")
     frames = int(frames)
     if values not in VALUE_KINDS:
-        raise InputError(f"values must be one of {', '.join(VALUE_KINDS)} (vector kinds are not made yet), "
-                         f"got {values!r} (e.g. values='scalar')")
+        raise InputError(f"values must be one of {', '.join(VALUE_KINDS)}, got {values!r} (e.g. values='scalar')")
+    if values != "scalar":
+        raise InputError(f"spacetime_mask makes scalar masks; values={values!r} masks come from "
+                         f"e2e_apps.halftoning.vectors.vector_stack (or dither_mask(..., values={values!r}))")
     kind, _ = parse_temporal(temporal)
     parse_blur(blur)
     if hw[0] * hw[1] < 2:

@@ -142,20 +142,82 @@ def ratios_and_bars(rows):
     return [{"bar": t, "pass": bool(ok)} for t, ok in bars]
 
 
+def white_vectors(kind, size, seed):
+    """White-noise values of ``kind`` in the measure's convention (independent uniform levels)."""
+    rng = np.random.default_rng(seed)
+    u, w = rng.random((2, size, size))
+    if kind == "vec2":
+        return np.stack([2 * u - 1, 2 * w - 1], -1)
+    if kind == "circle":
+        return (2 * u - 1)[..., None]
+    z, phi = 1 - 2 * u, 2 * np.pi * w
+    r = np.sqrt(1 - z * z)
+    return np.stack([r * np.cos(phi), r * np.sin(phi), z], -1)
+
+
 def vector_table(args):
-    """FAST's shipped 128² vector textures under its one-frame measures (values mapped to [-1, 1])."""
+    """Ours, the naive masks (independent blur-matched scalar masks through the area-preserving maps:
+    our start, no swaps), white noise and FAST's shipped 128² textures under FAST's one-frame measures."""
+    from e2e_apps.halftoning.vectors import to_measure, vector_mask
+
     rows = []
-    print("\nvector kinds (one 128^2 frame), FAST's textures:")
+    print("\nvector kinds (one 128^2 frame), FAST's measures:")
+    print(f"  {'kind':<7} {'filter':<13} {'ours':>7} {'naive':>7} {'white':>7} {'FAST':>7}  ours/FAST  time s")
     for kind, blur, name, published in FAST_VECTOR_ROWS:
         found = competitor(args.fast, [name])
-        if not found:
-            print(f"  {kind:<7} {blur:<13} absent ({name})")
-            continue
-        v = read_png(found[0]) * 2.0 - 1.0
-        e = vector_error(v[..., :1] if kind == "circle" else v, kind, blur=blur, seed=args.measure_seed)
-        rows.append({"kind": kind, "blur": blur, "fast": e, "published": published})
-        print(f"  {kind:<7} {blur:<13} {e:.4f}  (published {published})")
+        fast = None
+        if found:
+            v = read_png(found[0]) * 2.0 - 1.0
+            fast = vector_error(v[..., :1] if kind == "circle" else v, kind, blur=blur, seed=args.measure_seed)
+        t0 = time.perf_counter()
+        ours = vector_mask(args.size, kind, blur=blur, seed=args.seed)
+        dt = time.perf_counter() - t0
+        naive = vector_mask(args.size, kind, blur=blur, seed=args.seed, sweeps=0)
+        e = {n: vector_error(to_measure(m, kind), kind, blur=blur, seed=args.measure_seed)
+             for n, m in (("ours", ours), ("naive", naive))}
+        e["white"] = vector_error(white_vectors(kind, args.size, args.seed), kind, blur=blur, seed=args.measure_seed)
+        rows.append({"kind": kind, "blur": blur, "ours": e["ours"], "naive": e["naive"], "white": e["white"],
+                     "fast": fast, "published": published, "time_s": dt})
+        ratio = f"{e['ours'] / fast:.3f}" if fast else "—"
+        print(f"  {kind:<7} {blur:<13} {e['ours']:.4f}  {e['naive']:.4f}  {e['white']:.4f}  "
+              f"{fast if fast is None else round(fast, 4)}  {ratio}  {dt:.1f}  (FAST published {published})")
     return rows
+
+
+def sphere_checks(args):
+    """``sphere`` and ``hemisphere-cosine`` (gaussian:1.0): unit length, per-component KS test against
+    the target distribution, and each component's low-frequency power against white noise's."""
+    from scipy import stats
+
+    from e2e_apps.halftoning.vectors import vector_mask
+
+    target = {"sphere": [stats.uniform(-1, 2).cdf] * 3,  # every component of a uniform unit vector (Archimedes)
+              "hemisphere-cosine": [None, None, lambda z: np.clip(z, 0, 1) ** 2]}  # P(z <= s) = s^2
+    out = []
+    print("\nsphere kinds (gaussian:1.0, 128^2): unit length, KS p per component, low-frequency power / white")
+    for kind in ("sphere", "hemisphere-cosine"):
+        v = vector_mask(args.size, kind, blur="gaussian:1.0", seed=args.seed)
+        unit = float(np.abs(np.linalg.norm(v, axis=-1) - 1).max())
+        ks = []
+        for c, cdf in enumerate(target[kind]):
+            if cdf is None:  # x, y of the cosine lobe (radius sqrt(u), uniform angle): two-sample KS test
+                r = np.sqrt(np.random.default_rng(7).random(200_000))
+                phi = 2 * np.pi * np.random.default_rng(8).random(200_000)
+                sample = (r * (np.cos(phi) if c == 0 else np.sin(phi)))
+                ks.append(float(stats.ks_2samp(v[..., c].ravel(), sample).pvalue))
+            else:
+                ks.append(float(stats.kstest(v[..., c].ravel(), cdf).pvalue))
+        low = []
+        for c in range(3):
+            x = v[..., c] - v[..., c].mean()
+            p = np.abs(np.fft.fft2(x)) ** 2 / x.size / x.var()
+            f = np.hypot(*np.meshgrid(np.fft.fftfreq(args.size), np.fft.fftfreq(args.size), indexing="ij"))
+            low.append(float(p[(f > 0) & (f < 0.125)].mean()))
+        ok = unit < 1e-6 and min(ks) > 0.01 and max(low) <= 0.1
+        out.append({"kind": kind, "unit_error": unit, "ks_p": ks, "low_power": low, "pass": ok})
+        print(f"  {kind:<18} |v|-1 {unit:.1e}  KS p {', '.join(f'{p:.3f}' for p in ks)}  "
+              f"low {', '.join(f'{x:.3f}' for x in low)}  {'PASS' if ok else 'FAIL'}")
+    return out
 
 
 def plot(curves, path):
@@ -192,10 +254,17 @@ def main():
     rows, curves = scalar_table(args)
     bars = ratios_and_bars(rows)
     vec = vector_table(args) if args.vectors else []
+    sph = sphere_checks(args) if args.vectors else []
+    for r in vec:
+        if r["fast"] is not None:
+            ok = r["ours"] <= r["fast"]
+            bars.append({"bar": f"{r['kind']} {r['blur']}: ours <= FAST's texture", "pass": bool(ok)})
+            print(f"{'PASS' if ok else 'FAIL'}  {r['kind']} {r['blur']}: ours {r['ours']:.4f} <= FAST {r['fast']:.4f}")
     if args.out:
         os.makedirs(args.out, exist_ok=True)
         with open(os.path.join(args.out, "bench_stmask.json"), "w") as fh:
-            json.dump({"load": loadavg(), "rows": rows, "bars": bars, "vectors": vec, "published": PUBLISHED}, fh,
+            json.dump({"load": loadavg(), "rows": rows, "bars": bars, "vectors": vec, "spheres": sph,
+                       "published": PUBLISHED}, fh,
                       indent=1)
         plot(curves, os.path.join(args.out, "bench_stmask.png"))
         print(f"wrote {args.out}/bench_stmask.json and bench_stmask.png")

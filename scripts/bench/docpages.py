@@ -426,9 +426,20 @@ def _stmask(d):
             "one thread):\n\n"
             + table(["mask", "frame 1", "frame 64", "one slice, mean", "time (s)", "note"], rows) + "\n" + bars + "\n")
     if d.get("vectors"):
-        text += ("\nFAST's shipped 128² vector textures under its one-frame measures (ours: not made yet):\n\n"
-                 + table(["kind", "filter", "FAST, measured here", "FAST, published"],
-                         [[v["kind"], v["blur"], g(v["fast"], 3), g(v["published"], 3)] for v in d["vectors"]]))
+        text += ("\nVector kinds, one 128² frame under FAST's one-frame measures (naive: independent blur-matched "
+                 "scalar masks through the area-preserving maps, our start):\n\n"
+                 + table(["kind", "filter", "ours", "naive", "white noise", "FAST's texture", "FAST, published",
+                          "ours / FAST", "time (s)"],
+                         [[v["kind"], v["blur"], g(v["ours"], 3), g(v["naive"], 3), g(v["white"], 3), g(v["fast"], 3),
+                           g(v["published"], 3), "—" if v["fast"] is None else f"{v['ours'] / v['fast']:.3f}",
+                           f"{v['time_s']:.1f}"] for v in d["vectors"]]))
+    if d.get("spheres"):
+        text += ("\nUnit length, per-component KS p-values against the target distribution and each component's "
+                 "mean power at 0 < |f| < 1/8 cycles/px (white noise = 1), gaussian:1.0:\n\n"
+                 + table(["kind", "max ‖v‖ − 1", "KS p (x, y, z)", "low-frequency power (x, y, z)", "bars"],
+                         [[x["kind"], g(x["unit_error"], 2), ", ".join(f"{p:.3f}" for p in x["ks_p"]),
+                           ", ".join(f"{p:.3f}" for p in x["low_power"]), "PASS" if x["pass"] else "FAIL"]
+                          for x in d["spheres"]]))
     return text
 
 
