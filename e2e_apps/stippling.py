@@ -21,6 +21,7 @@ import warnings
 import numba
 import numpy as np
 
+from .core.cells import cell_sort
 from .core.adaptive import DENSITY_FLOOR, SPACING_BLUR, adaptive_sample, check_density, gaussian_blur, progress
 from .errors import InputError
 
@@ -112,17 +113,18 @@ def _sample(grid, pts, f=1):
             + (grid[y1, x0] * (1 - tx) + grid[y1, x1] * tx) * ty)
 
 
-def _cell_keys(points, cell):
-    """Row-major keys of the ``cell``-wide grid cells over the bounding box of ``points`` ``(N, 2)``,
-    and the grid's width in cells."""
-    lo = points.min(axis=0)
-    ij = ((points - lo) / cell).astype(np.int64)
-    nx = int(ij[:, 0].max()) + 1
-    return ij[:, 1] * nx + ij[:, 0], nx
+def _cell_grid(points, cell):
+    """``points`` ``(N, 2)`` sorted into ``cell``-wide cells over their bounding box
+    (:func:`~e2e_apps.core.cells.cell_sort`, row-major, x slowest): ``order``, ``start``, the cells
+    per axis ``nc`` and the grid's sides ``nc · cell`` (a point's cell is ``int((p - lo) / side · nc)``)."""
+    lo, span = points.min(axis=0), np.ptp(points, axis=0)
+    nc = (span / cell).astype(np.int64) + 1
+    side = nc * cell
+    return (*cell_sort((points - lo) / side, nc), nc, side)
 
 
 @numba.njit(cache=True)
-def _ring_search(data, order, start, nx, ny, lo, cell, queries, k, out):  # pragma: no cover (compiled)
+def _ring_search(data, order, start, nx, ny, lo, side, cell, queries, k, out):  # pragma: no cover (compiled)
     """For each query, the ``k`` nearest points of ``data`` into ``out`` ``(Q, k)``, nearest first
     (ties: the first met): rings of grid cells around the query's cell, until the ``k``-th
     distance is within the scanned rings. ``order``/``start``: the points sorted by cell (CSR)."""
@@ -130,18 +132,18 @@ def _ring_search(data, order, start, nx, ny, lo, cell, queries, k, out):  # prag
     best_i = np.empty(k, np.int64)
     for a in range(queries.shape[0]):
         qx, qy = queries[a, 0], queries[a, 1]
-        cx = min(max(int((qx - lo[0]) / cell), 0), nx - 1)
-        cy = min(max(int((qy - lo[1]) / cell), 0), ny - 1)
+        cx = min(max(int((qx - lo[0]) / side[0] * nx), 0), nx - 1)  # as cell_sort bins the points
+        cy = min(max(int((qy - lo[1]) / side[1] * ny), 0), ny - 1)
         best_d[:] = np.inf
         best_i[:] = -1
         r = 0
         while True:
-            for gy in range(max(cy - r, 0), min(cy + r, ny - 1) + 1):
-                step = 1 if (gy == cy - r or gy == cy + r) else max(2 * r, 1)  # the ring only
-                for gx in range(cx - r, cx + r + 1, step):
-                    if gx < 0 or gx >= nx:
+            for gx in range(max(cx - r, 0), min(cx + r, nx - 1) + 1):
+                step = 1 if (gx == cx - r or gx == cx + r) else max(2 * r, 1)  # the ring only
+                for gy in range(cy - r, cy + r + 1, step):
+                    if gy < 0 or gy >= ny:
                         continue
-                    c = gy * nx + gx
+                    c = gx * ny + gy
                     for s in range(start[c], start[c + 1]):
                         j = order[s]
                         dx, dy = data[j, 0] - qx, data[j, 1] - qy
@@ -166,12 +168,9 @@ def nearest(data, queries, k):
     span = np.ptp(data, axis=0)
     cell = max(2.0 * float(np.sqrt(max(span[0], 1e-300) * max(span[1], 1e-300) / len(data))),
                float(span.max()) / 4096, 1e-300)  # at most 4096 cells per side
-    keys, nx = _cell_keys(data, cell)
-    ny = int(keys.max()) // nx + 1
-    order = np.argsort(keys, kind="stable")
-    start = np.searchsorted(keys[order], np.arange(nx * ny + 1))
+    order, start, (nx, ny), side = _cell_grid(data, cell)
     out = np.empty((len(queries), k), np.int64)
-    _ring_search(data, order, start, nx, ny, data.min(axis=0), cell, queries, int(k), out)
+    _ring_search(data, order, start, nx, ny, data.min(axis=0), side, cell, queries, int(k), out)
     return out
 
 
@@ -241,7 +240,7 @@ def refine_dots(points, density, steps=REFINE_STEPS, sigma=REFINE_SIGMA, quiet=T
     pyramid = _gradient_pyramid(rho, widths)
     empty = rho < floor
     k = min(REFINE_NEIGHBOURS, n - 1)
-    order = np.argsort(_cell_keys(p, 2 * spacing)[0], kind="stable")  # neighbour queries in cache order
+    order = _cell_grid(p, 2 * spacing)[0]  # neighbour queries in cache order
     p = p[order]
     for step in progress(range(int(steps)), quiet, desc="refine", unit="step"):
         hi = _sample(local_h, p)

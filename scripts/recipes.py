@@ -21,6 +21,7 @@ import torch
 
 import e2e_apps
 from e2e_apps import analysis
+from e2e_apps.analysis.measures import band_power
 from e2e_apps.core.apply import apply_filter
 from e2e_apps.core.files import read_filter, save_filter
 from e2e_apps.core.points import initial_points
@@ -108,31 +109,6 @@ def colour_metrics(filt, target, n=1024, realisations=128, seed=10_000, fmax=47)
           (("ours", ours), ("white", white))}
     return {f"l1_to_target_f1_{fmax}": round(l1["ours"], 4), f"white_l1_to_target_f1_{fmax}": round(l1["white"], 4),
             "l1_ratio_to_white": round(l1["ours"] / l1["white"], 4), "colour_realisations": realisations}
-
-
-# The Core v3 band powers: repeated from bench/lowband.py (tests/test_scripts.py checks the copies agree).
-def mode_sums(x, K):
-    """``S`` ``(2K+1, 2K+1)`` complex128 of points ``x`` ``(N, 2)`` in ``[0, 1)``: ``S[a, b]`` is
-    ``S_k`` at ``k = (a - K, b - K)``."""
-    import finufft
-
-    t = 2.0 * math.pi * np.ascontiguousarray(np.asarray(x, np.float64).T)
-    return finufft.nufft2d1(t[0], t[1], np.ones(len(t[0]), np.complex128), (2 * K + 1,) * 2, isign=-1,
-                            eps=1e-12, nthreads=1)
-
-
-def radii(K):
-    """``|k|`` ``(2K+1, 2K+1)`` on the grid of :func:`mode_sums`."""
-    k = np.arange(-K, K + 1)
-    return np.hypot(k[:, None], k[None, :])
-
-
-def band_power(x, lo, hi):
-    """Mean of ``P(k) = |S_k|² / N`` over the integer ``k`` with ``lo < |k| <= hi`` (white noise: 1)."""
-    K = int(math.floor(hi))
-    P = np.abs(mode_sums(x, K)) ** 2 / len(x)
-    r = radii(K)
-    return float(P[(r > lo) & (r <= hi)].mean())
 
 
 def lowband_metrics(filt, ns=(1024, 16384, 65536), realisations=(10, 4, 2), seed=10_000):

@@ -80,3 +80,16 @@ def test_analysis_imports_no_torch(tmp_path):
     assert res.returncode == 0, res.stderr[-2000:]
     assert res.stdout.strip().splitlines()[-1] == "[]", res.stdout
     assert (tmp_path / "sheet.png").read_bytes()[:4] == (tmp_path / "cli.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_band_power_is_the_direct_sum():
+    from e2e_apps.analysis.measures import band_power, grid_radii, mode_sums
+
+    x = np.random.default_rng(4).random((300, 2))
+    K = 6
+    k = np.stack(np.meshgrid(np.arange(-K, K + 1), np.arange(-K, K + 1), indexing="ij"), -1)
+    direct = np.exp(-2j * np.pi * k @ x.T).sum(-1)
+    assert np.allclose(mode_sums(x, K), direct, atol=1e-9)
+    r = grid_radii(K)
+    sel = (r > 1.5) & (r <= 5.5)
+    assert np.isclose(band_power(x, 1.5, 5.5), (np.abs(direct[sel]) ** 2).mean() / len(x), rtol=1e-9)

@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SCRIPTS = ROOT / "scripts"
 BENCH, STUDIES = SCRIPTS / "bench", SCRIPTS / "studies"
 FOLDERS = (SCRIPTS, BENCH, STUDIES)
-MODULES = {"recipes.py", "global_stage.py", "lowband.py"}  # imported by their siblings, no command line
+MODULES = {"recipes.py", "global_stage.py"}  # imported by their siblings, no command line
 
 
 def _files():
@@ -104,9 +104,6 @@ def test_definitions_repeated_across_folders_agree():
     recipes, zoo = load_script(SCRIPTS / "recipes.py"), load_script(BENCH / "bench_zoo.py")
     for name in ("low_power", "pcf_error"):
         assert inspect.getsource(getattr(recipes, name)) == inspect.getsource(getattr(zoo, name)), name
-    lowband = load_script(BENCH / "lowband.py")
-    for name in ("mode_sums", "radii", "band_power"):
-        assert inspect.getsource(getattr(recipes, name)) == inspect.getsource(getattr(lowband, name)), name
     halftone, masks = load_script(BENCH / "bench_halftone.py"), load_script(STUDIES / "proto_mask_construction.py")
     assert (masks.IMAGES, masks.HELD_OUT) == (halftone.IMAGES, halftone.HELD_OUT)
     assert inspect.getsource(masks.photo_psnr) == inspect.getsource(halftone.photo_psnr)

@@ -1,5 +1,6 @@
 """The measures themselves, in numpy (float64, no gradients): the periodogram on the torus, its
-radial mean, the pair-correlation function and the densest-packing spacing.
+radial mean, the pair-correlation function, the densest-packing spacing, and the power of a
+low band (:func:`band_power`, from one non-uniform FFT: any N).
 
 They are the definitions the training losses use (:mod:`e2e_apps.training.losses` imports
 :func:`default_fmax`, :func:`frequencies`, :func:`shell_matrix`, :data:`CENTRE_DENSITY` and
@@ -210,3 +211,29 @@ def packing_distance(n, dim):
     if dim not in CENTRE_DENSITY:
         raise InputError(f"relative radius is defined for 1 <= D <= 10 (known densest lattices), got D={dim}")
     return 2.0 * (CENTRE_DENSITY[dim] / n) ** (1.0 / dim)
+
+
+def mode_sums(x, K):
+    """``S`` ``(2K+1, 2K+1)`` complex128 of points ``x`` ``(N, 2)`` in ``[0, 1)``: ``S[a, b]`` is
+    ``S_k = Σ_j exp(-2πi k·x_j)`` at ``k = (a - K, b - K)``, from one type-1 non-uniform FFT
+    (finufft, tolerance 1e-12, one thread)."""
+    import finufft
+
+    t = 2.0 * math.pi * np.ascontiguousarray(np.asarray(x, np.float64).T)
+    return finufft.nufft2d1(t[0], t[1], np.ones(len(t[0]), np.complex128), (2 * K + 1,) * 2, isign=-1,
+                            eps=1e-12, nthreads=1)
+
+
+def grid_radii(K):
+    """``|k|`` ``(2K+1, 2K+1)`` on the grid of :func:`mode_sums`."""
+    k = np.arange(-K, K + 1)
+    return np.hypot(k[:, None], k[None, :])
+
+
+def band_power(x, lo, hi):
+    """Mean of ``P(k) = |S_k|² / N`` over the integer ``k`` with ``lo < |k| <= hi`` for a 2D set
+    ``x`` ``(N, 2)`` (white noise: 1)."""
+    K = int(math.floor(hi))
+    P = np.abs(mode_sums(x, K)) ** 2 / len(x)
+    r = grid_radii(K)
+    return float(P[(r > lo) & (r <= hi)].mean())

@@ -46,7 +46,7 @@ the direct evaluation at N = 1024. ``exact`` is the same MSE averaged over all s
 
 Then the "Core v3" bar (``--v3-ns``, N = 1024, 4096, 16384; 16, 16, 8 sets per seed set): the MSE as a
 ratio to jittered's for periodic Gaussians of widths 0.01, 0.02, 0.04 and 0.08 (averaged over all
-centres, exactly, from ``S_k`` on a NUFFT grid: ``lowband.py``) and for ``--bar-integrands``
+centres, exactly, from ``S_k`` on a NUFFT grid: ``analysis.measures.mode_sums``) and for ``--bar-integrands``
 half-planes with integer normals (:class:`V3Integrands`), for both filters, Owen-scrambled Sobol,
 jittered and BNOT (N = 1024). Bars: ``--filter`` at or below Sobol for every integrand, N and seed
 set; at N = 1024 within 1.2× of BNOT (goal 0.8×).
@@ -65,11 +65,11 @@ from pathlib import Path
 import numpy as np
 
 import docpages  # scripts/bench/docpages.py: rewrites the docs tables from this benchmark's JSON
-import lowband  # scripts/bench/lowband.py: S_k on a grid (NUFFT), for the Core v3 bar
 from tqdm import tqdm
 
 import e2e_apps
 from e2e_apps import analysis
+from e2e_apps.analysis import measures
 from e2e_apps.cli.common import entry, parser
 from e2e_apps.training import losses
 from e2e_apps.core.points import initial_points
@@ -173,7 +173,7 @@ class V3Integrands:
         self.normals = g[rng.integers(0, len(g), count)].astype(np.float64)  # (count, 2)
         self.phase = rng.random(count)
         self.K = int(math.ceil(1.0 / min(V3_SIGMAS)))
-        r2 = lowband.radii(self.K) ** 2
+        r2 = measures.grid_radii(self.K) ** 2
         self.weights = {s: np.exp(-4 * math.pi**2 * s * s * r2) for s in V3_SIGMAS}
         for w in self.weights.values():
             w[self.K, self.K] = 0.0  # DC: the integral itself
@@ -181,7 +181,7 @@ class V3Integrands:
     def __call__(self, x):
         """``{integrand: MSE}`` of one set ``(N, 2)``: ``gauss-σ`` for each width and ``halfplanes``."""
         n = len(x)
-        P = np.abs(lowband.mode_sums(x, self.K)) ** 2
+        P = np.abs(measures.mode_sums(x, self.K)) ** 2
         out = {f"gauss-{s:g}": float((w * P).sum() / n**2) for s, w in self.weights.items()}
         err = np.concatenate([(((x @ nn.T + ph) % 1.0) < 0.5).mean(0) - 0.5 for nn, ph in
                               zip(np.array_split(self.normals, 8), np.array_split(self.phase, 8))])

@@ -44,7 +44,7 @@ Sections:
 5. Core v3 (``--v3-n``, default N = 1024, 16384, 65536 and 10^6 with 10/4/2/1 sets): the band
    power, the mean of ``|S_k|²/N`` over the integer k with 7 < |k| <= 14 at N = 1024 (bar <= 2e-3)
    and with 1.5 < |k| <= 0.25 sqrt(N) above (bar <= 5e-4, goal 1e-4), from one NUFFT
-   (``lowband.py``), and ρ_min (bar >= 0.73), ρ_avg (bar >= 0.85), for both filters, Owen-scrambled
+   (``analysis.measures.band_power``), and ρ_min (bar >= 0.73), ρ_avg (bar >= 0.85), for both filters, Owen-scrambled
    Sobol, jittered and BNOT (N = 1024), on both seed sets.
 
 A summary lists every bar with PASS/FAIL. Writes ``--json`` (default ``<out>/bench_points.json``) and
@@ -67,11 +67,11 @@ from pathlib import Path
 import numpy as np
 
 import docpages  # scripts/bench/docpages.py: rewrites the docs tables from this benchmark's JSON
-import lowband  # scripts/bench/lowband.py: the Core v3 band powers (NUFFT)
 from scipy.stats import qmc
 
 import e2e_apps
 from e2e_apps import analysis
+from e2e_apps.analysis import measures
 from e2e_apps.training import losses
 from e2e_apps.core.points import initial_points
 from e2e_apps.errors import E2EError
@@ -337,7 +337,7 @@ def core_v3(args, labels, sets_of, tdir, checks, log):
             cases.append(("bnot", "-", lambda: bnot[n]))
         for method, s, make in cases:
             x = make()
-            p = np.array([lowband.band_power(a, lo, hi) for a in x])
+            p = np.array([measures.band_power(a, lo, hi) for a in x])
             rho_min, rho_avg = analysis.relative_radius(x)
             rows.append({"n": n, "band": [lo, hi], "method": method, "seed": s, "sets": len(x),
                          "band_power": float(p.mean()), "band_min": float(p.min()), "band_max": float(p.max()),

@@ -9,7 +9,7 @@ band), ρ_min / ρ_avg and the time per set (one thread)::
     OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1 python scripts/studies/proto_core_v3.py --n 1024 4096 16384
     python scripts/studies/proto_core_v3.py --c 0.25 0.45 --steps 2 4 --after 0 2 --sets 4
 
-Band powers come from :func:`band_powers` (finufft type 1, eps 1e-12, one thread).
+Band powers come from :func:`e2e_apps.analysis.measures.band_power` (finufft type 1, eps 1e-12, one thread).
 """
 import argparse
 import itertools
@@ -20,22 +20,13 @@ import numpy as np
 
 import e2e_apps
 from e2e_apps import analysis
+from e2e_apps.analysis.measures import band_power
 from e2e_apps.core.record import FilterRecord
 
 
 def band_powers(x, bands):
-    """Mean of ``|S_k|² / N`` over the integer ``k`` with ``lo < |k| <= hi`` for each ``(lo, hi)`` of
-    ``bands``; ``x`` ``(N, 2)`` in ``[0, 1)``. Returns a list of floats (white noise: 1)."""
-    import finufft
-
-    K = int(math.floor(max(hi for _, hi in bands)))
-    t = 2.0 * math.pi * np.ascontiguousarray(x.T)
-    S = finufft.nufft2d1(t[0], t[1], np.ones(len(x), np.complex128), (2 * K + 1,) * 2, isign=-1, eps=1e-12,
-                         nthreads=1)
-    P = np.abs(S) ** 2 / len(x)
-    k = np.arange(-K, K + 1)
-    r = np.hypot(k[:, None], k[None, :])
-    return [float(P[(r > lo) & (r <= hi)].mean()) for lo, hi in bands]
+    """:func:`e2e_apps.analysis.measures.band_power` of ``x`` ``(N, 2)`` for each ``(lo, hi)`` of ``bands``."""
+    return [band_power(x, lo, hi) for lo, hi in bands]
 
 
 def variant(base, c, steps, after, K_low=0, separation=0.0, K_max=999):
